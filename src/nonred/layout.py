@@ -27,6 +27,7 @@ import xarray as xr
 __all__ = [
     "Layout",
     "hex_core",
+    "hex_sectors",
     "build_layout",
     "layout_to_dataset",
     "layout_from_dataset",
@@ -107,27 +108,8 @@ class Layout:
         return self.antpos[self.ant2] - self.antpos[self.ant1]
 
 
-def hex_core(hex_num: int, sep: float, *, split: bool = True) -> np.ndarray:
-    """Positions of a (split) hexagonal core.
-
-    Parameters
-    ----------
-    hex_num : int
-        Number of antennas along one side of the hexagon (11 for HERA).
-    sep : float
-        Lattice spacing, m (14.6 for HERA).
-    split : bool, optional
-        Remove the bottom row and shift the three sectors so that they
-        interleave, as in HERA's design. Without it the full hexagon of
-        ``3 N^2 - 3 N + 1`` antennas is returned.
-
-    Returns
-    -------
-    ndarray, shape (n_ant, 3)
-        East-north-up positions, m, ordered row by row from south to
-        north and west to east, so that most baselines ``x[j] - x[i]``
-        (``i < j``) point north like their group's canonical vector. ``3 N^2 - 4 N + 1`` antennas when split.
-    """
+def _hex_grid(hex_num: int, sep: float, split: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and sector labels (0 unshifted, 1 east, 2 north-west)."""
     if hex_num < 2:
         raise ValueError(f"hex_num must be at least 2, got {hex_num}")
     if not sep > 0:
@@ -140,6 +122,7 @@ def hex_core(hex_num: int, sep: float, *, split: bool = True) -> np.ndarray:
         y = np.full(ncol, row * sep * np.sqrt(3.0) / 2.0)
         pos.append(np.column_stack([x, y, np.zeros(ncol)]))
     antpos = np.concatenate(pos)
+    sector = np.zeros(antpos.shape[0], dtype=np.int64)
     if split:
         up_right = sep * np.array([0.5, np.sqrt(3.0) / 2.0, 0.0])
         up_left = sep * np.array([-0.5, np.sqrt(3.0) / 2.0, 0.0])
@@ -147,9 +130,44 @@ def hex_core(hex_num: int, sep: float, *, split: bool = True) -> np.ndarray:
         centre = (antpos[:, 0] == 0.0) & (antpos[:, 1] == 0.0)
         east = ~centre & (theta > -np.pi / 3) & (theta < np.pi / 3)
         north_west = ~centre & (theta >= np.pi / 3) & (theta < np.pi)
+        # A third of a lattice step moves each sector onto its own
+        # sub-lattice of the triangular grid.
         antpos[east] += (up_right + up_left) / 3.0
         antpos[north_west] += up_left - (up_right + up_left) / 3.0
-    return antpos
+        sector[east] = 1
+        sector[north_west] = 2
+    return antpos, sector
+
+
+def hex_core(hex_num: int, sep: float, *, split: bool = True) -> np.ndarray:
+    """Positions of a (split) hexagonal core.
+
+    Parameters
+    ----------
+    hex_num : int
+        Number of antennas along one side of the hexagon (11 for HERA).
+    sep : float
+        Lattice spacing, m (14.6 for HERA).
+    split : bool, optional
+        Remove the southernmost row and shift two of the three sectors by a
+        third of a lattice step so that the sectors interleave, as in
+        HERA's design. Without it the full hexagon of ``3 N^2 - 3 N + 1``
+        antennas is returned.
+
+    Returns
+    -------
+    ndarray, shape (n_ant, 3)
+        East-north-up positions, m, ordered row by row from south to
+        north and west to east, so that most baselines ``x[j] - x[i]``
+        (``i < j``) point north like their group's canonical vector.
+        ``3 N^2 - 4 N + 1`` antennas when split.
+    """
+    return _hex_grid(hex_num, sep, split)[0]
+
+
+def hex_sectors(hex_num: int, *, split: bool = True) -> np.ndarray:
+    """Sector of each antenna of :func:`hex_core` (0 unshifted, 1 east, 2 north-west)."""
+    return _hex_grid(hex_num, 1.0, split)[1]
 
 
 def _group_baselines(
@@ -222,8 +240,15 @@ def build_layout(
     )
 
 
-def layout_to_dataset(layout: Layout) -> xr.Dataset:
-    """Express a layout as the ``results/layout/{array}.nc`` dataset."""
+def layout_to_dataset(layout: Layout, *, sector: np.ndarray | None = None) -> xr.Dataset:
+    """Express a layout as the ``results/layout/{array}.nc`` dataset.
+
+    Parameters
+    ----------
+    layout : Layout
+    sector : ndarray of int, shape (n_ant,), optional
+        Sector of each antenna (:func:`hex_sectors`), stored as ``sector``.
+    """
     ds = xr.Dataset(
         {
             "antpos": (("ant", "enu"), layout.antpos, {"units": "m", "long_name": "nominal position"}),
@@ -243,6 +268,8 @@ def layout_to_dataset(layout: Layout) -> xr.Dataset:
         coords={"enu": ["east", "north", "up"]},
         attrs={"sep": layout.sep, "sep_units": "m"},
     )
+    if sector is not None:
+        ds["sector"] = ("ant", np.asarray(sector, np.int64), {"units": "1", "long_name": "0 unshifted, 1 east, 2 north-west"})
     return ds
 
 
@@ -377,6 +404,13 @@ def thermal_gain_error(layout: Layout, group_mask: np.ndarray) -> float:
     projected out (pseudo-inverse of the Schur complement). The median is
     over antennas.
     """
+    if not degeneracy_rank_ok(layout, group_mask):
+        raise ValueError("the selected baselines leave degeneracies beyond the four of redundant calibration")
     schur = logcal_schur(layout, group_mask, phase=False)
-    cov = np.linalg.pinv(schur, hermitian=True)
+    # The only null direction is the overall amplitude u = 1/sqrt(n); the
+    # pseudo-inverse is inv(S + u u^T) - u u^T, better conditioned than an
+    # SVD threshold.
+    n = layout.n_ant
+    uu = np.full((n, n), 1.0 / n)
+    cov = np.linalg.inv(schur + uu) - uu
     return float(np.median(np.sqrt(np.clip(np.diag(cov), 0.0, None))))

@@ -1,0 +1,54 @@
+# nonred: Orosz et al. (2019) as a Snakemake workflow.
+# `snakemake -c2` builds every table and figure; see README.md.
+from pathlib import Path
+
+from snakemake.utils import min_version, validate
+
+from nonred.config import check_config, check_cutoffs, frequencies, paper_scenarios, figure_scenarios
+
+min_version("9.0")
+
+
+configfile: "config/config.yaml"
+
+
+validate(config, "config/schema.yaml")
+check_config(config)
+check_cutoffs(config)
+
+SRC = Path(workflow.basedir) / "src" / "nonred"
+FIGS = figure_scenarios(config)
+SCENARIOS = paper_scenarios(config)
+
+
+def code(*modules):
+    """Package modules a rule depends on (a change to them reruns the rule)."""
+    return [str(SRC / m) for m in ("__init__.py", "io.py", "workflow.py", *modules)]
+
+
+wildcard_constraints:
+    array="[A-Za-z][A-Za-z0-9]*",
+    beam="airy|gaussian",
+    errors="none|fiducial|(position|beamsize|pointing)-(low|fiducial|high)",
+    seed="[0-9]+",
+    cut="nocut|cut[0-9]+(\\.[0-9]+)?",
+
+
+include: "workflow/rules/layout.smk"
+include: "workflow/rules/tables.smk"
+include: "workflow/rules/sky.smk"
+include: "workflow/rules/simulate.smk"
+include: "workflow/rules/calibrate.smk"
+include: "workflow/rules/pspec.smk"
+include: "workflow/rules/signal.smk"
+include: "workflow/rules/metrics.smk"
+include: "workflow/rules/figures.smk"
+include: "workflow/rules/paper.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        rules.tables.input,
+        rules.figures.input,
+        "results/metrics/window.csv",

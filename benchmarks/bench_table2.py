@@ -1,0 +1,33 @@
+"""Time Table 2 of Orosz et al. (2019) for the HERA core.
+
+Builds the 320-antenna layout, finds the minimum calibratable cutoff by the
+rank test and computes all seven rows (counts and the thermal-noise gain
+error). Target (issue 2): under 20 s on a 2-core machine.
+
+Run: ``.venv/bin/python benchmarks/bench_table2.py``
+"""
+
+from __future__ import annotations
+
+import resource
+import time
+
+from nonred.layout import build_layout
+from nonred.tables import cutoff_table
+
+
+def main(repeats: int = 3) -> None:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        layout = build_layout(11, 14.6)
+        table = cutoff_table(layout, [3, 6, 9, 12, 15])
+        times.append(time.perf_counter() - t0)
+    print(table.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"Table 2 (layout + rank test + 7 rows): first {times[0]:.2f} s, best {min(times):.2f} s "
+          f"of {repeats}; peak RSS {peak:.0f} MB")
+
+
+if __name__ == "__main__":
+    main()

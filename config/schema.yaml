@@ -1,0 +1,134 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: Configuration of the nonred pipeline (see config/config.yaml for the meaning of each key)
+type: object
+additionalProperties: false
+definitions:
+  positive: {type: number, exclusiveMinimum: 0}
+  nonneg: {type: number, minimum: 0}
+  levels:
+    type: object
+    additionalProperties: false
+    required: [low, fiducial, high]
+    properties:
+      low: {$ref: "#/definitions/nonneg"}
+      fiducial: {$ref: "#/definitions/nonneg"}
+      high: {$ref: "#/definitions/nonneg"}
+  cutlist:
+    type: array
+    items: {$ref: "#/definitions/positive"}
+    uniqueItems: true
+required: [arrays, frequency, sky, beam, errors, gains, seeds, figure_seed, calibration, tables, pspec, signal, metrics, sweeps]
+properties:
+  arrays:
+    type: object
+    minProperties: 1
+    propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9]*$"}
+    required: [hera]
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [hex_num, sep]
+      properties:
+        hex_num: {type: integer, minimum: 3}
+        sep: {$ref: "#/definitions/positive"}
+        split: {type: boolean, default: true}
+  frequency:
+    type: object
+    additionalProperties: false
+    required: [start, stop, n_chan]
+    properties:
+      start: {$ref: "#/definitions/positive"}
+      stop: {$ref: "#/definitions/positive"}
+      n_chan: {type: integer, minimum: 8}
+  sky:
+    type: object
+    additionalProperties: false
+    required: [source, min_flux, ra0_deg, lat_deg]
+    properties:
+      source: {enum: [synthetic, file]}
+      path: {type: string}
+      min_flux: {$ref: "#/definitions/nonneg"}
+      synthetic_seed: {type: integer, minimum: 0, default: 0}
+      ra0_deg: {type: number, minimum: 0, exclusiveMaximum: 360}
+      lat_deg: {type: number, minimum: -90, maximum: 90}
+  beam:
+    type: object
+    additionalProperties: false
+    required: [aperture, ref_freq]
+    properties:
+      aperture: {$ref: "#/definitions/positive"}
+      ref_freq: {$ref: "#/definitions/positive"}
+  errors:
+    type: object
+    additionalProperties: false
+    required: [position, beamsize, pointing]
+    properties:
+      position: {$ref: "#/definitions/levels"}
+      beamsize: {$ref: "#/definitions/levels"}
+      pointing: {$ref: "#/definitions/levels"}
+  gains:
+    type: object
+    additionalProperties: false
+    required: [amp_sigma, delay_sigma]
+    properties:
+      amp_sigma: {$ref: "#/definitions/nonneg"}
+      delay_sigma: {$ref: "#/definitions/nonneg"}
+  seeds:
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: integer, minimum: 0}
+  figure_seed: {type: integer, minimum: 0}
+  calibration:
+    type: object
+    additionalProperties: false
+    required: [tol, max_iter, cutoffs]
+    properties:
+      tol: {$ref: "#/definitions/positive"}
+      max_iter: {type: integer, minimum: 1}
+      cutoffs: {$ref: "#/definitions/cutlist"}
+  tables:
+    type: object
+    additionalProperties: false
+    required: [cutoffs]
+    properties:
+      cutoffs: {$ref: "#/definitions/cutlist"}
+  pspec:
+    type: object
+    additionalProperties: false
+    required: [taper, cosmology]
+    properties:
+      taper: {type: string}
+      cosmology: {enum: [Planck13, Planck15, Planck18, WMAP9]}
+  signal:
+    type: object
+    additionalProperties: false
+    required: [source, path]
+    properties:
+      source: {enum: [table, 21cmfast]}
+      path: {type: string}
+      redshift: {$ref: "#/definitions/positive"}
+      box_len: {$ref: "#/definitions/positive"}
+      hii_dim: {type: integer, minimum: 16}
+      seed: {type: integer, minimum: 0}
+      zeta: {$ref: "#/definitions/positive"}
+      r_mfp: {$ref: "#/definitions/positive"}
+      tvir: {$ref: "#/definitions/positive"}
+  metrics:
+    type: object
+    additionalProperties: false
+    required: [lowk_kperp, lowk_kpar]
+    properties:
+      lowk_kperp: {$ref: "#/definitions/positive"}
+      lowk_kpar: {$ref: "#/definitions/positive"}
+  sweeps:
+    type: array
+    items:
+      type: object
+      additionalProperties: false
+      required: [arrays, beams, errors, cuts]
+      properties:
+        arrays: {type: array, minItems: 1, items: {type: string}}
+        beams: {type: array, minItems: 1, items: {enum: [airy, gaussian]}}
+        errors: {type: array, minItems: 1, items: {type: string, pattern: "^(none|fiducial|(position|beamsize|pointing)-(low|fiducial|high))$"}}
+        cuts: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|cut[0-9]+(\\.[0-9]+)?)$"}}

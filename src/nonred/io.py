@@ -1,0 +1,171 @@
+"""Reading and writing the pipeline's netCDF and CSV files.
+
+Every file is written to a temporary name in its destination folder and
+renamed into place, so an interrupted rule never leaves a half-written
+output behind. Complex variables go through xarray's netCDF4 engine with
+``auto_complex=True``. Every netCDF file carries the attributes
+``config_sha256`` (of the resolved configuration) and ``nonred_version``,
+and every variable a ``units`` attribute.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from nonred import __version__
+
+__all__ = [
+    "config_sha256",
+    "write_dataset",
+    "read_dataset",
+    "write_csv",
+    "write_text",
+    "atomic_path",
+    "MissingUnitsError",
+]
+
+
+class MissingUnitsError(ValueError):
+    """A variable or coordinate to be written has no ``units`` attribute."""
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in sorted(obj.items(), key=lambda kv: str(kv[0]))}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def config_sha256(config: Mapping[str, Any]) -> str:
+    """SHA-256 of a configuration, independent of key order.
+
+    Parameters
+    ----------
+    config : mapping
+        The resolved configuration (nested dicts, lists and scalars).
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits.
+    """
+    text = json.dumps(_jsonable(config), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+class atomic_path:
+    """Context manager giving a temporary path that is renamed on success.
+
+    Examples
+    --------
+    >>> with atomic_path("out.csv") as tmp:  # doctest: +SKIP
+    ...     frame.to_csv(tmp)
+    """
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path)
+        self.tmp: Path | None = None
+
+    def __enter__(self) -> Path:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp")
+        os.close(fd)
+        self.tmp = Path(tmp)
+        return self.tmp
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        assert self.tmp is not None
+        if exc_type is None:
+            os.replace(self.tmp, self.path)
+        else:
+            self.tmp.unlink(missing_ok=True)
+
+
+def _check_units(ds: xr.Dataset) -> None:
+    missing = [str(n) for n, v in ds.variables.items() if "units" not in v.attrs and v.dtype.kind not in "USO"]
+    if missing:
+        raise MissingUnitsError(f"variables without a 'units' attribute: {', '.join(sorted(missing))}")
+
+
+def write_dataset(
+    ds: xr.Dataset, path: str | os.PathLike, *, config: Mapping[str, Any] | None = None, config_hash: str | None = None
+) -> None:
+    """Write a dataset to netCDF atomically, stamped with provenance.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        Every numeric variable and coordinate must carry ``units``.
+    path : path-like
+        Destination ``.nc`` file.
+    config : mapping, optional
+        Resolved configuration; its hash becomes ``config_sha256``.
+    config_hash : str, optional
+        The hash itself, if already computed (takes precedence).
+
+    Raises
+    ------
+    MissingUnitsError
+        If a numeric variable has no ``units`` attribute.
+    """
+    _check_units(ds)
+    out = ds.copy()
+    if config_hash is None:
+        config_hash = config_sha256(config) if config is not None else "unknown"
+    out.attrs = {**ds.attrs, "config_sha256": config_hash, "nonred_version": __version__}
+    # netCDF cannot store None or bool attributes: make them explicit strings.
+    for key, value in list(out.attrs.items()):
+        if value is None:
+            out.attrs[key] = "none"
+        elif isinstance(value, (bool, np.bool_)):
+            out.attrs[key] = int(value)
+    for name, var in out.variables.items():
+        if var.dtype == bool:
+            out[name] = var.astype(np.int8)
+            out[name].attrs = {**var.attrs, "flag_meaning": "boolean stored as int8"}
+    with atomic_path(path) as tmp:
+        out.to_netcdf(tmp, engine="netcdf4", auto_complex=True)
+
+
+def read_dataset(path: str | os.PathLike) -> xr.Dataset:
+    """Read a pipeline netCDF file fully into memory (complex-aware).
+
+    Variables written as booleans (int8 with a ``flag_meaning``) come back
+    as booleans.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"no such pipeline file: {path}")
+    with xr.open_dataset(path, engine="netcdf4", auto_complex=True) as ds:
+        ds = ds.load()
+    for name, var in ds.variables.items():
+        if var.attrs.get("flag_meaning") == "boolean stored as int8":
+            attrs = {k: v for k, v in var.attrs.items() if k != "flag_meaning"}
+            ds[name] = var.astype(bool)
+            ds[name].attrs = attrs
+    return ds
+
+
+def write_csv(frame: pd.DataFrame, path: str | os.PathLike, *, float_format: str | None = None) -> None:
+    """Write a table to CSV atomically (no index column)."""
+    with atomic_path(path) as tmp:
+        frame.to_csv(tmp, index=False, float_format=float_format, lineterminator="\n")
+
+
+def write_text(text: str, path: str | os.PathLike) -> None:
+    """Write a text file atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)

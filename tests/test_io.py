@@ -1,0 +1,67 @@
+"""netCDF writing: complex values, units, provenance, atomicity."""
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+
+from nonred import __version__
+from nonred.io import MissingUnitsError, config_sha256, read_dataset, write_csv, write_dataset
+
+
+def _ds():
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=(4, 3)) + 1j * rng.normal(size=(4, 3))
+    return xr.Dataset(
+        {"vis": (("freq", "bl"), v, {"units": "Jy"}), "used": ("bl", np.array([True, False, True]), {"units": "1"})},
+        coords={"freq": ("freq", np.linspace(1e8, 2e8, 4), {"units": "Hz"})},
+        attrs={"cutoff": None},
+    )
+
+
+def test_round_trip_complex_and_provenance(tmp_path):
+    ds = _ds()
+    cfg = {"b": [1, 2], "a": {"y": 1.0, "x": "s"}}
+    path = tmp_path / "sub" / "x.nc"
+    write_dataset(ds, path, config=cfg)
+    back = read_dataset(path)
+    np.testing.assert_array_equal(back["vis"].values, ds["vis"].values)
+    assert back["vis"].dtype == np.complex128
+    assert back["used"].dtype == bool and back["used"].values.tolist() == [True, False, True]
+    assert back.attrs["config_sha256"] == config_sha256(cfg)
+    assert back.attrs["nonred_version"] == __version__
+    assert back.attrs["cutoff"] == "none"
+    assert back["vis"].attrs["units"] == "Jy"
+    assert list(tmp_path.joinpath("sub").iterdir()) == [path]
+
+
+def test_config_hash_ignores_key_order():
+    assert config_sha256({"a": 1, "b": {"c": 2, "d": 3}}) == config_sha256({"b": {"d": 3, "c": 2}, "a": 1})
+    assert config_sha256({"a": 1}) != config_sha256({"a": 2})
+    assert len(config_sha256({})) == 64
+
+
+def test_missing_units_refused_and_nothing_written(tmp_path):
+    ds = _ds()
+    ds["bad"] = ("bl", np.zeros(3))
+    with pytest.raises(MissingUnitsError, match="bad"):
+        write_dataset(ds, tmp_path / "x.nc")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_failed_write_leaves_nothing(tmp_path):
+    ds = _ds()
+    ds.attrs["unstorable"] = {"a": 1}  # netCDF cannot store a dict attribute
+    with pytest.raises(Exception):
+        write_dataset(ds, tmp_path / "x.nc")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_read_missing_file(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no such pipeline file"):
+        read_dataset(tmp_path / "nope.nc")
+
+
+def test_write_csv(tmp_path):
+    write_csv(pd.DataFrame({"a": [1, 2], "b": [0.5, 0.25]}), tmp_path / "t.csv")
+    assert (tmp_path / "t.csv").read_text() == "a,b\n1,0.5\n2,0.25\n"

@@ -1,0 +1,44 @@
+"""Tables 1 and 2."""
+
+import pytest
+
+from nonred.layout import build_layout
+from nonred.tables import cutoff_table, cutoff_table_latex, errors_table_latex
+
+
+@pytest.fixture(scope="module")
+def table():
+    return cutoff_table(build_layout(11, 14.6), [3, 6, 9, 12, 15])
+
+
+def test_table2_rows(table):
+    assert table["cutoff"].tolist() == ["minimum", "3", "6", "9", "12", "15", "none"]
+    assert table["n_bl"].tolist() == [2545, 4595, 14362, 27105, 39075, 47167, 51040]
+    assert table["n_group"].tolist() == [27, 45, 189, 435, 751, 1086, 1501]
+    assert [round(x, 3) for x in table["median_gain_error"]] == [0.246, 0.183, 0.107, 0.079, 0.065, 0.058, 0.057]
+    assert [round(x, 1) for x in table["pct_bl"]][:2] == [5.0, 9.0]
+    assert [round(x) for x in table["pct_bl"]][2:] == [28, 53, 77, 92, 100]
+    assert [round(x, 1) for x in table["pct_group"]][:3] == [1.8, 3.0, 12.6]
+
+
+def test_table2_latex(table):
+    tex = cutoff_table_latex(table)
+    assert "2{,}545 (5.0\\%)" in tex
+    assert "14{,}362 (28\\%)" in tex
+    assert "0.246" in tex and "No cutoff" in tex
+
+
+def test_table_rejects_cutoff_below_minimum():
+    with pytest.raises(ValueError, match="below the minimum calibratable cutoff 2.3094"):
+        cutoff_table(build_layout(4, 14.6), [2])
+
+
+def test_table1_latex():
+    levels = {
+        "position": {"low": 0.004, "fiducial": 0.02, "high": 0.1},
+        "beamsize": {"low": 0.02, "fiducial": 0.1, "high": 0.5},
+        "pointing": {"low": 0.04, "fiducial": 0.2, "high": 1.0},
+    }
+    tex = errors_table_latex(levels)
+    assert "Fiducial & 0.02 & 0.1 & 0.2" in tex
+    assert "Low & 0.004 & 0.02 & 0.04" in tex

@@ -1,0 +1,24 @@
+# The fraction of the EoR window each calibration keeps clean (contours of Fig. 6-12 as numbers).
+
+
+rule metrics:
+    input:
+        code=code("metrics.py"),
+        signal="results/signal/eor21.nc",
+        pspec=[f"results/pspec/{sc.stem}.nc" for sc in SCENARIOS],
+    output:
+        "results/metrics/window.csv",
+    params:
+        scenarios=[sc.as_dict() for sc in SCENARIOS],
+        metrics=config["metrics"],
+    log:
+        "results/logs/metrics/window.log",
+    benchmark:
+        "results/benchmarks/metrics/window.tsv"
+    resources:
+        mem_mb=2000,
+        runtime=5,
+    conda:
+        "../envs/nonred.yaml"
+    script:
+        "../scripts/metrics.py"

@@ -1,0 +1,42 @@
+# The manuscript (not part of the default target): needs latexmk and TeX Live.
+
+
+rule paper:
+    input:
+        tex="paper/ms.tex",
+        macros="results/paper/numbers.tex",
+        tables=rules.tables.input,
+        figures=rules.figures.input,
+    output:
+        "paper/ms.pdf",
+    log:
+        "results/logs/paper/ms.log",
+    benchmark:
+        "results/benchmarks/paper/ms.tsv"
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    conda:
+        "../envs/nonred.yaml"
+    shell:
+        "cd paper && latexmk -pdf -interaction=nonstopmode -halt-on-error ms.tex > ../{log} 2>&1"
+
+
+rule paper_numbers:
+    input:
+        code=code("metrics.py", "tables.py"),
+        window="results/metrics/window.csv",
+        cutoffs="results/tables/cutoffs.csv",
+    output:
+        "results/paper/numbers.tex",
+    log:
+        "results/logs/paper/numbers.log",
+    benchmark:
+        "results/benchmarks/paper/numbers.tsv"
+    resources:
+        mem_mb=500,
+        runtime=2,
+    conda:
+        "../envs/nonred.yaml"
+    script:
+        "../scripts/paper_numbers.py"

@@ -1,0 +1,26 @@
+# The 21 cm signal: 21cmFAST Delta^2(k) at z = 8.5 (paper Fig. 5).
+
+
+def signal_inputs(wildcards):
+    extra = [config["signal"]["path"]] if config["signal"]["source"] == "table" else []
+    return code("signal.py") + extra
+
+
+rule eor_signal:
+    input:
+        signal_inputs,
+    output:
+        "results/signal/eor21.nc",
+    params:
+        signal=config["signal"],
+    log:
+        "results/logs/signal/eor21.log",
+    benchmark:
+        "results/benchmarks/signal/eor21.tsv"
+    resources:
+        mem_mb=4000,
+        runtime=30,
+    conda:
+        "../envs/nonred.yaml"
+    script:
+        "../scripts/eor_signal.py"

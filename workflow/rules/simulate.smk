@@ -1,0 +1,27 @@
+# Non-redundant antennas, beams, gains and visibilities (paper Sec. 2.1, Eq. 3-5, Table 1).
+
+
+rule simulate:
+    input:
+        code=code("sky.py", "layout.py", "antennas.py", "beams.py", "simulate.py"),
+        layout="results/layout/{array}.nc",
+        catalog="results/sky/catalog.nc",
+    output:
+        "results/vis/{array}_{beam}_{errors}_s{seed}.nc",
+    params:
+        frequency=config["frequency"],
+        beam=config["beam"],
+        levels=config["errors"],
+        gains=config["gains"],
+        field={k: config["sky"][k] for k in ("ra0_deg", "lat_deg")},
+    log:
+        "results/logs/vis/{array}_{beam}_{errors}_s{seed}.log",
+    benchmark:
+        "results/benchmarks/vis/{array}_{beam}_{errors}_s{seed}.tsv"
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/nonred.yaml"
+    script:
+        "../scripts/simulate.py"
