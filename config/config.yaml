@@ -55,7 +55,7 @@ signal:
   redshift: 8.5
   box_len: 256.0             # Mpc (21cmFAST units)
   hii_dim: 128
-  seed: 12345
+  seed: 20190101
   zeta: 20.0
   r_mfp: 15.0                # Mpc
   tvir: 2.0e+4               # K

@@ -1,0 +1,254 @@
+"""How much of the EoR window the foregrounds leave to the 21 cm signal.
+
+The contours of Orosz et al. (2019), Figs. 6-12 (foreground power equal to
+1x and 0.1x a fiducial 21 cm power spectrum) are summarised as numbers: the
+fraction of the EoR-window cells of a cylindrical power spectrum (cells with
+``k_par`` above the horizon line of their ``k_perp`` bin) in which the
+foreground power stays below 1x and 0.1x the signal, over the whole window
+and in its low-k corner (``k_perp < 0.05``, ``k_par < 0.5`` h/Mpc by
+default), where a compact array is most sensitive.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Iterable, Mapping
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+__all__ = [
+    "signal_on_grid",
+    "window_mask",
+    "window_metrics",
+    "METRIC_COLUMNS",
+    "metrics_table",
+]
+
+#: Columns of results/metrics/window.csv, in order.
+METRIC_COLUMNS = (
+    "array",
+    "beam",
+    "errors",
+    "seed",
+    "cut",
+    "n_window",
+    "f_clean_1",
+    "f_clean_0.1",
+    "f_clean_lowk_1",
+)
+
+
+def _check_pspec(pspec: xr.Dataset) -> None:
+    for name in ("power", "horizon"):
+        if name not in pspec:
+            raise ValueError(f"pspec dataset has no {name!r} variable")
+    if pspec["power"].dims != ("kperp", "kpar"):
+        raise ValueError(f"pspec power must have dims ('kperp', 'kpar'), got {pspec['power'].dims}")
+    for dim in ("kperp", "kpar"):
+        if dim not in pspec.coords:
+            raise ValueError(f"pspec dataset has no {dim!r} coordinate")
+
+
+def signal_on_grid(pspec: xr.Dataset, signal: xr.Dataset, *, outside: str = "clip") -> xr.DataArray:
+    """The 21 cm power spectrum read on a cylindrical ``(k_perp, k_par)`` grid.
+
+    The spherically averaged ``P(k)`` of ``signal`` is interpolated linearly
+    in ``(log k, log P)`` at ``k = sqrt(k_par^2 + k_perp^2)``.
+
+    Parameters
+    ----------
+    pspec : xarray.Dataset
+        With coordinates ``kperp`` and ``kpar`` (h/Mpc).
+    signal : xarray.Dataset
+        With dim ``k`` (h/Mpc) and variable ``power`` (mK^2 (Mpc/h)^3), all
+        positive and finite, at least two distinct ``k``.
+    outside : {"clip", "extrapolate"}, optional
+        What to do at ``k`` outside the tabulated range: ``"clip"``
+        (default) holds the end values constant; ``"extrapolate"``
+        continues the first/last tabulated segment as a power law (a
+        straight line in log-log). Either way the result is finite
+        everywhere. Clipping is the default because the end shells of a
+        simulated box hold few modes (the lowest-k shell of the committed
+        21cmFAST table has 6), so the slope of the end segment is noisy; on
+        the paper's grids only a few low-``k_perp`` window cells, at
+        ``k`` just below the first shell, are affected.
+
+    Returns
+    -------
+    xarray.DataArray
+        Dims (kperp, kpar), mK^2 (Mpc/h)^3.
+    """
+    _check_pspec(pspec)
+    if "power" not in signal or "k" not in signal.variables:
+        raise ValueError("signal dataset needs a 'k' coordinate and a 'power' variable")
+    if signal["power"].dims != ("k",):
+        raise ValueError(f"signal power must have the single dim 'k', got {signal['power'].dims}")
+    if outside not in ("extrapolate", "clip"):
+        raise ValueError(f"outside must be 'extrapolate' or 'clip', got {outside!r}")
+    k_tab = np.asarray(signal["k"].values, dtype=float)
+    p_tab = np.asarray(signal["power"].values, dtype=float)
+    if not (np.all(np.isfinite(k_tab)) and np.all(np.isfinite(p_tab))):
+        raise ValueError("signal k and power must be finite")
+    if np.any(k_tab <= 0) or np.any(p_tab <= 0):
+        raise ValueError("signal k and power must be positive for log-log interpolation")
+    order = np.argsort(k_tab)
+    k_tab, p_tab = k_tab[order], p_tab[order]
+    if np.any(np.diff(k_tab) <= 0):
+        raise ValueError("signal k values must be distinct")
+    if k_tab.size < 2:
+        raise ValueError("signal needs at least two k values")
+    lk, lp = np.log(k_tab), np.log(p_tab)
+
+    kperp = np.asarray(pspec["kperp"].values, dtype=float)
+    kpar = np.asarray(pspec["kpar"].values, dtype=float)
+    k = np.hypot(kperp[:, None], kpar[None, :])
+    if np.any(k <= 0):
+        raise ValueError("the pspec grid contains k = 0, where the signal is undefined")
+    x = np.log(k)
+    y = np.interp(x, lk, lp)  # clips at the ends
+    if outside == "extrapolate":
+        lo, hi = x < lk[0], x > lk[-1]
+        slope_lo = (lp[1] - lp[0]) / (lk[1] - lk[0])
+        slope_hi = (lp[-1] - lp[-2]) / (lk[-1] - lk[-2])
+        y[lo] = lp[0] + slope_lo * (x[lo] - lk[0])
+        y[hi] = lp[-1] + slope_hi * (x[hi] - lk[-1])
+    return xr.DataArray(
+        np.exp(y),
+        dims=("kperp", "kpar"),
+        coords={"kperp": pspec["kperp"], "kpar": pspec["kpar"]},
+        name="signal",
+        attrs={"units": "mK^2 (Mpc/h)^3", "long_name": "21 cm power spectrum at |k|"},
+    )
+
+
+def window_mask(pspec: xr.Dataset) -> xr.DataArray:
+    """Cells of the EoR window: ``k_par`` strictly above the bin's horizon.
+
+    Parameters
+    ----------
+    pspec : xarray.Dataset
+        With ``horizon`` (kperp; h/Mpc) and coordinate ``kpar``.
+
+    Returns
+    -------
+    xarray.DataArray of bool, dims (kperp, kpar)
+    """
+    _check_pspec(pspec)
+    mask = pspec["kpar"] > pspec["horizon"]
+    mask = mask.transpose("kperp", "kpar")
+    mask.name = "window"
+    mask.attrs = {"units": "1", "long_name": "EoR window (k_par > horizon)"}
+    return mask
+
+
+def _fraction(clean: np.ndarray, region: np.ndarray) -> float:
+    n = int(region.sum())
+    return float(np.count_nonzero(clean & region)) / n if n else math.nan
+
+
+def window_metrics(
+    pspec: xr.Dataset,
+    signal: xr.Dataset,
+    *,
+    lowk_kperp: float = 0.05,
+    lowk_kpar: float = 0.5,
+    ratios: Iterable[float] = (1.0, 0.1),
+    lowk_ratio: float = 1.0,
+    outside: str = "clip",
+) -> dict[str, float | int]:
+    """Fractions of the EoR window where the foregrounds are below the signal.
+
+    A cell is *clean at ratio r* when its foreground power is strictly less
+    than ``r`` times the 21 cm power there (:func:`signal_on_grid`).
+
+    Parameters
+    ----------
+    pspec : xarray.Dataset
+        A cylindrical power spectrum (:func:`nonred.pspec.cylindrical_power`).
+    signal : xarray.Dataset
+        The 21 cm ``P(k)`` (dim ``k``, variable ``power``).
+    lowk_kperp, lowk_kpar : float, optional
+        The low-k corner is ``k_perp < lowk_kperp`` and ``k_par < lowk_kpar``
+        (h/Mpc), intersected with the window.
+    ratios : iterable of float, optional
+        Ratios for ``f_clean_{r:g}`` over the whole window.
+    lowk_ratio : float, optional
+        Ratio for ``f_clean_lowk_{r:g}``.
+    outside : str, optional
+        Passed to :func:`signal_on_grid`.
+
+    Returns
+    -------
+    dict
+        ``n_window`` (int) and ``f_clean_1``, ``f_clean_0.1``,
+        ``f_clean_lowk_1`` (with the default ratios). A fraction over an empty
+        region (no window cell, or none in the low-k corner) is NaN.
+    """
+    ratios = [float(r) for r in ratios]
+    if any(not (r > 0 and math.isfinite(r)) for r in ratios + [float(lowk_ratio)]):
+        raise ValueError("ratios must be positive and finite")
+    power = pspec["power"].transpose("kperp", "kpar").values
+    if not np.all(np.isfinite(power)):
+        raise ValueError("pspec power contains non-finite values")
+    sig = signal_on_grid(pspec, signal, outside=outside).values
+    win = window_mask(pspec).values
+    kperp = pspec["kperp"].values[:, None]
+    kpar = pspec["kpar"].values[None, :]
+    lowk = win & (kperp < lowk_kperp) & (kpar < lowk_kpar)
+    out: dict[str, float | int] = {"n_window": int(win.sum())}
+    for r in ratios:
+        out[f"f_clean_{r:g}"] = _fraction(power < r * sig, win)
+    out[f"f_clean_lowk_{float(lowk_ratio):g}"] = _fraction(power < lowk_ratio * sig, lowk)
+    return out
+
+
+def _cut_key(cut: object) -> tuple[float, str]:
+    s = str(cut)
+    if s in ("nocut", "none"):
+        return (math.inf, s)
+    try:
+        return (float(s.removeprefix("cut")), s)
+    except ValueError:
+        return (math.inf, s)
+
+
+def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
+    """Window metrics of many scenarios as the table of window.csv.
+
+    Parameters
+    ----------
+    rows : iterable of mapping
+        Each with at least the keys of :data:`METRIC_COLUMNS` (the scenario's
+        wildcards ``array, beam, errors, seed, cut`` and the output of
+        :func:`window_metrics`); other keys are ignored.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns exactly :data:`METRIC_COLUMNS`, rows sorted by array, beam,
+        errors, seed (numerically) and cut (numerically by cutoff, ``nocut``
+        last), index 0..n-1.
+    """
+    rows = [dict(r) for r in rows]
+    for i, r in enumerate(rows):
+        missing = [c for c in METRIC_COLUMNS if c not in r]
+        if missing:
+            raise ValueError(f"metrics row {i} lacks {', '.join(missing)}")
+    df = pd.DataFrame([{c: r[c] for c in METRIC_COLUMNS} for r in rows], columns=list(METRIC_COLUMNS))
+    if df.empty:
+        return df
+    df["seed"] = df["seed"].astype(int)
+    df["n_window"] = df["n_window"].astype(int)
+    for c in ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1"):
+        df[c] = df[c].astype(float)
+    for c in ("array", "beam", "errors", "cut"):
+        df[c] = df[c].astype(str)
+    sort_key = df["cut"].map(_cut_key)
+    df = df.assign(_cutnum=sort_key.map(lambda t: t[0]))
+    df = df.sort_values(["array", "beam", "errors", "seed", "_cutnum", "cut"], kind="mergesort")
+    dup = df.duplicated(["array", "beam", "errors", "seed", "cut"])
+    if dup.any():
+        raise ValueError("metrics rows repeat a scenario (array, beam, errors, seed, cut)")
+    return df.drop(columns="_cutnum").reset_index(drop=True)

@@ -1,0 +1,193 @@
+"""Build any figure of the paper from the pipeline's files.
+
+:func:`make_figure` reads the files a figure rule lists (grouped by kind:
+``layout``, ``vis``, ``cal``, ``pspec``, ``signal``), keys them by the
+scenario attributes each file carries (``array``, ``beam``, ``errors``,
+``cut``) and calls the figure's drawing function. It returns the figure
+and a caption that says what the figure shows, including the origin of
+the sky model (synthetic or a real catalogue).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+
+import xarray as xr
+from matplotlib.figure import Figure
+
+from nonred.io import read_dataset
+from nonred.layout import layout_from_dataset
+
+__all__ = ["FIGURES", "make_figure"]
+
+
+def _load(paths: Sequence[str]) -> list[xr.Dataset]:
+    return [read_dataset(p) for p in paths]
+
+
+def _by(datasets: Sequence[xr.Dataset], key: str) -> dict[str, xr.Dataset]:
+    out = {str(ds.attrs[key]): ds for ds in datasets}
+    if len(out) != len(datasets):
+        raise ValueError(f"figure inputs are not distinct in {key!r}: {[ds.attrs[key] for ds in datasets]}")
+    return out
+
+
+def _sky_note(datasets: Sequence[xr.Dataset]) -> str:
+    origins = {str(ds.attrs.get("sky_origin", "")) for ds in datasets} - {""}
+    return (" Sky: " + "; ".join(sorted(origins))) if origins else ""
+
+
+def _fig01(inp: Mapping[str, list[xr.Dataset]], **_) -> tuple[Figure, str]:
+    from nonred.plots.layout import fig01_layout
+
+    ds = inp["layout"][0]
+    fig = fig01_layout(layout_from_dataset(ds), sector=ds["sector"].values)
+    return fig, "The split hexagonal core: its three sectors, offset from one another, interleave their sub-lattices."
+
+
+def _fig09(inp, *, cutoffs, **_) -> tuple[Figure, str]:
+    from nonred.plots.layout import fig09_redundancy
+
+    lay = layout_from_dataset(inp["layout"][0])
+    fig = fig09_redundancy(lay, cutoffs=cutoffs)
+    return fig, "Unique baselines coloured by the number of redundant baselines; circles mark the cutoffs."
+
+
+def _fig02(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.visibility import fig02_redundancy_scatter
+
+    vis = inp["vis"]
+    grid = {tuple(str(ds.attrs["errors"]).split("-")): ds for ds in vis}
+    fig = fig02_redundancy_scatter(grid, group=0)
+    return fig, "Scatter within one 14.6 m redundant group relative to the error-free visibility." + _sky_note(vis)
+
+
+def _gain_truths(vis: Sequence[xr.Dataset]) -> dict[str, xr.Dataset]:
+    return _by(vis, "array")
+
+
+def _fig03(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.gains import fig03_gain_errors_by_array
+    from nonred.redcal import northwest_antenna
+
+    truths = _gain_truths(inp["vis"])
+    cals = _by(inp["cal"], "array")
+    antenna = {a: northwest_antenna(ds["antpos_true"].values) for a, ds in truths.items()}
+    freqs = next(iter(truths.values()))["freq"].values
+    fig = fig03_gain_errors_by_array(cals, truths, antenna=antenna, freqs=freqs)
+    return fig, "Relative gain error of a north-west corner antenna for three array sizes, fiducial errors, no cutoff."
+
+
+def _fig10(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.gains import fig10_gain_errors_by_cutoff
+    from nonred.redcal import northwest_antenna
+
+    truth = inp["vis"][0]
+    cals = _by(inp["cal"], "cut")
+    antenna = northwest_antenna(truth["antpos_true"].values)
+    fig = fig10_gain_errors_by_cutoff(cals, truth, antenna=antenna, freqs=truth["freq"].values)
+    return fig, "Relative gain error of the same antenna for each baseline-length cutoff, fiducial errors."
+
+
+def _signal(inp) -> xr.Dataset:
+    return inp["signal"][0]
+
+
+def _fig04(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.pspec import fig04_beams
+
+    ps = _by(inp["pspec"], "beam")
+    fig = fig04_beams(ps["gaussian"], ps["airy"], signal=_signal(inp))
+    return fig, "Power spectra without antenna errors for a Gaussian and an Airy beam of equal FWHM."
+
+
+def _fig05(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.signal import fig05_signal
+
+    ps = inp["pspec"][0]
+    fig = fig05_signal(_signal(inp), kperp=ps["kperp"].values, kpar=ps["kpar"].values)
+    return fig, "The 21cmFAST 21 cm power spectrum on the (k_perp, k_par) grid of the HERA core."
+
+
+def _fig06(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.pspec import fig06_fiducial
+
+    ps = _by(inp["pspec"], "errors")
+    fig = fig06_fiducial(ps["none"], ps["fiducial"], signal=_signal(inp))
+    return fig, "No errors, fiducial errors (no cutoff) and their difference."
+
+
+def _fig07(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.pspec import fig07_error_grid
+
+    grid = {tuple(str(ds.attrs["errors"]).split("-")): ds for ds in inp["pspec"]}
+    fig = fig07_error_grid(grid, signal=_signal(inp))
+    return fig, "Power spectra for each error type (columns) and level (rows), no cutoff."
+
+
+def _fig08(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.pspec import fig08_array_sizes
+
+    ps = _by(inp["pspec"], "array")
+    fig = fig08_array_sizes(ps["half"], ps["hera"], ps["double"], signal=_signal(inp))
+    return fig, "Fiducial errors in arrays of half, one and two times HERA's separation, no cutoff."
+
+
+def _fig11(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.pspec import fig11_cutoffs
+
+    ps = _by(inp["pspec"], "cut")
+    fig = fig11_cutoffs(ps, signal=_signal(inp))
+    return fig, "Fiducial errors calibrated with each baseline-length cutoff."
+
+
+def _fig12(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.pspec import fig12_cutoff_comparison
+
+    ps = {(str(d.attrs["errors"]), str(d.attrs["cut"])): d for d in inp["pspec"]}
+    fig = fig12_cutoff_comparison(
+        ps[("none", "nocut")], ps[("fiducial", "nocut")], ps[("fiducial", "cut6")], signal=_signal(inp)
+    )
+    return fig, "No errors; fiducial errors without a cutoff; with a 6x cutoff; and the difference of the last two."
+
+
+#: Figure name (as in ``results/figures/{name}.pdf``) -> builder.
+FIGURES: dict[str, Callable[..., tuple[Figure, str]]] = {
+    "fig01_layout": _fig01,
+    "fig02_redundancy_scatter": _fig02,
+    "fig03_gain_errors_arrays": _fig03,
+    "fig04_beams": _fig04,
+    "fig05_signal": _fig05,
+    "fig06_fiducial": _fig06,
+    "fig07_error_grid": _fig07,
+    "fig08_array_sizes": _fig08,
+    "fig09_redundancy": _fig09,
+    "fig10_gain_errors_cutoffs": _fig10,
+    "fig11_cutoffs": _fig11,
+    "fig12_cutoff_comparison": _fig12,
+}
+
+
+def make_figure(
+    name: str, inputs: Mapping[str, Sequence[str]], *, cutoffs: Sequence[float] = (3, 6, 9, 12, 15)
+) -> tuple[Figure, str]:
+    """Read a figure's input files and draw it.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`FIGURES`.
+    inputs : mapping
+        Kind (``layout``, ``vis``, ``cal``, ``pspec``, ``signal``) -> file paths.
+    cutoffs : sequence of float
+        Cutoffs drawn in figure 9, multiples of the separation.
+
+    Returns
+    -------
+    fig : Figure
+    caption : str
+    """
+    if name not in FIGURES:
+        raise ValueError(f"unknown figure {name!r}; known: {', '.join(FIGURES)}")
+    loaded = {kind: _load(paths) for kind, paths in inputs.items()}
+    return FIGURES[name](loaded, cutoffs=[float(c) for c in cutoffs])

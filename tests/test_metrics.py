@@ -1,0 +1,159 @@
+"""Tests of nonred.metrics on synthetic spectra with known answers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+
+from nonred import metrics
+
+KPERP = np.array([0.01, 0.02, 0.04, 0.08])
+KPAR = np.linspace(0.0, 1.0, 11)  # 0, 0.1, ..., 1.0
+HORIZON = np.array([0.05, 0.1, 0.2, 0.4])  # exactly on a kpar value for 0.1, 0.2, 0.4
+
+
+def _signal(k=None, amp=100.0, slope=-2.0):
+    k = np.logspace(-2.5, 1.0, 30) if k is None else k
+    return xr.Dataset({"power": ("k", amp * k**slope, {"units": "mK^2 (Mpc/h)^3"})}, coords={"k": k})
+
+
+def _pspec(power):
+    return xr.Dataset(
+        {
+            "power": (("kperp", "kpar"), power, {"units": "mK^2 (Mpc/h)^3"}),
+            "horizon": ("kperp", HORIZON, {"units": "h/Mpc"}),
+        },
+        coords={"kperp": KPERP, "kpar": KPAR},
+    )
+
+
+def _kgrid():
+    return np.hypot(KPERP[:, None], KPAR[None, :])
+
+
+def test_signal_on_grid_power_law_exact():
+    sig = _signal()
+    ds = _pspec(np.ones((4, 11)))
+    got = metrics.signal_on_grid(ds, sig)
+    assert got.dims == ("kperp", "kpar")
+    assert got.attrs["units"] == "mK^2 (Mpc/h)^3"
+    np.testing.assert_allclose(got.values, 100.0 * _kgrid() ** -2.0, rtol=1e-12)
+
+
+def test_signal_on_grid_outside_range():
+    # table only covers 0.05 .. 0.5: both ends are exceeded by the grid
+    sig = _signal(k=np.logspace(np.log10(0.05), np.log10(0.5), 12), slope=-3.0)
+    ds = _pspec(np.ones((4, 11)))
+    k = _kgrid()
+    ext = metrics.signal_on_grid(ds, sig, outside="extrapolate").values
+    np.testing.assert_allclose(ext, 100.0 * k**-3.0, rtol=1e-10)  # power law continued
+    clip = metrics.signal_on_grid(ds, sig, outside="clip").values
+    expected = 100.0 * np.clip(k, 0.05, 0.5) ** -3.0
+    np.testing.assert_allclose(clip, expected, rtol=1e-10)
+    np.testing.assert_array_equal(metrics.signal_on_grid(ds, sig).values, clip)  # default
+    assert np.all(np.isfinite(ext)) and np.all(np.isfinite(clip))
+
+
+def test_signal_on_grid_bad_signal():
+    ds = _pspec(np.ones((4, 11)))
+    bad = _signal()
+    bad["power"][3] = -1.0
+    with pytest.raises(ValueError, match="positive"):
+        metrics.signal_on_grid(ds, bad)
+    with pytest.raises(ValueError, match="outside"):
+        metrics.signal_on_grid(ds, _signal(), outside="nan")
+    with pytest.raises(ValueError, match="power"):
+        metrics.signal_on_grid(ds, xr.Dataset(coords={"k": [0.1, 0.2]}))
+
+
+def test_window_mask_is_strictly_above_horizon():
+    mask = metrics.window_mask(_pspec(np.ones((4, 11)))).values
+    expected = KPAR[None, :] > HORIZON[:, None]
+    np.testing.assert_array_equal(mask, expected)
+    # cells exactly on the horizon (kpar = 0.1, 0.2, 0.4 for rows 1..3) are excluded
+    assert not mask[1, 1] and not mask[2, 2] and not mask[3, 4]
+    assert mask[1, 2] and mask[3, 5]
+    assert mask.sum() == 10 + 9 + 8 + 6
+    assert not mask[:, 0].any()
+
+
+def test_window_metrics_known_fractions():
+    sig = _signal()
+    s = 100.0 * _kgrid() ** -2.0
+    win = KPAR[None, :] > HORIZON[:, None]
+    n_window = int(win.sum())
+    # all window cells at 10x the signal except a known set at 0.01x and 0.5x
+    power = 10.0 * s
+    power[~win] = 1e12  # the wedge does not count
+    very_clean = [(0, 3), (0, 4), (1, 5), (2, 9), (3, 10)]  # 0.01 x signal
+    half = [(0, 1), (1, 2), (3, 6)]  # 0.5 x signal: below 1x, not below 0.1x
+    for c in very_clean:
+        power[c] = 0.01 * s[c]
+    for c in half:
+        power[c] = 0.5 * s[c]
+    out = metrics.window_metrics(_pspec(power), sig)
+    assert set(out) == {"n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1"}
+    assert out["n_window"] == n_window == 33
+    assert out["f_clean_1"] == pytest.approx(8 / 33, rel=1e-15)
+    assert out["f_clean_0.1"] == pytest.approx(5 / 33, rel=1e-15)
+    # low-k corner: kperp < 0.05 (rows 0..2) and kpar < 0.5 (cols 0..4), in the window
+    lowk = win & (KPERP[:, None] < 0.05) & (KPAR[None, :] < 0.5)
+    assert lowk.sum() == 4 + 3 + 2
+    # clean ones there: (0,3), (0,4), (0,1), (1,2)
+    assert out["f_clean_lowk_1"] == pytest.approx(4 / 9, rel=1e-15)
+    # thresholds are keyword options
+    wide = metrics.window_metrics(_pspec(power), sig, lowk_kperp=1.0, lowk_kpar=2.0)
+    assert wide["f_clean_lowk_1"] == pytest.approx(out["f_clean_1"], rel=1e-15)
+
+
+def test_window_metrics_strict_threshold_and_empty_corner():
+    sig = _signal()
+    s = metrics.signal_on_grid(_pspec(np.ones((4, 11))), sig).values
+    out = metrics.window_metrics(_pspec(s.copy()), sig)  # exactly equal: not clean
+    assert out["f_clean_1"] == 0.0
+    out = metrics.window_metrics(_pspec(0.999 * s), sig, lowk_kperp=0.001)
+    assert out["f_clean_1"] == 1.0
+    assert math.isnan(out["f_clean_lowk_1"])  # no cell in the corner
+
+
+def _row(**kw):
+    base = dict(array="hera", beam="airy", errors="fiducial", seed=1, cut="nocut",
+                n_window=10, f_clean_1=0.5, **{"f_clean_0.1": 0.25}, f_clean_lowk_1=0.75)
+    base.update(kw)
+    return base
+
+
+def test_metrics_table_columns_and_order():
+    rows = [
+        _row(cut="nocut"),
+        _row(cut="cut12", extra="ignored"),
+        _row(cut="cut3"),
+        _row(errors="none", cut="cut6"),
+        _row(array="half", seed=2),
+        _row(array="half", seed=10),
+    ]
+    df = metrics.metrics_table(rows)
+    assert list(df.columns) == [
+        "array", "beam", "errors", "seed", "cut",
+        "n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1",
+    ]
+    assert list(df["array"]) == ["half", "half", "hera", "hera", "hera", "hera"]
+    assert list(df["seed"])[:2] == [2, 10]
+    assert list(df["cut"])[2:] == ["cut3", "cut12", "nocut", "cut6"]
+    assert list(df.index) == list(range(6))
+    # deterministic whatever the input order
+    df2 = metrics.metrics_table(rows[::-1])
+    pd.testing.assert_frame_equal(df, df2)
+
+
+def test_metrics_table_rejects_missing_and_duplicate():
+    bad = _row()
+    del bad["f_clean_0.1"]
+    with pytest.raises(ValueError, match="f_clean_0.1"):
+        metrics.metrics_table([bad])
+    with pytest.raises(ValueError, match="repeat"):
+        metrics.metrics_table([_row(), _row()])

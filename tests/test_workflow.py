@@ -1,0 +1,111 @@
+"""Integration: the reduced DAG (config/ci.yaml) from scratch in a temporary directory."""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from nonred.io import read_dataset
+
+ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.integration
+
+
+def _snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "snakemake", "-c2", "--configfile", "config/ci.yaml", *args]
+    proc = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, timeout=1500)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-8000:]}")
+    return proc
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    work = tmp_path_factory.mktemp("dag")
+    for item in ("Snakefile", "workflow", "config", "src", "resources"):
+        src = ROOT / item
+        if src.is_dir():
+            shutil.copytree(src, work / item, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info", "gleam_bright.csv"))
+        elif src.exists():
+            shutil.copy2(src, work / item)
+    _snakemake(work)
+    return work
+
+
+def _sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_outputs_exist(run):
+    figs = sorted(p.name for p in (run / "results" / "figures").glob("*.png"))
+    assert len(figs) == 12, figs
+    for png in (run / "results" / "figures").glob("*.png"):
+        assert png.stat().st_size > 5000
+        assert png.with_suffix(".pdf").stat().st_size > 5000
+    assert (run / "results" / "tables" / "errors.tex").exists()
+
+
+def test_table2_of_the_reduced_array(run):
+    table = pd.read_csv(run / "results" / "tables" / "cutoffs.csv")
+    assert table["cutoff"].astype(str).tolist() == ["minimum", "3", "6", "none"]
+    assert table["n_bl"].iloc[-1] == 33 * 32 // 2
+    assert table["config_sha256"].nunique() == 1
+
+
+def test_window_metrics_rows(run):
+    window = pd.read_csv(run / "results" / "metrics" / "window.csv")
+    assert list(window.columns[:9]) == [
+        "array", "beam", "errors", "seed", "cut", "n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1",
+    ]
+    # 9 error grid + none x 2 beams + fiducial for 3 arrays + fiducial cut3, cut6
+    assert len(window) == 9 + 2 + 3 + 2
+    assert window[["f_clean_1", "f_clean_0.1"]].apply(lambda c: c.between(0, 1)).all().all()
+    assert (window["f_clean_0.1"] <= window["f_clean_1"]).all()
+
+
+def test_files_carry_provenance_and_units(run):
+    for path in list((run / "results").glob("*/*.nc"))[:40]:
+        ds = read_dataset(path)
+        assert len(ds.attrs["config_sha256"]) == 64, path
+        assert "nonred_version" in ds.attrs
+        for name, var in ds.variables.items():
+            if var.dtype.kind not in "USO":
+                assert "units" in var.attrs, (path, name)
+
+
+def test_nothing_left_to_do_and_reruns_are_identical(run):
+    proc = _snakemake(run, "-n")
+    assert "Nothing to be done" in proc.stdout + proc.stderr
+    fig = run / "results" / "figures" / "fig09_redundancy.pdf"
+    png = fig.with_suffix(".png")
+    before = _sha(fig), _sha(png)
+    _snakemake(run, "--forcerun", "fig09_redundancy", "fig09_redundancy")
+    assert (_sha(fig), _sha(png)) == before
+
+
+def test_config_typo_is_named(run, tmp_path):
+    bad = run / "config" / "typo.yaml"
+    bad.write_text("calibration:\n  cutof: [3]\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "snakemake", "-n", "--configfile", "config/ci.yaml", "config/typo.yaml"],
+        cwd=run, capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode != 0
+    assert "cutof" in proc.stdout + proc.stderr
+
+
+def test_impossible_cutoff_is_named(run):
+    bad = run / "config" / "lowcut.yaml"
+    bad.write_text("calibration:\n  cutoffs: [1.5, 3]\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "snakemake", "-n", "--configfile", "config/ci.yaml", "config/lowcut.yaml"],
+        cwd=run, capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode != 0
+    assert "below the minimum calibratable cutoff" in proc.stdout + proc.stderr

@@ -1,0 +1,17 @@
+"""Rule `sky`: the point-source catalogue (synthetic default or a GLEAM file)."""
+
+import numpy as np
+
+from nonred.io import write_dataset
+from nonred.sky import read_catalog, synthetic_catalog
+from nonred.workflow import start
+
+log, config_hash = start(snakemake)
+sky = snakemake.params.sky
+if sky["source"] == "file":
+    catalog = read_catalog(sky["path"], min_flux=float(sky["min_flux"]))
+else:
+    seed = int(sky.get("synthetic_seed", 0))
+    catalog = synthetic_catalog(rng=np.random.default_rng(seed), min_flux=float(sky["min_flux"]), seed_label=seed)
+log.info("%d sources: %s", catalog.sizes["source"], catalog.attrs.get("origin"))
+write_dataset(catalog, snakemake.output[0], config_hash=config_hash)
