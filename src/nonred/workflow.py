@@ -38,6 +38,8 @@ def start(snakemake: Any) -> tuple[logging.Logger, str]:
     logging.basicConfig(
         level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s: %(message)s", handlers=handlers, force=True
     )
+    for noisy in ("fontTools", "matplotlib"):
+        logging.getLogger(noisy).setLevel(logging.WARNING)
     logging.captureWarnings(True)
     warnings.simplefilter("default")
     logger = logging.getLogger(f"nonred.rule.{snakemake.rule}")

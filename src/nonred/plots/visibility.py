@@ -1,0 +1,122 @@
+"""Figure 2: how far nominally redundant visibilities scatter.
+
+For one redundant group, the spread of the true (non-redundant)
+visibilities of its baselines is measured against the error-free
+visibility of the group, per channel.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import xarray as xr
+from matplotlib.figure import Figure
+
+from nonred.antennas import ERROR_TYPES, LEVELS
+from nonred.plots.style import new_figure
+
+__all__ = ["redundancy_scatter", "fig02_redundancy_scatter"]
+
+_TYPE_TITLE = {"position": "Antenna position", "beamsize": "Beam size", "pointing": "Beam pointing"}
+_LEVEL_STYLE = {"low": ("C0", "-"), "fiducial": ("C1", "--"), "high": ("C3", ":")}
+
+
+def redundancy_scatter(ds: xr.Dataset, group: int) -> np.ndarray:
+    """Relative scatter of a group's visibilities about the error-free one.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``results/vis`` dataset (needs ``vis_true``, ``vis_redundant``,
+        ``bl_group`` and, if present, ``bl_sign``).
+    group : int
+        Index of the redundant group.
+
+    Returns
+    -------
+    ndarray, shape (n_freq,)
+        ``std_b(V_b) / |V_g|``: the root-mean-square deviation of the
+        group's ``vis_true`` (baselines with ``bl_sign = -1`` conjugated
+        onto the canonical orientation) from their own mean, divided by
+        the modulus of ``vis_redundant`` of that group.
+
+    Raises
+    ------
+    ValueError
+        If the group index is out of range or the group has fewer than two
+        baselines.
+    """
+    n_group = ds.sizes["group"]
+    if not 0 <= int(group) < n_group:
+        raise ValueError(f"group must lie in [0, {n_group}), got {group}")
+    members = np.flatnonzero(ds["bl_group"].values == int(group))
+    if members.size < 2:
+        raise ValueError(f"group {group} has {members.size} baseline(s); a scatter needs at least two")
+    vis = ds["vis_true"].transpose("freq", "bl").values[:, members]
+    if "bl_sign" in ds:
+        flip = ds["bl_sign"].values[members] < 0
+        vis = np.where(flip[None, :], np.conj(vis), vis)
+    ref = np.abs(ds["vis_redundant"].transpose("freq", "group").values[:, int(group)])
+    return np.std(vis, axis=1) / ref
+
+
+def fig02_redundancy_scatter(datasets: Mapping[tuple[str, str], xr.Dataset], *, group: int) -> Figure:
+    """Figure 2: scatter of a group's visibilities for each error type and level.
+
+    Parameters
+    ----------
+    datasets : mapping
+        ``{(type, level): dataset}`` with type in
+        :data:`nonred.antennas.ERROR_TYPES` and level in
+        :data:`nonred.antennas.LEVELS` (the ``{type}-{level}`` scenarios);
+        missing combinations are left out of their panel.
+    group : int
+        Redundant group drawn (e.g. 0, a 14.6 m group of the HERA core).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Three panels (position, beam size, pointing), one line per level,
+        ``std / |V_redundant|`` against frequency in MHz on a log axis.
+    """
+    bad = [key for key in datasets if key[0] not in ERROR_TYPES or key[1] not in LEVELS]
+    if bad:
+        raise ValueError(f"unknown (type, level) keys {bad}; types {ERROR_TYPES}, levels {LEVELS}")
+    if not datasets:
+        raise ValueError("no datasets to draw")
+    fig, axes = new_figure(width=7.0, height=2.6, ncols=3, sharey=True)
+    length = None
+    for ax, typ in zip(axes, ERROR_TYPES):
+        for lev in LEVELS:
+            ds = datasets.get((typ, lev))
+            if ds is None:
+                continue
+            ratio = redundancy_scatter(ds, group)
+            colour, style = _LEVEL_STYLE[lev]
+            ax.plot(ds["freq"].values / 1e6, ratio, color=colour, ls=style, label=lev)
+            if length is None and "antpos_true" in ds:
+                length = _group_length(ds, group)
+        ax.set_yscale("log")
+        ax.set_title(_TYPE_TITLE[typ])
+        ax.set_xlabel("Frequency [MHz]")
+        ax.grid(True, which="major", alpha=0.3)
+    axes[0].set_ylabel(r"$\sigma(V_{ij}) / |V^{\rm no\ err}|$")
+    handles, labels = [], []
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    fig.legend(handles, labels, title="error level", loc="outside right center")
+    if length is not None:
+        fig.suptitle(f"Group {group} ({length:.1f} m baselines)")
+    return fig
+
+
+def _group_length(ds: xr.Dataset, group: int) -> float:
+    """Length of a group, m: the median over its baselines of the true lengths."""
+    members = np.flatnonzero(ds["bl_group"].values == int(group))
+    pos = ds["antpos_true"].values
+    vec = pos[ds["ant2"].values[members]] - pos[ds["ant1"].values[members]]
+    return float(np.median(np.linalg.norm(vec, axis=1)))

@@ -1,0 +1,297 @@
+"""Tests of nonred.simulate and the figure-2 scatter (nonred.plots.visibility)."""
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from nonred.antennas import DEFAULT_LEVELS, ERROR_TYPES, LEVELS, AntennaErrors, draw_antennas, draw_gains, parse_errors
+from nonred.beams import C_LIGHT, power_beam
+from nonred.layout import build_layout
+from nonred.plots.visibility import fig02_redundancy_scatter, redundancy_scatter
+from nonred.simulate import apply_gains, simulate_redundant, simulate_scenario, simulate_visibilities
+
+FREQS = np.linspace(140e6, 160e6, 12)
+HEX3 = build_layout(3, 14.6, split=False)  # 19 antennas, 30 groups
+
+
+def random_sky(n_src, freqs, *, seed, max_theta_deg=80.0):
+    """Sources spread over a cap of the sky with power-law fluxes (Jy)."""
+    rng = np.random.default_rng(seed)
+    n = rng.uniform(np.cos(np.radians(max_theta_deg)), 1.0, n_src)
+    phi = rng.uniform(0, 2 * np.pi, n_src)
+    s = np.sqrt(1 - n**2)
+    lmn = np.column_stack([s * np.cos(phi), s * np.sin(phi), n])
+    s151 = rng.uniform(15.0, 100.0, n_src)
+    alpha = rng.normal(-0.8, 0.2, n_src)
+    return lmn, s151 * (freqs[:, None] / 151e6) ** alpha
+
+
+def sim(layout, freqs, lmn, flux, ants, beam="airy", **kw):
+    return simulate_visibilities(
+        layout.antpos + ants.dpos,
+        freqs,
+        lmn,
+        flux,
+        beam=beam,
+        aperture_x=ants.aperture_x,
+        aperture_y=ants.aperture_y,
+        pointing_l=ants.pointing_l,
+        pointing_m=ants.pointing_m,
+        ant1=layout.ant1,
+        ant2=layout.ant2,
+        **kw,
+    )
+
+
+@pytest.mark.parametrize("beam", ["airy", "gaussian"])
+def test_zenith_source_gives_unit_visibility(beam):
+    lmn = np.array([[0.0, 0.0, 1.0]])
+    flux = np.ones((FREQS.size, 1))
+    v = sim(HEX3, FREQS, lmn, flux, AntennaErrors.ideal(HEX3.n_ant), beam=beam)
+    assert v.shape == (FREQS.size, HEX3.n_bl) and v.dtype == np.complex128
+    np.testing.assert_allclose(v, 1.0, rtol=0, atol=1e-12)
+
+
+def test_source_at_known_direction_has_geometric_phase_and_beam_amplitude():
+    l, m = 0.3, -0.2
+    lmn = np.array([[l, m, np.sqrt(1 - l * l - m * m)]])
+    flux = np.full((FREQS.size, 1), 2.5)
+    v = sim(HEX3, FREQS, lmn, flux, AntennaErrors.ideal(HEX3.n_ant))
+    b = HEX3.antpos[HEX3.ant2] - HEX3.antpos[HEX3.ant1]
+    expected_phase = -2 * np.pi * FREQS[:, None] * (b @ lmn[0])[None, :] / C_LIGHT
+    beam = power_beam("airy", l, m, FREQS, a_x=6.0, a_y=6.0)
+    np.testing.assert_allclose(v, 2.5 * beam[:, None] * np.exp(1j * expected_phase), rtol=1e-12, atol=0)
+    # the phase of one eastward baseline, explicitly: -2 pi nu b_x l / c
+    east = np.flatnonzero((np.abs(b[:, 1]) < 1e-9) & (np.abs(b[:, 0] - 14.6) < 1e-9))[0]
+    np.testing.assert_allclose(
+        np.angle(v[:, east] * np.exp(2j * np.pi * FREQS * 14.6 * l / C_LIGHT)), 0.0, atol=1e-12
+    )
+
+
+@pytest.mark.parametrize("beam", ["airy", "gaussian"])
+def test_no_errors_groups_are_redundant_and_match_simulate_redundant(beam):
+    lmn, flux = random_sky(30, FREQS, seed=1)
+    v = sim(HEX3, FREQS, lmn, flux, AntennaErrors.ideal(HEX3.n_ant), beam=beam)
+    red = simulate_redundant(HEX3.group_vector, FREQS, lmn, flux, beam=beam)
+    assert red.shape == (FREQS.size, HEX3.n_group)
+    scale = np.abs(red[:, HEX3.bl_group])
+    assert np.all(scale > 1e-3 * np.abs(red).max())  # no accidental near-zero group
+    np.testing.assert_array_less(np.abs(v - red[:, HEX3.bl_group]), 1e-12 * scale)
+
+
+def test_baseline_beam_is_symmetric_and_geometric_mean():
+    ants = draw_antennas(HEX3.n_ant, sigmas=parse_errors("fiducial", DEFAULT_LEVELS), seed=3)
+    pos = HEX3.antpos + ants.dpos
+    kw = dict(
+        beam="airy",
+        aperture_x=ants.aperture_x,
+        aperture_y=ants.aperture_y,
+        pointing_l=ants.pointing_l,
+        pointing_m=ants.pointing_m,
+    )
+    lmn, flux = random_sky(1, FREQS, seed=2, max_theta_deg=20.0)
+    v12 = simulate_visibilities(pos, FREQS, lmn, flux, ant1=HEX3.ant1, ant2=HEX3.ant2, **kw)
+    v21 = simulate_visibilities(pos, FREQS, lmn, flux, ant1=HEX3.ant2, ant2=HEX3.ant1, **kw)
+    np.testing.assert_allclose(v21, np.conj(v12), rtol=1e-13, atol=0)
+    b_ant = power_beam(
+        "airy", lmn[:, 0], lmn[:, 1], FREQS, a_x=ants.aperture_x, a_y=ants.aperture_y,
+        l_pc=ants.pointing_l, m_pc=ants.pointing_m,
+    )[:, :, 0]
+    expected = np.sqrt(b_ant[:, HEX3.ant1] * b_ant[:, HEX3.ant2]) * flux
+    np.testing.assert_allclose(np.abs(v12), expected, rtol=1e-12)
+
+
+def test_gram_product_equals_direct_sum_with_errors():
+    layout = build_layout(2, 14.6, split=False)  # 7 antennas
+    ants = draw_antennas(layout.n_ant, sigmas={"position": 0.1, "beamsize": 0.5, "pointing": 1.0}, seed=4)
+    freqs = np.linspace(140e6, 160e6, 5)
+    lmn, flux = random_sky(9, freqs, seed=5)
+    v = sim(layout, freqs, lmn, flux, ants, chunk=2)
+    pos = layout.antpos + ants.dpos
+    ref = np.zeros_like(v)
+    for f in range(freqs.size):
+        for b in range(layout.n_bl):
+            i, j = layout.ant1[b], layout.ant2[b]
+            for n in range(lmn.shape[0]):
+                bi = power_beam("airy", lmn[n, 0], lmn[n, 1], freqs[f], a_x=ants.aperture_x[i],
+                                a_y=ants.aperture_y[i], l_pc=ants.pointing_l[i], m_pc=ants.pointing_m[i])
+                bj = power_beam("airy", lmn[n, 0], lmn[n, 1], freqs[f], a_x=ants.aperture_x[j],
+                                a_y=ants.aperture_y[j], l_pc=ants.pointing_l[j], m_pc=ants.pointing_m[j])
+                phase = -2 * np.pi * freqs[f] * np.dot(pos[j] - pos[i], lmn[n]) / C_LIGHT
+                ref[f, b] += np.sqrt(bi * bj) * flux[f, n] * np.exp(1j * phase)
+    np.testing.assert_allclose(v, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    # and against a vectorised einsum of the same sum
+    bm = power_beam("airy", lmn[:, 0], lmn[:, 1], freqs, a_x=ants.aperture_x, a_y=ants.aperture_y,
+                    l_pc=ants.pointing_l, m_pc=ants.pointing_m)
+    bij = np.sqrt(bm[:, layout.ant1] * bm[:, layout.ant2])
+    fr = np.exp(-2j * np.pi * freqs[:, None, None] * ((pos[layout.ant2] - pos[layout.ant1]) @ lmn.T) / C_LIGHT)
+    np.testing.assert_allclose(v, np.einsum("fbn,fn->fb", bij * fr, flux), rtol=0, atol=1e-12 * np.abs(ref).max())
+
+
+def test_chunking_does_not_change_the_result():
+    ants = draw_antennas(HEX3.n_ant, sigmas=parse_errors("fiducial", DEFAULT_LEVELS), seed=6)
+    lmn, flux = random_sky(20, FREQS, seed=7)
+    ref = sim(HEX3, FREQS, lmn, flux, ants, chunk=FREQS.size)
+    scale = np.abs(ref).max()
+    for chunk in (1, 5, 7, 100):
+        np.testing.assert_allclose(sim(HEX3, FREQS, lmn, flux, ants, chunk=chunk), ref, rtol=0, atol=1e-14 * scale)
+    red = simulate_redundant(HEX3.group_vector, FREQS, lmn, flux, beam="airy", chunk=FREQS.size)
+    np.testing.assert_allclose(
+        simulate_redundant(HEX3.group_vector, FREQS, lmn, flux, beam="airy", chunk=3), red, rtol=0, atol=1e-14 * scale
+    )
+
+
+def test_apply_gains():
+    rng = np.random.default_rng(8)
+    vis = rng.normal(size=(4, HEX3.n_bl)) + 1j * rng.normal(size=(4, HEX3.n_bl))
+    g = draw_gains(FREQS[:4], HEX3.n_ant, seed=1)
+    out = apply_gains(vis, g, HEX3.ant1, HEX3.ant2)
+    for b in (0, 17, HEX3.n_bl - 1):
+        i, j = HEX3.ant1[b], HEX3.ant2[b]
+        np.testing.assert_allclose(out[:, b], g[:, i] * np.conj(g[:, j]) * vis[:, b], rtol=1e-15)
+    with pytest.raises(ValueError, match="n_freq"):
+        apply_gains(vis, g[:3], HEX3.ant1, HEX3.ant2)
+    with pytest.raises(ValueError, match="ant1 and ant2"):
+        apply_gains(vis, g, HEX3.ant1[:-1], HEX3.ant2)
+
+
+def test_scenario_dataset_contract():
+    lmn, flux = random_sky(10, FREQS, seed=9)
+    ants = draw_antennas(HEX3.n_ant, sigmas=parse_errors("fiducial", DEFAULT_LEVELS), seed=1)
+    gains = draw_gains(FREQS, HEX3.n_ant, seed=1)
+    ds = simulate_scenario(HEX3, freqs=FREQS, lmn=lmn, flux=flux, beam="airy", antennas=ants, gains=gains)
+    expected = {
+        "vis_true": (("freq", "bl"), "Jy"),
+        "vis_redundant": (("freq", "group"), "Jy"),
+        "vis_obs": (("freq", "bl"), "Jy"),
+        "gain_true": (("freq", "ant"), "1"),
+        "antpos_true": (("ant", "enu"), "m"),
+        "aperture_x": (("ant",), "m"),
+        "aperture_y": (("ant",), "m"),
+        "pointing_l": (("ant",), "1"),
+        "pointing_m": (("ant",), "1"),
+        "source_lmn": (("source", "lmn"), "1"),
+        "source_flux": (("freq", "source"), "Jy"),
+        "ant1": (("bl",), "1"),
+        "ant2": (("bl",), "1"),
+        "bl_group": (("bl",), "1"),
+        "bl_sign": (("bl",), "1"),
+    }
+    assert set(ds.data_vars) == set(expected)
+    for name, (dims, units) in expected.items():
+        assert ds[name].dims == dims, name
+        assert ds[name].attrs["units"] == units, name
+    for name in ds.variables:
+        assert "units" in ds[name].attrs, name
+    assert ds.sizes == {"freq": 12, "bl": HEX3.n_bl, "ant": 19, "group": 30, "enu": 3, "source": 10, "lmn": 3}
+    np.testing.assert_array_equal(ds["freq"].values, FREQS)
+    assert ds["freq"].attrs["units"] == "Hz"
+    assert ds["vis_true"].dtype == np.complex128
+    np.testing.assert_array_equal(ds["vis_obs"].values, apply_gains(ds["vis_true"].values, gains, HEX3.ant1, HEX3.ant2))
+    np.testing.assert_array_equal(ds["antpos_true"].values, HEX3.antpos + ants.dpos)
+    np.testing.assert_array_equal(ds["vis_redundant"].values,
+                                  simulate_redundant(HEX3.group_vector, FREQS, lmn, flux, beam="airy"))
+
+
+def test_position_errors_change_vis_true_not_groups():
+    lmn, flux = random_sky(10, FREQS, seed=10)
+    gains = draw_gains(FREQS, HEX3.n_ant, seed=1)
+    kw = dict(freqs=FREQS, lmn=lmn, flux=flux, beam="airy", gains=gains)
+    ds0 = simulate_scenario(HEX3, antennas=draw_antennas(19, sigmas=parse_errors("none", DEFAULT_LEVELS), seed=1), **kw)
+    ds1 = simulate_scenario(
+        HEX3, antennas=draw_antennas(19, sigmas=parse_errors("position-fiducial", DEFAULT_LEVELS), seed=1), **kw
+    )
+    np.testing.assert_array_equal(ds1["bl_group"].values, HEX3.bl_group)
+    np.testing.assert_array_equal(ds1["vis_redundant"].values, ds0["vis_redundant"].values)
+    rel = np.abs(ds1["vis_true"].values - ds0["vis_true"].values) / np.abs(ds0["vis_true"].values)
+    assert np.median(rel) > 1e-3
+    red = ds0["vis_redundant"].values[:, HEX3.bl_group]
+    np.testing.assert_array_less(np.abs(ds0["vis_true"].values - red), 1e-12 * np.abs(red))
+
+
+def test_negative_bl_sign_measures_conjugate():
+    # Antennas listed north to south: x[ant2] - x[ant1] points south, opposite
+    # to the canonical (northward) group vectors, so bl_sign is -1.
+    pos = HEX3.antpos[::-1].copy()
+    layout = build_layout(3, 14.6, antpos=pos)
+    assert np.any(layout.bl_sign < 0)
+    lmn, flux = random_sky(8, FREQS, seed=11)
+    ds = simulate_scenario(
+        layout, freqs=FREQS, lmn=lmn, flux=flux, beam="airy",
+        antennas=AntennaErrors.ideal(layout.n_ant), gains=np.ones((FREQS.size, layout.n_ant), complex),
+    )
+    red = ds["vis_redundant"].values[:, layout.bl_group]
+    expected = np.where(layout.bl_sign[None, :] < 0, np.conj(red), red)
+    np.testing.assert_allclose(ds["vis_true"].values, expected, rtol=1e-12)
+    assert np.max(redundancy_scatter(ds, 0)) < 1e-12
+
+
+def test_bad_sky_and_options_raise():
+    ants = AntennaErrors.ideal(HEX3.n_ant)
+    flux = np.ones((FREQS.size, 1))
+    with pytest.raises(ValueError, match="below the horizon"):
+        sim(HEX3, FREQS, np.array([[1.0, 0.0, 0.0]]), flux, ants)
+    with pytest.raises(ValueError, match="below the horizon"):
+        sim(HEX3, FREQS, np.array([[0.0, 0.6, -0.8]]), flux, ants)
+    with pytest.raises(ValueError, match="unit vectors"):
+        sim(HEX3, FREQS, np.array([[0.1, 0.0, 0.9]]), flux, ants)
+    with pytest.raises(ValueError, match="flux must have shape"):
+        sim(HEX3, FREQS, np.array([[0.0, 0.0, 1.0]]), flux[:3], ants)
+    with pytest.raises(ValueError, match="non-negative"):
+        sim(HEX3, FREQS, np.array([[0.0, 0.0, 1.0]]), -flux, ants)
+    with pytest.raises(ValueError, match="unknown beam kind"):
+        sim(HEX3, FREQS, np.array([[0.0, 0.0, 1.0]]), flux, ants, beam="dipole")
+    with pytest.raises(ValueError, match="chunk"):
+        sim(HEX3, FREQS, np.array([[0.0, 0.0, 1.0]]), flux, ants, chunk=0)
+    with pytest.raises(ValueError, match="antennas describe 7"):
+        simulate_scenario(HEX3, freqs=FREQS, lmn=np.array([[0.0, 0.0, 1.0]]), flux=flux, beam="airy",
+                          antennas=AntennaErrors.ideal(7), gains=np.ones((FREQS.size, 19)))
+
+
+def _scatter_dataset(layout, errors, seed=1, freqs=FREQS, sigmas=None):
+    lmn, flux = random_sky(15, freqs, seed=12)
+    sig = parse_errors(errors, DEFAULT_LEVELS) if sigmas is None else sigmas
+    return simulate_scenario(
+        layout, freqs=freqs, lmn=lmn, flux=flux, beam="airy",
+        antennas=draw_antennas(layout.n_ant, sigmas=sig, seed=seed),
+        gains=draw_gains(freqs, layout.n_ant, seed=seed),
+    )
+
+
+def test_redundancy_scatter_zero_without_errors_and_linear_in_small_errors():
+    layout = build_layout(4, 14.6)  # 33 antennas, group 0 has 22 baselines
+    r0 = redundancy_scatter(_scatter_dataset(layout, "none"), 0)
+    assert r0.shape == (FREQS.size,)
+    assert np.max(r0) < 1e-12
+    tiny = {"position": 1e-5, "beamsize": 0.0, "pointing": 0.0}
+    r1 = redundancy_scatter(_scatter_dataset(layout, "", sigmas=tiny), 0)
+    r2 = redundancy_scatter(_scatter_dataset(layout, "", sigmas={**tiny, "position": 2e-5}), 0)
+    assert np.all(r1 > 1e-7)
+    np.testing.assert_allclose(r2 / r1, 2.0, rtol=1e-3)
+    # the reference value: the rms deviation from the group mean over |V_red|
+    ds = _scatter_dataset(layout, "pointing-fiducial")
+    members = np.flatnonzero(layout.bl_group == 0)
+    v = ds["vis_true"].values[:, members]
+    expected = np.sqrt(np.mean(np.abs(v - v.mean(axis=1, keepdims=True)) ** 2, axis=1))
+    np.testing.assert_allclose(redundancy_scatter(ds, 0), expected / np.abs(ds["vis_redundant"].values[:, 0]),
+                               rtol=1e-12)
+    with pytest.raises(ValueError, match="group must lie"):
+        redundancy_scatter(ds, layout.n_group)
+
+
+def test_fig02_builds_three_log_panels():
+    layout = build_layout(2, 14.6, split=False)
+    freqs = np.linspace(140e6, 160e6, 6)
+    datasets = {(t, lv): _scatter_dataset(layout, f"{t}-{lv}", freqs=freqs) for t in ERROR_TYPES for lv in LEVELS}
+    fig = fig02_redundancy_scatter(datasets, group=0)
+    assert isinstance(fig, Figure)
+    axes = fig.axes
+    assert len(axes) == 3
+    for ax in axes:
+        assert ax.get_yscale() == "log"
+        assert len(ax.get_lines()) == 3
+        np.testing.assert_allclose(ax.get_lines()[0].get_xdata(), freqs / 1e6)
+    np.testing.assert_allclose(axes[1].get_lines()[2].get_ydata(),
+                               redundancy_scatter(datasets[("beamsize", "high")], 0))
+    with pytest.raises(ValueError, match="unknown"):
+        fig02_redundancy_scatter({("tilt", "low"): datasets[("position", "low")]}, group=0)
