@@ -1,5 +1,6 @@
 # nonred: Orosz et al. (2019) as a Snakemake workflow.
 # `snakemake -c2` builds every table and figure; see README.md.
+import os
 from pathlib import Path
 
 from snakemake.utils import min_version, validate
@@ -7,6 +8,11 @@ from snakemake.utils import min_version, validate
 from nonred.config import check_config, check_cutoffs, frequencies, paper_scenarios, figure_scenarios
 
 min_version("9.0")
+
+# One BLAS thread per job: with -c2 two jobs already fill both cores, and
+# oversubscribed OpenBLAS threads slowed lincal ten-fold on this machine.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 
 configfile: "config/config.yaml"

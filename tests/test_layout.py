@@ -137,3 +137,18 @@ def test_dataset_round_trip():
     np.testing.assert_array_equal(back.bl_group, lay.bl_group)
     np.testing.assert_array_equal(back.antpos, lay.antpos)
     assert back.sep == lay.sep
+
+
+def test_conjugate_baselines_do_not_change_calibratability():
+    # Number the antennas of a hexagon backwards: every baseline then points
+    # against its group's canonical vector (bl_sign = -1), which must change
+    # neither the groups nor the rank test nor the noise.
+    base = build_layout(4, SEP)
+    flipped = build_layout(4, SEP, antpos=base.antpos[::-1])
+    assert (flipped.bl_sign == -1).sum() > flipped.n_bl // 2
+    assert flipped.n_group == base.n_group
+    assert minimum_cutoff(flipped) == pytest.approx(minimum_cutoff(base))
+    for c in (3, None):
+        assert thermal_gain_error(flipped, cutoff_group_mask(flipped, c)) == pytest.approx(
+            thermal_gain_error(base, cutoff_group_mask(base, c)), rel=1e-10
+        )

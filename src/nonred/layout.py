@@ -312,7 +312,8 @@ def logcal_schur(layout: Layout, group_mask: np.ndarray, *, phase: bool) -> np.n
     """Gain block of the logcal normal matrix with the group unknowns eliminated.
 
     The logcal amplitude system is ``ln|V_ij| = eta_i + eta_j + ln|V_g|``
-    and the phase system ``arg V_ij = phi_i - phi_j + psi_g``. Writing
+    and the phase system ``arg V_ij = phi_i - phi_j + s psi_g`` (``s`` the
+    baseline's ``bl_sign``). Writing
     ``A = [P | G]`` (antenna and group columns), ``G^T G`` is diagonal, so
     the Schur complement ``S = P^T P - P^T G (G^T G)^-1 G^T P`` is an
     ``n_ant x n_ant`` matrix whose pseudo-inverse is the gain block of
@@ -339,8 +340,11 @@ def logcal_schur(layout: Layout, group_mask: np.ndarray, *, phase: bool) -> np.n
         (np.r_[np.ones(nb), np.full(nb, s2)], (np.r_[rows, rows], np.r_[layout.ant1[bl], layout.ant2[bl]])),
         shape=(nb, layout.n_ant),
     )
-    g = sp.csr_matrix((np.ones(nb), (rows, layout.bl_group[bl])), shape=(nb, layout.n_group))
-    count = np.asarray(g.sum(axis=0)).ravel()
+    # A baseline measuring the conjugate of its group (bl_sign = -1) enters
+    # the phase system with -psi_g; its amplitude equation is unchanged.
+    gval = layout.bl_sign[bl].astype(float) if phase else np.ones(nb)
+    g = sp.csr_matrix((gval, (rows, layout.bl_group[bl])), shape=(nb, layout.n_group))
+    count = np.bincount(layout.bl_group[bl], minlength=layout.n_group).astype(float)
     inv_count = np.divide(1.0, count, out=np.zeros_like(count), where=count > 0)
     pg = (p.T @ g).toarray()
     return (p.T @ p).toarray() - (pg * inv_count) @ pg.T

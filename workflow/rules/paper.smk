@@ -24,11 +24,13 @@ rule paper:
 
 rule paper_numbers:
     input:
-        code=code("metrics.py", "tables.py"),
+        code=code("report.py"),
         window="results/metrics/window.csv",
         cutoffs="results/tables/cutoffs.csv",
     output:
         "results/paper/numbers.tex",
+    params:
+        seed=config["figure_seed"],
     log:
         "results/logs/paper/numbers.log",
     benchmark:

@@ -1,0 +1,228 @@
+"""Benchmark of lincal on the HERA core, gain-error numbers and a thermal-noise check.
+
+Run with ``.venv/bin/python benchmarks/bench_redcal.py``. It
+
+1. simulates the 320-antenna HERA core (100 channels, 140-160 MHz, Airy
+   beam, fiducial errors; GLEAM sources > 15 Jy above the horizon from
+   ``../shared/data/gleam_bright_126.csv`` if present, else a synthetic
+   66-source sky) with ``nonred.simulate`` — or, if that module cannot be
+   imported, with a small private generator;
+2. times :func:`nonred.redcal.lincal` from the true start (true gains and
+   error-free unique visibilities) to ``tol = 1e-10`` on all 51,040
+   baselines and on the 6x-cutoff subset, printing wall time, iterations,
+   converged fraction and peak memory (``ru_maxrss``; a high-water mark of
+   the whole process, simulation included);
+3. prints, per cutoff (3, 6, 9, 12, 15, none) and for the half / hera /
+   double arrays without a cutoff, the rms relative gain error and the
+   fraction of its power above 200 ns (median over antennas);
+4. runs a thermal-noise Monte Carlo at the 6x cutoff (S/N 100 on every
+   visibility, noise N per real component, weights 1/sigma^2) and compares
+   the median gain-amplitude scatter with ``thermal_gain_error`` (0.107 in
+   Table 2).
+
+BLAS runs single-threaded (``OPENBLAS_NUM_THREADS=1``) unless the
+environment says otherwise.
+"""
+
+from __future__ import annotations
+
+import os
+
+# lincal works on many small (320 x 320) matrices; a multi-threaded BLAS on a
+# shared machine spends its time spinning. Single-threaded unless overridden.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import resource  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from nonred.layout import build_layout, cutoff_group_mask, thermal_gain_error  # noqa: E402
+from nonred.redcal import (  # noqa: E402
+    calibrate,
+    fix_degeneracies,
+    gain_error_delay_fraction,
+    lincal,
+    model_visibilities,
+    northwest_antenna,
+    relative_gain_error,
+)
+
+GLEAM = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "gleam_bright_126.csv"
+FREQS = np.linspace(140e6, 160e6, 100)
+CUTOFFS = (3.0, 6.0, 9.0, 12.0, 15.0, None)
+
+
+def peak_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+# ------------------------------------------------------------------ data
+
+
+def _fallback_scenario(layout, freqs, seed):
+    """Private generator: 66 sources, Airy beams sqrt(B_i B_j), 1 % apertures, 2 cm positions."""
+    from scipy.special import j1
+
+    rng = np.random.default_rng(seed)
+    n_src = 66
+    n = rng.uniform(0.05, 1.0, n_src)
+    phi = rng.uniform(0, 2 * np.pi, n_src)
+    s = np.sqrt(1 - n**2)
+    lmn = np.column_stack([s * np.cos(phi), s * np.sin(phi), n])
+    flux = 15.0 * rng.pareto(1.5, n_src)[None, :] + 15.0
+    flux = flux * (freqs[:, None] / 151e6) ** rng.normal(-0.8, 0.2, n_src)
+    n_ant = layout.n_ant
+    ap = 6.0 * (1 + 0.01 * rng.standard_normal((n_ant, 2)))
+    pos = layout.antpos + np.column_stack([0.02 * rng.standard_normal((n_ant, 2)), np.zeros(n_ant)])
+    gains = np.exp(rng.normal(0, 0.2, n_ant)[None] + 2j * np.pi * rng.normal(0, 0.5e-9, n_ant)[None] * freqs[:, None])
+
+    def beam(ax, ay, f):
+        k = 2 * np.pi * f / 299792458.0
+        rho = k * np.sqrt((ax[:, None] * lmn[None, :, 0]) ** 2 + (ay[:, None] * lmn[None, :, 1]) ** 2)
+        return np.where(rho > 0, (2 * j1(rho) / np.where(rho > 0, rho, 1)) ** 2, 1.0)
+
+    vis_true = np.empty((freqs.size, layout.n_bl), complex)
+    vis_red = np.empty((freqs.size, layout.n_group), complex)
+    for c, f in enumerate(freqs):
+        z = np.sqrt(beam(ap[:, 0], ap[:, 1], f) * flux[c]) * np.exp(2j * np.pi * f * (pos @ lmn.T) / 299792458.0)
+        v = z @ z.conj().T
+        vis_true[c] = v[layout.ant1, layout.ant2]
+        b0 = beam(np.array([6.0]), np.array([6.0]), f)[0] * flux[c]
+        vis_red[c] = (b0[None] * np.exp(-2j * np.pi * f * (layout.group_vector @ lmn.T) / 299792458.0)).sum(1)
+    vis_obs = vis_true * gains[:, layout.ant1] * np.conj(gains[:, layout.ant2])
+    return {"vis_obs": vis_obs, "vis_redundant": vis_red, "gain_true": gains}, "private fallback generator"
+
+
+def scenario(layout, freqs, seed, *, errors="fiducial"):
+    """Observed, error-free and gain data of one scenario (dict of arrays) and a label."""
+    try:
+        from nonred.antennas import DEFAULT_LEVELS, draw_antennas, draw_gains, parse_errors
+        from nonred.simulate import simulate_scenario
+        from nonred.sky import field_sources, read_catalog, synthetic_catalog
+    except ImportError:
+        return _fallback_scenario(layout, freqs, seed)
+    if GLEAM.exists():
+        cat = read_catalog(GLEAM)
+        origin = f"GLEAM {GLEAM.name}"
+    else:
+        cat = synthetic_catalog(rng=np.random.default_rng(seed))
+        origin = "synthetic catalogue"
+    lmn, flux, _ = field_sources(cat, freqs=freqs)
+    ants = draw_antennas(layout.n_ant, sigmas=parse_errors(errors, DEFAULT_LEVELS), seed=seed)
+    gains = draw_gains(freqs, layout.n_ant, seed=seed)
+    ds = simulate_scenario(layout, freqs=freqs, lmn=lmn, flux=flux, beam="airy", antennas=ants, gains=gains)
+    out = {k: ds[k].values for k in ("vis_obs", "vis_redundant", "gain_true")}
+    return out, f"nonred.simulate, {origin}, {lmn.shape[0]} sources above the horizon"
+
+
+# ------------------------------------------------------------------ parts
+
+
+def time_lincal(layout, data, cutoff, label):
+    w = None if cutoff is None else cutoff_group_mask(layout, cutoff)[layout.bl_group].astype(float)
+    t0 = time.perf_counter()
+    res = lincal(
+        data["vis_obs"],
+        ant1=layout.ant1,
+        ant2=layout.ant2,
+        bl_group=layout.bl_group,
+        bl_sign=layout.bl_sign,
+        antpos=layout.antpos,
+        gain0=data["gain_true"],
+        vis0=data["vis_redundant"],
+        weights=w,
+        tol=1e-10,
+        max_iter=100,
+    )
+    dt = time.perf_counter() - t0
+    n_bl = layout.n_bl if w is None else int(w.sum())
+    print(
+        f"lincal {label:>8s}: {n_bl:6d} baselines, wall {dt:6.2f} s, iterations max {res.n_iter.max()} "
+        f"median {np.median(res.n_iter):.0f}, converged {res.converged.mean():.2f}, peak RSS {peak_mb():.0f} MB"
+    )
+    return res
+
+
+def gain_stats(cal, gain_true, freqs):
+    err = relative_gain_error(cal["gain"].values, gain_true)
+    rms = float(np.sqrt(np.mean(np.abs(err) ** 2)))
+    frac = gain_error_delay_fraction(cal["gain"].values, gain_true, freqs)
+    return rms, float(np.median(frac)), err
+
+
+def thermal_mc(layout, data, *, cutoff=6.0, n_real=30, channels=(49, 50), snr=100.0, seed=0):
+    """Equal-S/N thermal noise on the error-free data; scatter of ln|g| at a cutoff."""
+    rng = np.random.default_rng(seed)
+    ch = np.asarray(channels)
+    gt = np.repeat(data["gain_true"][ch], n_real, axis=0)
+    vt = np.repeat(data["vis_redundant"][ch], n_real, axis=0)
+    bl = dict(ant1=layout.ant1, ant2=layout.ant2, bl_group=layout.bl_group, bl_sign=layout.bl_sign)
+    model = model_visibilities(gt, vt, **bl)
+    sigma = np.abs(model) / snr  # rms per real component
+    vo = model + sigma * (rng.standard_normal(model.shape) + 1j * rng.standard_normal(model.shape))
+    mask = cutoff_group_mask(layout, cutoff)
+    t0 = time.perf_counter()
+    res = lincal(vo, **bl, antpos=layout.antpos, gain0=gt, vis0=vt, weights=mask[layout.bl_group] / sigma**2)
+    g, _ = fix_degeneracies(res.gain, res.vis, gain_ref=gt, antpos=layout.antpos, group_vector=layout.group_vector)
+    scatter = np.std(np.log(np.abs(g / gt)), axis=0) * snr
+    expected = thermal_gain_error(layout, mask)
+    print(
+        f"thermal MC (cutoff {cutoff:g}x, S/N {snr:g}, {n_real} realisations x {ch.size} channels, "
+        f"{time.perf_counter() - t0:.1f} s, converged {res.converged.mean():.2f}): median scatter of ln|g| "
+        f"{np.median(scatter):.4f} N/S; thermal_gain_error {expected:.4f}; ratio {np.median(scatter) / expected:.3f}"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--n-real", type=int, default=30)
+    parser.add_argument("--skip-arrays", action="store_true", help="skip the half/double simulations")
+    args = parser.parse_args()
+
+    hera = build_layout(11, 14.6)
+    t0 = time.perf_counter()
+    data, origin = scenario(hera, FREQS, args.seed)
+    print(f"data: {origin}; simulated in {time.perf_counter() - t0:.1f} s; peak RSS {peak_mb():.0f} MB")
+    print(f"HERA core: {hera.n_ant} antennas, {hera.n_bl} baselines, {hera.n_group} groups, {FREQS.size} channels")
+
+    time_lincal(hera, data, None, "full")
+    time_lincal(hera, data, 6.0, "6x")
+
+    nw = northwest_antenna(hera.antpos)
+    print(f"\ngain errors, HERA core, fiducial errors (north-west antenna {nw}):")
+    print(f"{'cutoff':>8s} {'n_bl':>6s} {'rms |g/g_true-1|':>17s} {'NW rms':>9s} {'f(>200ns) med':>14s} {'iter max':>8s}")
+    for cut in CUTOFFS:
+        cal = calibrate(
+            data["vis_obs"], hera, cutoff=cut, gain0=data["gain_true"], vis0=data["vis_redundant"],
+            gain_ref=data["gain_true"], freqs=FREQS,
+        )
+        rms, frac, err = gain_stats(cal, data["gain_true"], FREQS)
+        nw_rms = float(np.sqrt(np.mean(np.abs(err[:, nw]) ** 2)))
+        name = "none" if cut is None else f"{cut:g}"
+        print(f"{name:>8s} {cal.attrs['n_bl_used']:6d} {rms:17.3e} {nw_rms:9.2e} {frac:14.3e} {int(cal['n_iter'].max()):8d}")
+
+    if not args.skip_arrays:
+        print("\ngain errors by array size, no cutoff, fiducial errors:")
+        print(f"{'array':>8s} {'sep':>5s} {'rms |g/g_true-1|':>17s} {'f(>200ns) med':>14s}")
+        for name, sep in (("half", 7.3), ("hera", 14.6), ("double", 29.2)):
+            lay = build_layout(11, sep)
+            d = data if sep == 14.6 else scenario(lay, FREQS, args.seed)[0]
+            cal = calibrate(
+                d["vis_obs"], lay, cutoff=None, gain0=d["gain_true"], vis0=d["vis_redundant"],
+                gain_ref=d["gain_true"], freqs=FREQS,
+            )
+            rms, frac, _ = gain_stats(cal, d["gain_true"], FREQS)
+            print(f"{name:>8s} {sep:5.1f} {rms:17.3e} {frac:14.3e}")
+
+    print()
+    thermal_mc(hera, data, n_real=args.n_real)
+    print(f"final peak RSS {peak_mb():.0f} MB")
+
+
+if __name__ == "__main__":
+    main()
