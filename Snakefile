@@ -5,7 +5,7 @@ from pathlib import Path
 
 from snakemake.utils import min_version, validate
 
-from nonred.config import check_config, check_cutoffs, frequencies, paper_scenarios, figure_scenarios
+from nonred.config import check_config, check_cutoffs
 
 min_version("9.0")
 
@@ -22,16 +22,6 @@ validate(config, "config/schema.yaml")
 check_config(config)
 check_cutoffs(config)
 
-SRC = Path(workflow.basedir) / "src" / "nonred"
-FIGS = figure_scenarios(config)
-SCENARIOS = paper_scenarios(config)
-
-
-def code(*modules):
-    """Package modules a rule depends on (a change to them reruns the rule)."""
-    return [str(SRC / m) for m in ("__init__.py", "io.py", "workflow.py", *modules)]
-
-
 wildcard_constraints:
     array="[A-Za-z][A-Za-z0-9]*",
     beam="airy|gaussian",
@@ -40,6 +30,7 @@ wildcard_constraints:
     cut="nocut|cut[0-9]+(\\.[0-9]+)?",
 
 
+include: "workflow/rules/common.smk"
 include: "workflow/rules/layout.smk"
 include: "workflow/rules/tables.smk"
 include: "workflow/rules/sky.smk"

@@ -355,3 +355,20 @@ def test_pspec_panel_contours_and_errors():
         pp.pspec_panel(ax, _toy_pspec(5), vmin=3, vmax=1)
     with pytest.raises(ValueError, match="grid"):
         pp.power_difference(_toy_pspec(1), _toy_pspec(1, 0.2))
+
+
+def test_squared_blackman_harris_taper_lowers_far_leakage():
+    from nonred.pspec import delay_transform, taper_window
+
+    n = 100
+    freqs = np.linspace(140e6, 160e6, n)
+    np.testing.assert_allclose(taper_window("blackmanharris2", n), taper_window("blackmanharris", n) ** 2, rtol=0)
+    # a smooth spectrum (power law through a fringe inside the horizon)
+    vis = (freqs / 150e6) ** -0.8 * np.exp(-2j * np.pi * freqs * 30e-9)
+    far = {}
+    for taper in ("blackmanharris", "blackmanharris2"):
+        delays, vt = delay_transform(vis, freqs, taper=taper)
+        power = np.abs(vt) ** 2 / np.max(np.abs(vt) ** 2)
+        far[taper] = power[np.abs(delays) > 30e-9 + 12 * (1 / (freqs[1] - freqs[0]) / n)].max()
+    assert far["blackmanharris"] > 1e-13
+    assert far["blackmanharris2"] < 1e-16

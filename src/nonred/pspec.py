@@ -123,7 +123,8 @@ def taper_window(taper: str | tuple | None, n_freq: int) -> np.ndarray:
     ----------
     taper : str, tuple or None
         Any window accepted by :func:`scipy.signal.windows.get_window`
-        (e.g. ``"blackmanharris"``); ``None`` or ``"none"`` gives no taper
+        (e.g. ``"blackmanharris"``); ``"blackmanharris2"`` is the square of
+        the Blackman-Harris window; ``None`` or ``"none"`` gives no taper
         (all ones).
     n_freq : int
 
@@ -140,6 +141,11 @@ def taper_window(taper: str | tuple | None, n_freq: int) -> np.ndarray:
     """
     if taper is None or (isinstance(taper, str) and taper.lower() == "none"):
         return np.ones(n_freq)
+    if isinstance(taper, str) and taper.lower() == "blackmanharris2":
+        # The square of the 4-term Blackman-Harris window: twice the main
+        # lobe, but far sidelobes some 8 decades lower in power, so that
+        # taper leakage no longer hides the EoR window (see README).
+        return taper_window("blackmanharris", n_freq) ** 2
     try:
         return np.asarray(scipy.signal.windows.get_window(taper, n_freq, fftbins=False), dtype=float)
     except ValueError as exc:

@@ -1,11 +1,6 @@
 # The 21 cm signal: 21cmFAST Delta^2(k) at z = 8.5 (paper Fig. 5).
 
 
-def signal_inputs(wildcards):
-    extra = [config["signal"]["path"]] if config["signal"]["source"] == "table" else []
-    return code("signal.py") + extra
-
-
 rule eor_signal:
     input:
         signal_inputs,

@@ -1,11 +1,6 @@
 # The point-source sky (paper Sec. 2.1: GLEAM sources above 15 Jy at 151 MHz).
 
 
-def sky_inputs(wildcards):
-    extra = [config["sky"]["path"]] if config["sky"]["source"] == "file" else []
-    return code("sky.py") + extra
-
-
 rule sky:
     input:
         sky_inputs,
