@@ -24,6 +24,7 @@ sky:
 beam:
   aperture: 6.0              # nominal Airy aperture radius a, m (FWHM 9.8 deg at 150 MHz)
   ref_freq: 150.0e+6         # frequency at which beam-size errors perturb the FWHM, Hz
+  baseline: sqrt_power       # sqrt_power: B_ij = sqrt(B_i B_j) (paper) | voltage: signed A_i A_j
 
 errors:                      # Table 1: standard deviations per antenna and per axis
   position: {low: 0.004, fiducial: 0.02, high: 0.1}   # m

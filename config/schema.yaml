@@ -58,6 +58,7 @@ properties:
     properties:
       aperture: {$ref: "#/definitions/positive"}
       ref_freq: {$ref: "#/definitions/positive"}
+      baseline: {enum: [sqrt_power, voltage], default: sqrt_power}
   errors:
     type: object
     additionalProperties: false

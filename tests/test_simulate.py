@@ -295,3 +295,33 @@ def test_fig02_builds_three_log_panels():
                                redundancy_scatter(datasets[("beamsize", "high")], 0))
     with pytest.raises(ValueError, match="unknown"):
         fig02_redundancy_scatter({("tilt", "low"): datasets[("position", "low")]}, group=0)
+
+
+def test_voltage_baseline_beam_keeps_the_sign_of_sidelobes():
+    """A_i A_j equals sqrt(B_i B_j) where both beams share a sign, and differs only in sign elsewhere."""
+    from nonred.beams import power_beam, voltage_beam
+    from nonred.simulate import simulate_visibilities
+
+    freqs = np.array([150e6])
+    # one source between the first nulls of a 6.0 m and a 6.6 m Airy beam
+    # (first null at k a sin(theta) = 3.8317): A has opposite signs there
+    k = 2 * np.pi * freqs[0] / 299792458.0
+    s = 3.8317 / (k * 6.3)
+    lmn = np.array([[s, 0.0, np.sqrt(1 - s * s)]])
+    flux = np.ones((1, 1))
+    antpos = np.array([[0.0, 0.0, 0.0], [14.6, 0.0, 0.0]])
+    kw = dict(beam="airy", aperture_x=np.array([6.0, 6.6]), aperture_y=np.array([6.0, 6.6]),
+              pointing_l=np.zeros(2), pointing_m=np.zeros(2), ant1=np.array([0]), ant2=np.array([1]))
+    v_pow = simulate_visibilities(antpos, freqs, lmn, flux, **kw)
+    v_volt = simulate_visibilities(antpos, freqs, lmn, flux, baseline_beam="voltage", **kw)
+    a = voltage_beam("airy", lmn[:, 0], lmn[:, 1], freqs, a_x=np.array([6.0, 6.6]), a_y=np.array([6.0, 6.6]))
+    assert a[0, 0, 0] * a[0, 1, 0] < 0
+    np.testing.assert_allclose(v_volt, -v_pow, rtol=1e-12)
+    b = power_beam("airy", lmn[:, 0], lmn[:, 1], freqs, a_x=6.0, a_y=6.0)
+    np.testing.assert_allclose(voltage_beam("airy", lmn[:, 0], lmn[:, 1], freqs, a_x=6.0, a_y=6.0) ** 2, b, rtol=1e-12)
+    # identical beams: both forms agree exactly
+    same = dict(kw, aperture_x=np.array([6.0, 6.0]), aperture_y=np.array([6.0, 6.0]))
+    np.testing.assert_allclose(simulate_visibilities(antpos, freqs, lmn, flux, baseline_beam="voltage", **same),
+                               simulate_visibilities(antpos, freqs, lmn, flux, **same), rtol=1e-12)
+    with pytest.raises(ValueError, match="baseline_beam"):
+        simulate_visibilities(antpos, freqs, lmn, flux, baseline_beam="amplitude", **kw)

@@ -193,6 +193,43 @@ def power_beam(
     return _PROFILES[kind](_scaled_offset(l, m, freqs, a_x, a_y, l_pc, m_pc))
 
 
+def _airy_voltage(x: np.ndarray) -> np.ndarray:
+    """The signed amplitude pattern ``2 J1(x) / x`` (limit 1 at ``x = 0``)."""
+    x = np.asarray(x, dtype=float)
+    small = np.abs(x) < 1.0e-8
+    safe = np.where(small, 1.0, x)
+    return np.where(small, 1.0, 2.0 * scipy.special.j1(safe) / safe)
+
+
+def _gaussian_voltage(x: np.ndarray) -> np.ndarray:
+    return np.sqrt(_gaussian_profile(x))
+
+
+_VOLTAGES = {"airy": _airy_voltage, "gaussian": _gaussian_voltage}
+
+
+def voltage_beam(
+    kind: str,
+    l: np.ndarray,
+    m: np.ndarray,
+    freqs: np.ndarray,
+    *,
+    a_x: np.ndarray | float,
+    a_y: np.ndarray | float,
+    l_pc: np.ndarray | float = 0.0,
+    m_pc: np.ndarray | float = 0.0,
+) -> np.ndarray:
+    """Signed amplitude (voltage) pattern whose square is :func:`power_beam`.
+
+    For the Airy beam this is ``2 J1(k rho) / (k rho)``, negative in the odd
+    sidelobes. ``A_i A_j`` is the physical baseline response; the paper's
+    ``sqrt(B_i B_j) = |A_i A_j|`` equals it wherever the two patterns share
+    a sign, and differs near the nulls of non-identical beams.
+    """
+    _check_kind(kind)
+    return _VOLTAGES[kind](_scaled_offset(l, m, freqs, a_x, a_y, l_pc, m_pc))
+
+
 def fwhm_deg(kind: str, freq: float, *, aperture: float = 6.0) -> float:
     """Full width at half maximum of a circular zenith beam, deg.
 

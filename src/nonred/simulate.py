@@ -28,7 +28,7 @@ import numpy as np
 import xarray as xr
 
 from nonred.antennas import AntennaErrors
-from nonred.beams import BEAM_KINDS, C_LIGHT, power_beam
+from nonred.beams import BEAM_KINDS, C_LIGHT, power_beam, voltage_beam
 from nonred.layout import Layout
 
 __all__ = [
@@ -44,6 +44,10 @@ __all__ = [
 #: ``16 * DEFAULT_CHUNK * n_ant^2`` bytes per temporary (26 MB for 320
 #: antennas), apart from the output itself.
 DEFAULT_CHUNK = 16
+
+
+#: How the beams of two antennas combine into a baseline beam.
+BASELINE_BEAMS = ("sqrt_power", "voltage")
 
 
 def check_sky(lmn: np.ndarray, flux: np.ndarray, n_freq: int) -> tuple[np.ndarray, np.ndarray]:
@@ -115,6 +119,7 @@ def simulate_visibilities(
     ant1: np.ndarray,
     ant2: np.ndarray,
     chunk: int = DEFAULT_CHUNK,
+    baseline_beam: str = "sqrt_power",
 ) -> np.ndarray:
     """True visibilities of every requested baseline, each antenna with its own beam.
 
@@ -138,6 +143,12 @@ def simulate_visibilities(
         ``antpos[ant2] - antpos[ant1]``.
     chunk : int, optional
         Number of channels computed at once.
+    baseline_beam : {"sqrt_power", "voltage"}, optional
+        How two antennas' beams combine: ``"sqrt_power"`` is the paper's
+        ``B_ij = sqrt(B_i B_j)`` (= ``|A_i A_j|``); ``"voltage"`` the signed
+        product ``A_i A_j`` of the amplitude patterns
+        (:func:`nonred.beams.voltage_beam`). They differ only where the two
+        patterns have opposite signs, i.e. near the nulls of unequal beams.
 
     Returns
     -------
@@ -146,6 +157,8 @@ def simulate_visibilities(
     """
     if beam not in BEAM_KINDS:
         raise ValueError(f"unknown beam kind {beam!r}; expected one of {BEAM_KINDS}")
+    if baseline_beam not in BASELINE_BEAMS:
+        raise ValueError(f"unknown baseline_beam {baseline_beam!r}; expected one of {BASELINE_BEAMS}")
     freqs = _check_freqs(freqs)
     chunk = _check_chunk(chunk)
     antpos = np.asarray(antpos, dtype=float)
@@ -180,7 +193,8 @@ def simulate_visibilities(
     path = antpos @ lmn.T  # (n_ant, n_src)
     for c0 in range(0, n_freq, chunk):
         f = freqs[c0 : c0 + chunk]
-        bm = power_beam(
+        pattern = power_beam if baseline_beam == "sqrt_power" else voltage_beam
+        bm = pattern(
             beam,
             lmn[:, 0],
             lmn[:, 1],
@@ -190,7 +204,10 @@ def simulate_visibilities(
             l_pc=ant_par["pointing_l"],
             m_pc=ant_par["pointing_m"],
         )  # (nc, n_ant, n_src)
-        amp = np.sqrt(bm * flux[c0 : c0 + chunk, None, :])
+        sqrt_flux = np.sqrt(flux[c0 : c0 + chunk, None, :])
+        # sqrt_power: Z = sqrt(B_i S), so (Z Z^H)_ij carries sqrt(B_i B_j);
+        # voltage: Z = A_i sqrt(S), so it carries the signed A_i A_j.
+        amp = (np.sqrt(bm) if baseline_beam == "sqrt_power" else bm) * sqrt_flux
         phase = (2.0 * np.pi / C_LIGHT) * f[:, None, None] * path[None, :, :]
         z = amp * np.exp(1j * phase)
         # A contiguous Z^H lets matmul hand each channel to BLAS (zgemm);
@@ -293,6 +310,7 @@ def simulate_scenario(
     gains: np.ndarray,
     nominal_aperture: float = 6.0,
     chunk: int = DEFAULT_CHUNK,
+    baseline_beam: str = "sqrt_power",
 ) -> xr.Dataset:
     """Simulate one scenario: true, error-free and observed visibilities.
 
@@ -315,6 +333,8 @@ def simulate_scenario(
         Aperture of the error-free antennas used for ``vis_redundant``, m.
     chunk : int, optional
         Channels computed at once.
+    baseline_beam : {"sqrt_power", "voltage"}, optional
+        See :func:`simulate_visibilities`.
 
     Returns
     -------
@@ -347,6 +367,7 @@ def simulate_scenario(
         ant1=layout.ant1,
         ant2=layout.ant2,
         chunk=chunk,
+        baseline_beam=baseline_beam,
     )
     vis_red = simulate_redundant(
         layout.group_vector, freqs, lmn, flux, beam=beam, aperture=nominal_aperture, chunk=chunk
@@ -384,6 +405,6 @@ def simulate_scenario(
             "enu": ("enu", ["east", "north", "up"], {"units": "1"}),
             "lmn": ("lmn", ["l", "m", "n"], {"units": "1"}),
         },
-        attrs={"beam": beam, "nominal_aperture_m": float(nominal_aperture)},
+        attrs={"beam": beam, "nominal_aperture_m": float(nominal_aperture), "baseline_beam": baseline_beam},
     )
     return ds

@@ -21,7 +21,8 @@ cal = calibrate(
     max_iter=int(p.calibration["max_iter"]),
 )
 cal = cal.assign_coords(freq=vis["freq"])
-cal.attrs.update(array=wc.array, beam=wc.beam, errors=wc.errors, seed=int(wc.seed), cut=wc.cut)
+cal.attrs.update(array=wc.array, beam=wc.beam, errors=wc.errors, seed=int(wc.seed), cut=wc.cut,
+                 sky_origin=vis.attrs.get("sky_origin", ""))
 log.info("%d baselines / %d groups used; iterations max %d; converged %d of %d channels",
          cal.attrs["n_bl_used"], cal.attrs["n_group_used"], int(cal["n_iter"].max()),
          int(cal["converged"].sum()), cal.sizes["freq"])

@@ -21,6 +21,7 @@ nu0 = float(np.mean(freqs))
 opp = float(omega_pp(wc.beam, np.array([nu0]), aperture=float(p.aperture))[0])
 ps = cylindrical_power(calibrated, freqs, layout.bl_length, omega_pp=opp, taper=p.pspec["taper"],
                        cosmology=p.pspec["cosmology"])
-ps.attrs.update(array=wc.array, beam=wc.beam, errors=wc.errors, seed=int(wc.seed), cut=wc.cut)
+ps.attrs.update(array=wc.array, beam=wc.beam, errors=wc.errors, seed=int(wc.seed), cut=wc.cut,
+                sky_origin=vis.attrs.get("sky_origin", ""))
 log.info("%d k_perp bins x %d k_par bins; Omega_pp %.4g sr", ps.sizes["kperp"], ps.sizes["kpar"], opp)
 write_dataset(ps, snakemake.output[0], config_hash=config_hash)

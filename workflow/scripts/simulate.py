@@ -25,7 +25,8 @@ antennas = draw_antennas(
 )
 gains = draw_gains(freqs, layout.n_ant, seed=int(wc.seed), amp_sigma=p.gains["amp_sigma"],
                    delay_sigma=p.gains["delay_sigma"])
-ds = simulate_scenario(layout, freqs=freqs, lmn=lmn, flux=flux, beam=wc.beam, antennas=antennas, gains=gains)
+ds = simulate_scenario(layout, freqs=freqs, lmn=lmn, flux=flux, beam=wc.beam, antennas=antennas, gains=gains,
+                       nominal_aperture=float(p.beam["aperture"]), baseline_beam=p.beam.get("baseline", "sqrt_power"))
 ds.attrs.update(array=wc.array, beam=wc.beam, errors=wc.errors, seed=int(wc.seed),
                 sky_origin=str(catalog.attrs.get("origin", "")))
 write_dataset(ds, snakemake.output[0], config_hash=config_hash)

@@ -32,9 +32,16 @@ def _by(datasets: Sequence[xr.Dataset], key: str) -> dict[str, xr.Dataset]:
     return out
 
 
-def _sky_note(datasets: Sequence[xr.Dataset]) -> str:
-    origins = {str(ds.attrs.get("sky_origin", "")) for ds in datasets} - {""}
-    return (" Sky: " + "; ".join(sorted(origins))) if origins else ""
+def _sky_origins(inp: Mapping[str, list[xr.Dataset]]) -> list[str]:
+    origins = {str(ds.attrs.get("sky_origin", "")) for group in inp.values() for ds in group}
+    return sorted(origins - {""})
+
+
+def _label_sky(fig: Figure, origins: Sequence[str]) -> None:
+    """Write the sky model's origin in small print at the bottom of the figure."""
+    if origins:
+        text = "; ".join(origins)
+        fig.text(0.005, 0.002, f"sky: {text[:180]}", fontsize=5, color="0.35", ha="left", va="bottom")
 
 
 def _fig01(inp: Mapping[str, list[xr.Dataset]], **_) -> tuple[Figure, str]:
@@ -59,7 +66,7 @@ def _fig02(inp, **_) -> tuple[Figure, str]:
     vis = inp["vis"]
     grid = {tuple(str(ds.attrs["errors"]).split("-")): ds for ds in vis}
     fig = fig02_redundancy_scatter(grid, group=0)
-    return fig, "Scatter within one 14.6 m redundant group relative to the error-free visibility." + _sky_note(vis)
+    return fig, "Scatter within one 14.6 m redundant group relative to the error-free visibility."
 
 
 def _gain_truths(vis: Sequence[xr.Dataset]) -> dict[str, xr.Dataset]:
@@ -190,4 +197,9 @@ def make_figure(
     if name not in FIGURES:
         raise ValueError(f"unknown figure {name!r}; known: {', '.join(FIGURES)}")
     loaded = {kind: _load(paths) for kind, paths in inputs.items()}
-    return FIGURES[name](loaded, cutoffs=[float(c) for c in cutoffs])
+    fig, caption = FIGURES[name](loaded, cutoffs=[float(c) for c in cutoffs])
+    origins = _sky_origins(loaded)
+    _label_sky(fig, origins)
+    if origins:
+        caption = f"{caption} Sky: {'; '.join(origins)}"
+    return fig, caption
