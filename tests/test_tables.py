@@ -42,3 +42,25 @@ def test_table1_latex():
     tex = errors_table_latex(levels)
     assert "Fiducial & 0.02 & 0.1 & 0.2" in tex
     assert "Low & 0.004 & 0.02 & 0.04" in tex
+
+
+def test_paper_macros():
+    import pandas as pd
+
+    from nonred.report import macro_name, paper_macros
+
+    assert macro_name("fclean", "hera", "airy", "position-low", "cut12") == "FcleanHeraAiryPositionLowCutOneTwo"
+    window = pd.DataFrame([
+        {"array": "hera", "beam": "airy", "errors": "fiducial", "seed": 1, "cut": "cut6", "n_window": 10,
+         "f_clean_1": 0.456, "f_clean_0.1": 0.2, "f_clean_lowk_1": 0.9},
+        {"array": "hera", "beam": "airy", "errors": "fiducial", "seed": 2, "cut": "cut6", "n_window": 10,
+         "f_clean_1": 0.1, "f_clean_0.1": 0.0, "f_clean_lowk_1": 0.1},
+    ])
+    cutoffs = pd.DataFrame([{"cutoff": "minimum", "median_gain_error": 0.24638}])
+    tex = paper_macros(window, cutoffs, seed=1, sky_origin="50% of S_151 & dN/dS ∝ S^-3.1")
+    assert "\\newcommand{\\FcleanHeraAiryFiducialCutSix}{46}" in tex
+    assert "\\newcommand{\\FcleanlowkHeraAiryFiducialCutSix}{90}" in tex
+    assert "\\newcommand{\\FcleantenthHeraAiryFiducialCutSix}{20}" in tex
+    assert "\\newcommand{\\GainnoiseMinimum}{0.246}" in tex
+    assert r"50\% of S\_151 \& dN/dS $\propto$ S\^{}-3.1" in tex
+    assert "{10}" not in tex  # seed 2 is not quoted

@@ -27,6 +27,7 @@ rule paper_numbers:
         code=code("report.py"),
         window="results/metrics/window.csv",
         cutoffs="results/tables/cutoffs.csv",
+        catalog="results/sky/catalog.nc",
     output:
         "results/paper/numbers.tex",
     params:
