@@ -52,12 +52,17 @@ C_LIGHT: float = float(constants.c.to_value("m/s"))
 BEAM_KINDS = ("airy", "gaussian")
 
 
-def _airy_profile(x: np.ndarray) -> np.ndarray:
-    """``[2 J1(x) / x]^2`` with its limit 1 at ``x = 0``."""
+def _airy_voltage(x: np.ndarray) -> np.ndarray:
+    """The signed amplitude pattern ``2 J1(x) / x`` (limit 1 at ``x = 0``)."""
     x = np.asarray(x, dtype=float)
     small = np.abs(x) < 1.0e-8  # the series 1 - x^2/8 is then exact to double precision
     safe = np.where(small, 1.0, x)
-    amp = np.where(small, 1.0, 2.0 * scipy.special.j1(safe) / safe)
+    return np.where(small, 1.0, 2.0 * scipy.special.j1(safe) / safe)
+
+
+def _airy_profile(x: np.ndarray) -> np.ndarray:
+    """``[2 J1(x) / x]^2`` with its limit 1 at ``x = 0``."""
+    amp = _airy_voltage(x)
     return amp * amp
 
 
@@ -191,14 +196,6 @@ def power_beam(
     """
     _check_kind(kind)
     return _PROFILES[kind](_scaled_offset(l, m, freqs, a_x, a_y, l_pc, m_pc))
-
-
-def _airy_voltage(x: np.ndarray) -> np.ndarray:
-    """The signed amplitude pattern ``2 J1(x) / x`` (limit 1 at ``x = 0``)."""
-    x = np.asarray(x, dtype=float)
-    small = np.abs(x) < 1.0e-8
-    safe = np.where(small, 1.0, x)
-    return np.where(small, 1.0, 2.0 * scipy.special.j1(safe) / safe)
 
 
 def _gaussian_voltage(x: np.ndarray) -> np.ndarray:
