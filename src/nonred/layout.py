@@ -265,7 +265,7 @@ def layout_to_dataset(layout: Layout, *, sector: np.ndarray | None = None) -> xr
             "group_length": ("group", layout.group_length, {"units": "m"}),
             "group_count": ("group", layout.group_count, {"units": "1"}),
         },
-        coords={"enu": ["east", "north", "up"]},
+        coords={"enu": ("enu", ["east", "north", "up"], {"units": "1"})},
         attrs={"sep": layout.sep, "sep_units": "m"},
     )
     if sector is not None:
