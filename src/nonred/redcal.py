@@ -921,7 +921,7 @@ def calibrate(
         {
             "gain": (("freq", "ant"), gain, {"units": "1", "long_name": "gain solution, degeneracies fixed to gain_ref"}),
             "vis_sol": (("freq", "group"), vis_sol, {"units": vis_units, "long_name": "unique visibility solution"}),
-            "chisq": ("freq", res.chisq, {"units": f"{vis_units}2", "long_name": "weighted chi^2 of the solve"}),
+            "chisq": ("freq", res.chisq, {"units": f"{vis_units}^2", "long_name": "weighted chi^2 of the solve"}),
             "n_iter": ("freq", res.n_iter, {"units": "1"}),
             "converged": ("freq", res.converged, {"units": "1"}),
             "bl_used": ("bl", bl_used, {"units": "1", "long_name": "baseline used in the gain solve"}),
