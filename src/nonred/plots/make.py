@@ -40,8 +40,12 @@ def _sky_origins(inp: Mapping[str, list[xr.Dataset]]) -> list[str]:
 def _label_sky(fig: Figure, origins: Sequence[str]) -> None:
     """Write the sky model's origin in small print at the bottom of the figure."""
     if origins:
-        text = "; ".join(origins)
-        fig.text(0.005, 0.002, f"sky: {text[:180]}", fontsize=5, color="0.35", ha="left", va="bottom")
+        # the first clause of each origin ("Synthetic GLEAM-like catalogue (seed 0)", or the file)
+        text = "; ".join(o.split(":")[0] for o in origins)
+        engine = fig.get_layout_engine()
+        if engine is not None and hasattr(engine, "set"):
+            engine.set(rect=(0.0, 0.025, 1.0, 0.975))  # keep a strip free at the bottom
+        fig.text(0.005, 0.002, f"sky: {text[:160]}", fontsize=5, color="0.35", ha="left", va="bottom")
 
 
 def _fig01(inp: Mapping[str, list[xr.Dataset]], **_) -> tuple[Figure, str]:
