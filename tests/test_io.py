@@ -65,3 +65,13 @@ def test_read_missing_file(tmp_path):
 def test_write_csv(tmp_path):
     write_csv(pd.DataFrame({"a": [1, 2], "b": [0.5, 0.25]}), tmp_path / "t.csv")
     assert (tmp_path / "t.csv").read_text() == "a,b\n1,0.5\n2,0.25\n"
+
+
+def test_same_dataset_gives_same_bytes(tmp_path):
+    import time
+
+    ds = _ds()
+    write_dataset(ds, tmp_path / "a.nc", config={"a": 1})
+    time.sleep(1.1)  # a timestamp in the file would now differ
+    write_dataset(ds, tmp_path / "b.nc", config={"a": 1})
+    assert (tmp_path / "a.nc").read_bytes() == (tmp_path / "b.nc").read_bytes()
