@@ -87,6 +87,12 @@ def test_nothing_left_to_do_and_reruns_are_identical(run):
     before = _sha(fig), _sha(png)
     _snakemake(run, "--forcerun", "fig09_redundancy", "fig09_redundancy")
     assert (_sha(fig), _sha(png)) == before
+    # complex-valued netCDF output too: same config and seed, same bytes
+    vis = run / "results" / "vis" / "hera_airy_fiducial_s1.nc"
+    cal = run / "results" / "cal" / "hera_airy_fiducial_s1_cut3.nc"
+    before = _sha(vis), _sha(cal)
+    _snakemake(run, "--forcerun", "simulate", "calibrate", "--", str(vis.relative_to(run)), str(cal.relative_to(run)))
+    assert (_sha(vis), _sha(cal)) == before
 
 
 def test_config_typo_is_named(run, tmp_path):

@@ -2,8 +2,9 @@
 
 Every file is written to a temporary name in its destination folder and
 renamed into place, so an interrupted rule never leaves a half-written
-output behind. Complex variables go through xarray's netCDF4 engine with
-``auto_complex=True``. Every netCDF file carries the attributes
+output behind. Files are written with the h5netcdf engine (byte-for-byte
+reproducible) and read with the netCDF4 engine and ``auto_complex=True``,
+which is also how any user reads them. Every netCDF file carries the attributes
 ``config_sha256`` (of the resolved configuration) and ``nonred_version``,
 and every variable a ``units`` attribute.
 """
@@ -137,7 +138,11 @@ def write_dataset(
             out[name] = var.astype(np.int8)
             out[name].attrs = {**var.attrs, "flag_meaning": "boolean stored as int8"}
     with atomic_path(path) as tmp:
-        out.to_netcdf(tmp, engine="netcdf4", auto_complex=True)
+        # h5netcdf (on h5py) stores complex values as the same two-field
+        # compound type that the netCDF4 engine reads with auto_complex=True,
+        # but, unlike the netCDF-C library, without HDF5 object timestamps:
+        # the same dataset always gives the same bytes.
+        out.to_netcdf(tmp, engine="h5netcdf")
 
 
 def read_dataset(path: str | os.PathLike) -> xr.Dataset:
