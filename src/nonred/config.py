@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from nonred.antennas import ERROR_TYPES, LEVELS, parse_errors
+
 __all__ = [
     "ConfigError",
     "ERROR_TYPES",
@@ -36,11 +38,10 @@ __all__ = [
     "deep_merge",
 ]
 
-ERROR_TYPES = ("position", "beamsize", "pointing")
-ERROR_LEVELS = ("low", "fiducial", "high")
+# The {errors} grammar lives in nonred.antennas; these are its names.
+ERROR_LEVELS = LEVELS
 BEAMS = ("airy", "gaussian")
 _CUT_RE = re.compile(r"^(nocut|cut(?P<x>[0-9]+(\.[0-9]+)?))$")
-_ERR_RE = re.compile(r"^(none|fiducial|(?P<type>position|beamsize|pointing)-(?P<level>low|fiducial|high))$")
 
 
 class ConfigError(ValueError):
@@ -85,12 +86,11 @@ def parse_cut(cut: str) -> float | None:
 
 
 def check_errors_name(errors: str) -> str:
-    """Validate an ``{errors}`` wildcard; returns it unchanged."""
-    if _ERR_RE.match(errors) is None:
-        raise ConfigError(
-            f"errors {errors!r} is not one of 'none', 'fiducial' or '<type>-<level>' "
-            f"with type in {ERROR_TYPES} and level in {ERROR_LEVELS}"
-        )
+    """Validate an ``{errors}`` wildcard (by :func:`nonred.antennas.parse_errors`); returns it unchanged."""
+    try:
+        parse_errors(errors)
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
     return errors
 
 
