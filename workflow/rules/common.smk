@@ -7,8 +7,15 @@ SCENARIOS = paper_scenarios(config)
 
 
 def code(*modules):
-    """Package modules a rule depends on (a change to them reruns the rule)."""
-    return [str(SRC / m) for m in ("__init__.py", "io.py", "workflow.py", *modules)]
+    """Package modules a rule depends on (a change to them reruns the rule).
+
+    A name without ``.py`` is a subpackage: every module in it counts.
+    """
+    files = []
+    for m in ("__init__.py", "io.py", "workflow.py", *modules):
+        path = SRC / m
+        files += sorted(str(f) for f in path.glob("*.py")) if path.is_dir() else [str(path)]
+    return files
 
 
 def sky_inputs(wildcards):
