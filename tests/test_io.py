@@ -75,3 +75,19 @@ def test_same_dataset_gives_same_bytes(tmp_path):
     time.sleep(1.1)  # a timestamp in the file would now differ
     write_dataset(ds, tmp_path / "b.nc", config={"a": 1})
     assert (tmp_path / "a.nc").read_bytes() == (tmp_path / "b.nc").read_bytes()
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o002, 0o077])
+def test_outputs_get_the_users_umask(tmp_path, mask):
+    """Atomic writes end with the mode a plain open() would give (0666 & ~umask), not mkstemp's 0600."""
+    import os
+    import stat
+
+    from nonred.io import write_text
+
+    old = os.umask(mask)
+    try:
+        write_text("x", tmp_path / "out.txt")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "out.txt").stat().st_mode) == 0o666 & ~mask

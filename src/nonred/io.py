@@ -67,6 +67,13 @@ def config_sha256(config: Mapping[str, Any]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def current_umask() -> int:
+    """The process's file-creation mask (read without changing it for longer than a call)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 class atomic_path:
     """Context manager giving a temporary path that is renamed on success.
 
@@ -83,6 +90,8 @@ class atomic_path:
     def __enter__(self) -> Path:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp")
+        # mkstemp creates the file 0600; give it the mode an ordinary open() would.
+        os.fchmod(fd, 0o666 & ~current_umask())
         os.close(fd)
         self.tmp = Path(tmp)
         return self.tmp
