@@ -14,8 +14,8 @@ frequency:         # Hz; the grid is numpy.linspace(start, stop, n_chan)
   n_chan: 100
 
 sky:
-  source: synthetic          # synthetic (offline default) | file
-  path: resources/gleam_bright.csv   # used when source = file (CSV, VizieR VIII/100 or VIII/105 table)
+  source: file               # file (default: the shipped GLEAM list) | synthetic (config/sky_synthetic.yaml)
+  path: resources/gleam_bright.csv   # 126 GLEAM sources > 15 Jy at 151 MHz (resources/README.md); CSV or VizieR VIII/100, VIII/105
   min_flux: 15.0             # Jy at 151 MHz
   synthetic_seed: 0          # seed of the synthetic GLEAM-like catalogue
   ra0_deg: 150.0             # field centre RA (= LST of the zenith), deg: RA 10 h

@@ -1,7 +1,7 @@
 # Example sweep overlay: which cutoff is best? Fiducial errors, finer cutoffs,
 # three seeds. Run with
-#   .venv/bin/snakemake -c2 --configfile config/config.yaml config/sky_gleam.yaml config/sweep_cutoffs.yaml
-# (drop sky_gleam.yaml for the synthetic sky). Every seed also reruns the
+#   .venv/bin/snakemake -c2 --configfile config/config.yaml config/sweep_cutoffs.yaml
+# (add config/sky_synthetic.yaml for the synthetic sky). Every seed also reruns the
 # scenarios the figures need; the figures themselves use figure_seed.
 seeds: [1, 2, 3]
 sweeps:
