@@ -1,17 +1,27 @@
 """Tests of nonred.antennas: error scenarios, antenna errors and gains."""
 
+import re
+
 import numpy as np
 import pytest
 
 from nonred.antennas import (
     DEFAULT_LEVELS,
     ERROR_TYPES,
+    ERRORS_PATTERN,
     LEVELS,
+    STREAM,
     AntennaErrors,
+    add_gain_structure,
+    cable_reflection,
+    check_error_sets,
     draw_antennas,
     draw_gains,
+    errors_pattern,
+    gain_ripple,
     parse_errors,
     standard_deviates,
+    stream_rng,
 )
 from nonred.beams import C_LIGHT, fwhm_deg, half_power_argument
 
@@ -192,3 +202,225 @@ def test_gain_reproducibility():
         draw_gains(FREQS[:, None], 3, seed=1)
     with pytest.raises(ValueError, match="non-negative"):
         draw_gains(FREQS, 3, seed=1, amp_sigma=-0.2)
+
+
+# ------------------------------------------------------------ extended {errors} grammar
+SETS = {"tight": {"position": 0.01, "pointing": 0.1}, "wide2": {"position": 0.05, "beamsize": 0.3, "pointing": 0.6}}
+FIDUCIAL = {t: DEFAULT_LEVELS[t]["fiducial"] for t in ERROR_TYPES}
+
+
+@pytest.mark.parametrize("factor", ["0.5", "2", "0.25", "1.5", "10", "0.05"])
+def test_scaled_fiducial_multiplies_every_type(factor):
+    f = float(factor)
+    got = parse_errors(f"fiducialx{factor}", DEFAULT_LEVELS)
+    assert got == {t: f * FIDUCIAL[t] for t in ERROR_TYPES}
+    for t in ERROR_TYPES:
+        one = parse_errors(f"{t}-fiducialx{factor}", DEFAULT_LEVELS)
+        assert one == {u: (f * FIDUCIAL[t] if u == t else 0.0) for u in ERROR_TYPES}
+
+
+def test_scaled_fiducial_hand_values():
+    assert parse_errors("fiducialx0.5") == {"position": 0.01, "beamsize": 0.05, "pointing": 0.1}
+    assert parse_errors("pointing-fiducialx2") == {"position": 0.0, "beamsize": 0.0, "pointing": 0.4}
+
+
+def test_fiducialx1_is_fiducial_bit_for_bit():
+    assert parse_errors("fiducialx1") == parse_errors("fiducial")
+    a = draw_antennas(40, sigmas=parse_errors("fiducialx1"), seed=3)
+    b = draw_antennas(40, sigmas=parse_errors("fiducial"), seed=3)
+    for name in ("dpos", "aperture_x", "aperture_y", "pointing_l", "pointing_m"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    c = draw_antennas(40, sigmas=parse_errors("position-fiducialx1"), seed=3)
+    d = draw_antennas(40, sigmas=parse_errors("position-fiducial"), seed=3)
+    np.testing.assert_array_equal(c.dpos, d.dpos)
+
+
+def test_scaled_fiducial_scales_the_same_deviates():
+    half = draw_antennas(30, sigmas=parse_errors("fiducialx0.5"), seed=2)
+    full = draw_antennas(30, sigmas=parse_errors("fiducial"), seed=2)
+    np.testing.assert_allclose(half.dpos, 0.5 * full.dpos, rtol=1e-15, atol=0)
+
+
+@pytest.mark.parametrize(
+    "bad", ["fiducialx0", "fiducialx0.0", "fiducialx2.0", "fiducialx02", "fiducialx.5", "fiducialx1e-1",
+            "fiducialx-1", "fiducialx", "position-fiducialx0", "beam-fiducialx2", "fiducialx0.50"]
+)
+def test_bad_scale_factors_rejected(bad):
+    with pytest.raises(ValueError, match=f"unknown errors value {bad!r}"):
+        parse_errors(bad)
+
+
+def test_named_sets():
+    assert parse_errors("tight", sets=SETS) == {"position": 0.01, "beamsize": 0.0, "pointing": 0.1}
+    assert parse_errors("wide2", DEFAULT_LEVELS, sets=SETS) == SETS["wide2"]
+    # built-in forms still work with sets given
+    assert parse_errors("fiducial", sets=SETS) == FIDUCIAL
+    with pytest.raises(ValueError, match="unknown errors value 'tight'.*position-low"):
+        parse_errors("tight")  # not without the sets
+    with pytest.raises(ValueError, match="unknown errors value 'loose'.*named set: tight, wide2"):
+        parse_errors("loose", sets=SETS)
+
+
+@pytest.mark.parametrize(
+    "clash", ["none", "fiducial", "fiducialx2", "position-high", "pointing-fiducialx0.5", "position", "low", "high"]
+)
+def test_set_names_must_not_clash_with_the_grammar(clash):
+    with pytest.raises(ValueError, match=f"error set name {clash!r} clashes with the built-in errors grammar"):
+        parse_errors("none", sets={clash: {"position": 0.1}})
+
+
+@pytest.mark.parametrize("bad_name", ["Tight", "tight_1", "my-set", "1set", "", "a.b"])
+def test_set_names_must_be_lowercase_words(bad_name):
+    with pytest.raises(ValueError, match="lowercase letters and digits"):
+        check_error_sets({bad_name: {}})
+
+
+def test_bad_set_contents():
+    with pytest.raises(ValueError, match="unknown types \\['offset'\\]"):
+        check_error_sets({"x": {"offset": 1.0}})
+    with pytest.raises(ValueError, match="non-negative"):
+        check_error_sets({"x": {"position": -1.0}})
+    with pytest.raises(ValueError, match="non-negative"):
+        check_error_sets({"x": {"position": float("nan")}})
+    assert check_error_sets(None) == {}
+    assert check_error_sets({"x": {}}) == {"x": {t: 0.0 for t in ERROR_TYPES}}
+
+
+ACCEPTED = (
+    ["none", "fiducial"]
+    + [f"{t}-{lv}" for t in ERROR_TYPES for lv in LEVELS]
+    + [f"fiducialx{f}" for f in ("0.5", "2", "0.25", "1", "1.5", "10", "0.125")]
+    + [f"{t}-fiducialx{f}" for t in ERROR_TYPES for f in ("0.5", "3")]
+)
+REJECTED = [
+    "", "None", "medium", "position", "position-medium", "beam-low", "fiducial-position", "position-low-x",
+    "fiducialx0", "fiducialx2.0", "fiducialx.5", "fiducialx1e-1", "fiducialx", "xfiducial", "fiducial_x2",
+    "fiducialx2_s1", "position-fiducialx0.0", "tight",
+]
+
+
+def test_errors_pattern_matches_exactly_the_accepted_names():
+    for name in ACCEPTED:
+        parse_errors(name)
+        assert re.fullmatch(ERRORS_PATTERN, name), name
+    for name in REJECTED:
+        with pytest.raises(ValueError):
+            parse_errors(name)
+        assert re.fullmatch(ERRORS_PATTERN, name) is None, name
+    pat = errors_pattern(SETS)
+    for name in ACCEPTED + list(SETS):
+        parse_errors(name, sets=SETS)
+        assert re.fullmatch(pat, name), name
+    for name in [n for n in REJECTED if n not in SETS] + ["tigh", "tightx"]:
+        with pytest.raises(ValueError):
+            parse_errors(name, sets=SETS)
+        assert re.fullmatch(pat, name) is None, name
+    assert errors_pattern(None) == ERRORS_PATTERN
+
+
+def test_errors_pattern_works_inside_a_file_name_regex():
+    # the way Snakemake embeds a wildcard constraint in a path pattern
+    rx = re.compile(rf"results/vis/(?P<array>[a-z]+)_(?P<beam>[a-z]+)_(?P<errors>{errors_pattern(SETS)})_s(?P<seed>\d+)\.nc$")
+    m = rx.match("results/vis/hera_airy_position-fiducialx0.25_s1.nc")
+    assert m and m["errors"] == "position-fiducialx0.25"
+    m = rx.match("results/vis/hera_airy_tight_s12.nc")
+    assert m and m["errors"] == "tight" and m["seed"] == "12"
+    assert rx.match("results/vis/hera_airy_fiducialx2.0_s1.nc") is None
+
+
+# ------------------------------------------------------------ gain structure
+def test_gain_structure_streams_are_distinct():
+    assert len(set(STREAM.values())) == len(STREAM)
+    assert {"ripple", "reflection", "noise"} <= set(STREAM)
+    with pytest.raises(ValueError, match="unknown random stream"):
+        stream_rng(1, "thermal")
+    with pytest.raises(ValueError, match="non-negative integer"):
+        stream_rng(-1, "ripple")
+
+
+def test_gain_ripple_rms_and_components():
+    level = 0.03
+    freqs = np.linspace(100e6, 200e6, 1024)
+    fac = gain_ripple(freqs, 64, level=level, seed=4)
+    assert fac.shape == (1024, 64) and fac.dtype == np.complex128
+    r = fac - 1.0
+    n = r.size  # 65536 complex samples: relative error of the rms ~ 1/sqrt(4 n) = 0.2 %
+    assert np.sqrt(np.mean(np.abs(r) ** 2)) == pytest.approx(level, rel=0.02)
+    assert np.std(r.real) == pytest.approx(level / np.sqrt(2), rel=0.02)
+    assert np.std(r.imag) == pytest.approx(level / np.sqrt(2), rel=0.02)
+    assert abs(np.mean(r)) < 5 * level / np.sqrt(n)
+    assert abs(np.corrcoef(r.real.ravel(), r.imag.ravel())[0, 1]) < 5 / np.sqrt(n)
+    # white: neighbouring channels uncorrelated
+    lag1 = np.mean(r[1:] * np.conj(r[:-1])) / np.mean(np.abs(r) ** 2)
+    assert abs(lag1) < 5 / np.sqrt(n)
+    # own stream, reproducible, levels scale the same deviates
+    np.testing.assert_array_equal(fac, gain_ripple(freqs, 64, level=level, seed=4))
+    np.testing.assert_allclose(gain_ripple(freqs, 64, level=2 * level, seed=4) - 1, 2 * r, rtol=0, atol=1e-15)
+    assert not np.allclose(gain_ripple(freqs, 64, level=level, seed=5), fac)
+
+
+def test_cable_reflection_peaks_at_its_delay():
+    from nonred.pspec import delay_transform
+
+    freqs = 140e6 + 1e5 * np.arange(200)  # delay bins of exactly 50 ns
+    tau = 0.8e-6  # 16 bins
+    fac = cable_reflection(freqs, 5, delay_s=tau, amplitude=0.01, seed=1)
+    np.testing.assert_allclose(np.abs(fac - 1.0), 0.01, rtol=1e-12)
+    delays, vt = delay_transform(fac - 1.0, freqs, taper="blackmanharris")
+    peak = delays[np.argmax(np.abs(vt), axis=0)]
+    # kernel exp(+2 pi i nu tau) of nonred.pspec: exp(+2 pi i nu tau0) sits at -tau0
+    np.testing.assert_allclose(peak, -tau, rtol=0, atol=1e-12)
+    # the per-antenna phases: uniform, distinct, from their own stream
+    phi = np.angle((fac[0] - 1.0) * np.exp(-2j * np.pi * tau * freqs[0]))
+    assert np.unique(np.round(phi, 6)).size == 5
+    np.testing.assert_array_equal(fac, cable_reflection(freqs, 5, delay_s=tau, amplitude=0.01, seed=1))
+
+
+def test_cable_reflection_in_a_visibility_appears_at_both_delays():
+    from nonred.pspec import delay_transform
+
+    freqs = 140e6 + 1e5 * np.arange(200)
+    tau, amp = 1.0e-6, 0.05  # 20 bins
+    g = cable_reflection(freqs, 2, delay_s=tau, amplitude=amp, seed=2)
+    vis = g[:, 0] * np.conj(g[:, 1])  # a flat unit visibility
+    # = 1 + A e^{i phi_0} e^{+2 pi i nu tau} + A e^{-i phi_1} e^{-2 pi i nu tau} + A^2 e^{i (phi_0 - phi_1)}
+    phi = np.angle((g[0] - 1.0) * np.exp(-2j * np.pi * tau * freqs[0]))
+    zero = abs(1 + amp**2 * np.exp(1j * (phi[0] - phi[1]))) ** 2
+    delays, vt = delay_transform(vis, freqs, taper="blackmanharris")
+    p = np.abs(vt) ** 2
+    p0 = p[np.argmin(np.abs(delays))]
+    for d in (-tau, tau):
+        k = np.argmin(np.abs(delays - d))
+        # rel 1e-4: Blackman-Harris sidelobes (-92 dB) of the components 20 bins away
+        assert p[k] / p0 == pytest.approx(amp**2 / zero, rel=1e-4)
+
+
+def test_gain_structure_identity_at_zero_and_smooth_gains_unchanged():
+    g = draw_gains(FREQS, 20, seed=9)
+    np.testing.assert_array_equal(gain_ripple(FREQS, 20, level=0.0, seed=9), np.ones((FREQS.size, 20)))
+    np.testing.assert_array_equal(
+        cable_reflection(FREQS, 20, delay_s=1e-6, amplitude=0.0, seed=9), np.ones((FREQS.size, 20))
+    )
+    np.testing.assert_array_equal(add_gain_structure(g, FREQS, seed=9), g)
+    # multiplying by exact identity factors does not change a bit either
+    np.testing.assert_array_equal(g * gain_ripple(FREQS, 20, level=0.0, seed=9), g)
+    # asking for structure does not change the smooth gains (own streams)
+    s = add_gain_structure(g, FREQS, seed=9, ripple_level=0.01, reflection_delay_s=1e-6, reflection_amplitude=0.02)
+    np.testing.assert_array_equal(draw_gains(FREQS, 20, seed=9), g)
+    expect = g * gain_ripple(FREQS, 20, level=0.01, seed=9) * cable_reflection(
+        FREQS, 20, delay_s=1e-6, amplitude=0.02, seed=9
+    )
+    np.testing.assert_allclose(s, expect, rtol=1e-15, atol=0)
+
+
+def test_gain_structure_bad_input():
+    with pytest.raises(ValueError, match="non-negative"):
+        gain_ripple(FREQS, 3, level=-0.1, seed=1)
+    with pytest.raises(ValueError, match="non-negative"):
+        cable_reflection(FREQS, 3, delay_s=1e-6, amplitude=-1, seed=1)
+    with pytest.raises(ValueError, match="finite"):
+        cable_reflection(FREQS, 3, delay_s=np.inf, amplitude=0.1, seed=1)
+    with pytest.raises(ValueError, match="n_ant"):
+        gain_ripple(FREQS, 0, level=0.1, seed=1)
+    with pytest.raises(ValueError, match="shape"):
+        add_gain_structure(np.ones((3, 2)), FREQS, seed=1, ripple_level=0.1)
