@@ -372,3 +372,48 @@ def test_squared_blackman_harris_taper_lowers_far_leakage():
         far[taper] = power[np.abs(delays) > 30e-9 + 12 * (1 / (freqs[1] - freqs[0]) / n)].max()
     assert far["blackmanharris"] > 1e-13
     assert far["blackmanharris2"] < 1e-16
+
+
+# ---------------------------------------------------------------- noise power
+@pytest.mark.parametrize("taper", ["blackmanharris", None])
+def test_noise_power_equals_monte_carlo_mean_of_pure_noise(taper):
+    """Mean cylindrical power of pure noise on many baselines = noise_power."""
+    rng = np.random.default_rng(2024)
+    n_bl, std, omega = 3000, 0.8, 0.02
+    # 20 baseline lengths of 150 baselines each
+    lengths = np.repeat(14.6 * np.arange(1, 21), n_bl // 20).astype(float)
+    noise = std * (rng.standard_normal((FREQS.size, n_bl)) + 1j * rng.standard_normal((FREQS.size, n_bl)))
+    ds = pspec.cylindrical_power(noise, FREQS, lengths, omega_pp=omega, taper=taper)
+    expected = pspec.noise_power(std, freqs=FREQS, omega_pp=omega, taper=taper)
+    # every cell is an exponential variate of mean `expected`; 3000 x 100 of
+    # them (correlated over ~2 delay bins by the taper): the grand mean has
+    # a relative error of ~0.3 %.
+    assert ds["power"].values.mean() == pytest.approx(expected, rel=0.02)
+    # each delay (mean over 20 x 150 baselines, 2 x that folded): error ~ 2 %
+    per_delay = ds["power"].values.mean(axis=0)
+    np.testing.assert_allclose(per_delay, expected, rtol=0.1)
+    # and the raw delay spectra: E|V~|^2 * scalar
+    _, vt = pspec.delay_transform(noise, FREQS, taper=taper)
+    scalar = pspec.power_scalar(FREQS, omega_pp=omega, taper=taper)
+    assert np.mean(np.abs(vt) ** 2) * scalar == pytest.approx(expected, rel=0.02)
+
+
+def test_noise_power_closed_form_and_scaling():
+    omega = 0.0123
+    p = pspec.noise_power(0.5, freqs=FREQS, omega_pp=omega)
+    # 2 N^2 dnu (c^2 / (2 k nu0^2))^2 X^2 Y / Omega (taper-independent), by hand
+    fac = pspec.cosmo_factors(150e6)
+    rj = (C**2 / (2 * sc.k * 150e6**2)) * 1e-26 * 1e3  # mK per Jy/sr
+    hand = 2 * 0.25 * DNU * rj**2 * fac["X2Y"] / omega
+    assert p == pytest.approx(hand, rel=1e-10)
+    assert pspec.noise_power(0.5, freqs=FREQS, omega_pp=omega, taper=None) == pytest.approx(p, rel=1e-12)
+    assert pspec.noise_power(1.0, freqs=FREQS, omega_pp=omega) == pytest.approx(4 * p, rel=1e-14)
+    assert pspec.noise_power(0.0, freqs=FREQS, omega_pp=omega) == 0.0
+    # per-channel noise: weighted by the squared taper
+    std = np.where(np.arange(FREQS.size) < 50, 0.5, 0.0)
+    half = pspec.noise_power(std, freqs=FREQS, omega_pp=omega, taper=None)
+    assert half == pytest.approx(p / 2, rel=1e-12)
+    with pytest.raises(ValueError, match="shape"):
+        pspec.noise_power(np.ones(3), freqs=FREQS, omega_pp=omega)
+    with pytest.raises(ValueError, match="non-negative"):
+        pspec.noise_power(-1.0, freqs=FREQS, omega_pp=omega)

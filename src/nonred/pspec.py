@@ -49,6 +49,7 @@ __all__ = [
     "k_perp",
     "horizon_kpar",
     "power_scalar",
+    "noise_power",
     "length_bins",
     "cylindrical_power",
 ]
@@ -356,6 +357,59 @@ def power_scalar(
     rj = (const.c**2 / (2 * const.k_B * nu0**2)).to(u.mK * u.sr / u.Jy, equivalencies=u.dimensionless_angles())
     scalar = rj**2 * x2y / (omega_pp * u.sr * b_pp)
     return float(scalar.to_value(u.mK**2 * mpc_h**3 / (u.Jy * u.Hz) ** 2))
+
+
+def noise_power(
+    noise_std: float | np.ndarray,
+    *,
+    freqs: np.ndarray,
+    omega_pp: float,
+    taper: str | tuple | None = "blackmanharris",
+    cosmology: Any = None,
+) -> float:
+    """Expected power of white thermal noise, mK^2 (Mpc/h)^3.
+
+    For noise ``n_m = N_m (a + i b)`` (``a, b`` independent standard
+    normals, ``N`` the rms of each real component, the convention of
+    :mod:`nonred.noise`) independent between channels, the delay transform
+    of :func:`delay_transform` has, at every delay,
+    ``E|n~|^2 = dnu^2 sum_m w_m^2 E|n_m|^2 = 2 dnu^2 sum_m w_m^2 N_m^2``;
+    this times :func:`power_scalar` is the expected value of each cell of
+    :func:`cylindrical_power` for pure-noise visibilities (averaging over
+    baselines and folding +-delay keep the expectation). For a constant
+    ``N`` it is ``2 N^2 dnu (c^2 / (2 k_B nu0^2))^2 X^2 Y / Omega_pp``,
+    independent of the taper.
+
+    Parameters
+    ----------
+    noise_std : float or array_like, shape (n_freq,)
+        ``N`` of the visibilities that are transformed, Jy (of the
+        calibrated data, if those are transformed), one value or one per
+        channel.
+    freqs : array_like, shape (n_freq,)
+        Uniform channel frequencies, Hz.
+    omega_pp : float
+        ``integral dOmega B^2`` of the nominal power beam, sr.
+    taper : str, tuple or None, optional
+        The taper of the delay transform (default Blackman-Harris).
+    cosmology : None, str or astropy Cosmology, optional
+        Default Planck18.
+
+    Returns
+    -------
+    float
+        The expected noise power per cell (before subtracting any bias).
+    """
+    freqs = _check_freqs(freqs)
+    std = np.asarray(noise_std, dtype=float)
+    if std.ndim > 1 or (std.ndim == 1 and std.shape != freqs.shape):
+        raise ValueError(f"noise_std must be a scalar or have shape ({freqs.size},), got {std.shape}")
+    if not (np.all(np.isfinite(std)) and np.all(std >= 0)):
+        raise ValueError("noise_std must be finite and non-negative")
+    window = taper_window(taper, freqs.size)
+    dnu = channel_width(freqs)
+    expected_vt2 = 2.0 * dnu**2 * float(np.sum(window**2 * np.broadcast_to(std, freqs.shape) ** 2))
+    return expected_vt2 * power_scalar(freqs, omega_pp=omega_pp, taper=taper, cosmology=cosmology)
 
 
 def _b_pp(freqs: np.ndarray, taper: str | tuple | None) -> float:
