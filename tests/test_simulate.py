@@ -325,3 +325,59 @@ def test_voltage_baseline_beam_keeps_the_sign_of_sidelobes():
                                simulate_visibilities(antpos, freqs, lmn, flux, **same), rtol=1e-12)
     with pytest.raises(ValueError, match="baseline_beam"):
         simulate_visibilities(antpos, freqs, lmn, flux, baseline_beam="amplitude", **kw)
+
+
+# ---------------------------------------------------------------- thermal noise
+def _scenario(**kw):
+    lmn, flux = random_sky(10, FREQS, seed=9)
+    ants = draw_antennas(HEX3.n_ant, sigmas=parse_errors("fiducial", DEFAULT_LEVELS), seed=1)
+    gains = draw_gains(FREQS, HEX3.n_ant, seed=1)
+    return simulate_scenario(HEX3, freqs=FREQS, lmn=lmn, flux=flux, beam="airy", antennas=ants, gains=gains, **kw)
+
+
+def test_default_scenario_is_noise_free_and_unchanged():
+    ds = _scenario()
+    # the attributes of the noise-free file: the earlier three, plus the noise ones at 0
+    assert ds.attrs == {
+        "beam": "airy",
+        "nominal_aperture_m": 6.0,
+        "baseline_beam": "sqrt_power",
+        "noise_std": 0.0,
+        "noise_sefd_jy": 0.0,
+        "noise_integration_s": 0.0,
+    }
+    np.testing.assert_array_equal(
+        ds["vis_obs"].values, apply_gains(ds["vis_true"].values, ds["gain_true"].values, HEX3.ant1, HEX3.ant2)
+    )
+    assert ds["vis_obs"].attrs == {"units": "Jy", "long_name": "g_i conj(g_j) vis_true"}
+    # explicit zero noise draws nothing and changes nothing
+    assert _scenario(noise_std=0.0, rng=np.random.default_rng(1)).identical(ds)
+
+
+def test_noise_goes_into_vis_obs_only():
+    from nonred.noise import noise_rng, noise_std
+
+    clean = _scenario()
+    n = noise_std(sefd_jy=11_000.0, channel_width_hz=FREQS[1] - FREQS[0], integration_s=100.0)
+    noisy = _scenario(noise_std=n, rng=noise_rng(1), noise_sefd_jy=11_000.0, noise_integration_s=100.0)
+    for name in clean.data_vars:
+        if name != "vis_obs":
+            np.testing.assert_array_equal(noisy[name].values, clean[name].values, err_msg=name)
+    diff = noisy["vis_obs"].values - clean["vis_obs"].values
+    # exactly the deviates of the noise stream, real parts then imaginary parts
+    z = noise_rng(1).standard_normal((2,) + diff.shape)
+    np.testing.assert_allclose(diff, n * (z[0] + 1j * z[1]), rtol=0, atol=1e-12 * np.abs(clean["vis_obs"]).max())
+    assert noisy.attrs["noise_std"] == n
+    assert noisy.attrs["noise_sefd_jy"] == 11_000.0 and noisy.attrs["noise_integration_s"] == 100.0
+    assert noisy["vis_obs"].attrs["long_name"].endswith("+ noise")
+
+
+def test_noise_options_are_checked():
+    with pytest.raises(ValueError, match="needs rng"):
+        _scenario(noise_std=0.1)
+    with pytest.raises(ValueError, match="non-negative"):
+        _scenario(noise_std=-0.1, rng=np.random.default_rng(0))
+    with pytest.raises(ValueError, match="scalar"):
+        _scenario(noise_std=np.ones(3), rng=np.random.default_rng(0))
+    with pytest.raises(ValueError, match="does not follow from noise_sefd_jy"):
+        _scenario(noise_std=0.1, rng=np.random.default_rng(0), noise_sefd_jy=1e4, noise_integration_s=10.0)

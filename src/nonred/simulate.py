@@ -30,6 +30,8 @@ import xarray as xr
 from nonred.antennas import AntennaErrors
 from nonred.beams import BEAM_KINDS, C_LIGHT, power_beam, voltage_beam
 from nonred.layout import Layout
+from nonred.noise import add_noise
+from nonred.noise import noise_std as radiometer_noise_std
 
 __all__ = [
     "DEFAULT_CHUNK",
@@ -311,6 +313,10 @@ def simulate_scenario(
     nominal_aperture: float = 6.0,
     chunk: int = DEFAULT_CHUNK,
     baseline_beam: str = "sqrt_power",
+    noise_std: float = 0.0,
+    rng: np.random.Generator | None = None,
+    noise_sefd_jy: float = 0.0,
+    noise_integration_s: float = 0.0,
 ) -> xr.Dataset:
     """Simulate one scenario: true, error-free and observed visibilities.
 
@@ -335,6 +341,20 @@ def simulate_scenario(
         Channels computed at once.
     baseline_beam : {"sqrt_power", "voltage"}, optional
         See :func:`simulate_visibilities`.
+    noise_std : float, optional
+        Thermal noise ``N`` added to ``vis_obs`` only, Jy: the rms of each
+        of the real and imaginary parts (:func:`nonred.noise.add_noise`).
+        0 (default) adds none and draws nothing. The noise is added after
+        the gains, so the noise of ``vis_obs`` is ``N`` whatever the gains
+        and that of gain-calibrated data ``N / |g_i g_j|``.
+    rng : numpy.random.Generator, optional
+        Source of the noise (e.g. :func:`nonred.noise.noise_rng`); required
+        when ``noise_std > 0``.
+    noise_sefd_jy, noise_integration_s : float, optional
+        The SEFD (Jy) and integration (s) that ``noise_std`` came from, only
+        recorded (0: not given). When both are given they must reproduce
+        ``noise_std`` by :func:`nonred.noise.noise_std` with the channel
+        width of ``freqs``.
 
     Returns
     -------
@@ -344,9 +364,12 @@ def simulate_scenario(
         ``aperture_x``, ``aperture_y``, ``pointing_l``, ``pointing_m``,
         ``source_lmn``, ``source_flux``, ``ant1``, ``ant2``, ``bl_group``,
         ``bl_sign``; dims ``freq`` (coordinate, Hz), ``bl``, ``ant``,
-        ``group``, ``enu``, ``source``, ``lmn``.
+        ``group``, ``enu``, ``source``, ``lmn``. Attributes ``beam``,
+        ``nominal_aperture_m``, ``baseline_beam``, ``noise_std`` (Jy),
+        ``noise_sefd_jy``, ``noise_integration_s`` (0 without noise).
     """
     freqs = _check_freqs(freqs)
+    noise = _check_noise(freqs, noise_std, rng, noise_sefd_jy, noise_integration_s)
     if antennas.n_ant != layout.n_ant:
         raise ValueError(f"antennas describe {antennas.n_ant} antennas but the layout has {layout.n_ant}")
     gains = np.asarray(gains)
@@ -373,6 +396,8 @@ def simulate_scenario(
         layout.group_vector, freqs, lmn, flux, beam=beam, aperture=nominal_aperture, chunk=chunk
     )
     vis_obs = apply_gains(vis_true, gains, layout.ant1, layout.ant2)
+    if noise["noise_std"] > 0:
+        vis_obs = add_noise(vis_obs, std=noise["noise_std"], rng=rng)
     one = {"units": "1"}
     ds = xr.Dataset(
         {
@@ -382,7 +407,11 @@ def simulate_scenario(
                 vis_red,
                 {"units": "Jy", "long_name": "error-free visibility of each canonical group vector"},
             ),
-            "vis_obs": (("freq", "bl"), vis_obs, {"units": "Jy", "long_name": "g_i conj(g_j) vis_true"}),
+            "vis_obs": (
+                ("freq", "bl"),
+                vis_obs,
+                {"units": "Jy", "long_name": "g_i conj(g_j) vis_true" + (" + noise" if noise["noise_std"] > 0 else "")},
+            ),
             "gain_true": (("freq", "ant"), gains.astype(np.complex128), {"units": "1"}),
             "antpos_true": (("ant", "enu"), antpos_true, {"units": "m", "long_name": "nominal + position error"}),
             "aperture_x": ("ant", np.asarray(antennas.aperture_x, float), {"units": "m"}),
@@ -405,6 +434,39 @@ def simulate_scenario(
             "enu": ("enu", ["east", "north", "up"], {"units": "1"}),
             "lmn": ("lmn", ["l", "m", "n"], {"units": "1"}),
         },
-        attrs={"beam": beam, "nominal_aperture_m": float(nominal_aperture), "baseline_beam": baseline_beam},
+        attrs={
+            "beam": beam,
+            "nominal_aperture_m": float(nominal_aperture),
+            "baseline_beam": baseline_beam,
+            **noise,
+        },
     )
     return ds
+
+
+def _check_noise(
+    freqs: np.ndarray, noise_std: float, rng, sefd: float, integration: float
+) -> dict[str, float]:
+    """Validate the noise options of :func:`simulate_scenario`; return its attributes."""
+    vals = {"noise_std": noise_std, "noise_sefd_jy": sefd, "noise_integration_s": integration}
+    out = {}
+    for name, val in vals.items():
+        if np.ndim(val) != 0:
+            raise ValueError(f"{name} must be a scalar, got shape {np.shape(val)}")
+        val = float(val)
+        if not (np.isfinite(val) and val >= 0):
+            raise ValueError(f"{name} must be finite and non-negative, got {val!r}")
+        out[name] = val
+    if out["noise_std"] > 0 and not isinstance(rng, np.random.Generator):
+        raise ValueError("noise_std > 0 needs rng, a numpy.random.Generator (e.g. nonred.noise.noise_rng(seed))")
+    if out["noise_sefd_jy"] > 0 and out["noise_integration_s"] > 0 and freqs.size > 1:
+        dnu = float((freqs[-1] - freqs[0]) / (freqs.size - 1))
+        expect = radiometer_noise_std(
+            sefd_jy=out["noise_sefd_jy"], channel_width_hz=dnu, integration_s=out["noise_integration_s"]
+        )
+        if not np.isclose(out["noise_std"], expect, rtol=1e-6, atol=0):
+            raise ValueError(
+                f"noise_std {out['noise_std']:.6g} Jy does not follow from noise_sefd_jy and noise_integration_s "
+                f"(SEFD / sqrt(2 dnu t) = {expect:.6g} Jy for dnu = {dnu:.6g} Hz)"
+            )
+    return out
