@@ -1,15 +1,21 @@
 # Two entry points that work on a fresh machine with only Python 3.11:
 #   make all   set up .venv and run the whole pipeline (snakemake -c2)
 #   make test  set up .venv and run the tests (pytest, then snakemake --lint)
+#   make report  the browsable Snakemake report of the last run (results/report.zip)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 CORES  ?= 2
 
-.PHONY: all test install lint bench clean-results
+.PHONY: all test install lint bench clean-results report
 
 all: install
 	$(BIN)/snakemake -c$(CORES)
+	@cat results/claims.md
+
+report: install
+	$(BIN)/snakemake -c$(CORES)
+	$(BIN)/snakemake --report results/report.zip
 
 test: install
 	$(BIN)/pytest

@@ -18,6 +18,9 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 configfile: "config/config.yaml"
 
 
+report: "workflow/report/workflow.rst"
+
+
 validate(config, "config/schema.yaml")
 check_config(config)
 check_cutoffs(config)
@@ -40,6 +43,7 @@ include: "workflow/rules/pspec.smk"
 include: "workflow/rules/signal.smk"
 include: "workflow/rules/metrics.smk"
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/claims.smk"
 include: "workflow/rules/paper.smk"
 
 
@@ -49,3 +53,5 @@ rule all:
         rules.tables.input,
         rules.figures.input,
         "results/metrics/window.csv",
+        rules.claims.output,
+        rules.captions.output,

@@ -65,6 +65,27 @@ metrics:
   lowk_kperp: 0.05           # h/Mpc: the "bottom-left corner" of the window
   lowk_kpar: 0.5             # h/Mpc
 
+claims:            # the paper's statements tested by rule `claims` (results/claims.csv); thresholds are ours
+  table2:                    # Orosz et al. Table 2 (HERA core), to be reproduced exactly
+    - {cutoff: minimum, n_bl: 2545,  n_group: 27,   median_gain_error: 0.246}
+    - {cutoff: 3,       n_bl: 4595,  n_group: 45,   median_gain_error: 0.183}
+    - {cutoff: 6,       n_bl: 14362, n_group: 189,  median_gain_error: 0.107}
+    - {cutoff: 9,       n_bl: 27105, n_group: 435,  median_gain_error: 0.079}
+    - {cutoff: 12,      n_bl: 39075, n_group: 751,  median_gain_error: 0.065}
+    - {cutoff: 15,      n_bl: 47167, n_group: 1086, median_gain_error: 0.058}
+    - {cutoff: none,    n_bl: 51040, n_group: 1501, median_gain_error: 0.057}
+  gain_error_decimals: 3     # the paper prints the noise column to three decimals
+  fig2_levels: {low: 0.01, fiducial: 0.1, high: 1.0}   # "~1 %, ~10 %, ~100 %" visibility scatter (Sec. 2.1)
+  fig2_tolerance_dex: 0.5    # "~": the largest per-type scatter within half a decade (x3.2) of the stated level
+  fig2_comparable_factor: 10 # "comparable" error types: within one order of magnitude of each other
+  window_drop: 0.05          # fiducial errors, no cutoff: at least 5 % of the window cells lost to bias
+  lowk_empty: 0.33           # ... and at most a third of the no-error low-k clean fraction left
+  recover: 0.8               # 3x and 6x cutoffs win back at least 80 % of that low-k loss
+  low_like_none: 0.02        # low error levels within 0.02 of no errors (whole window and low-k corner)
+  gaussian_clean: 0.99       # Gaussian beam, perfect calibration: at least 99 % of the window clean
+  gain_delay: 200.0e-9       # s: gain-error power above this delay is "fine spectral structure" (Figs. 3, 10)
+  gain_rms_range: [0.01, 0.1]  # "inaccurate at the 1-10 % level" (Sec. 4)
+
 # Extra scenarios for window.csv (besides those the figures need): the
 # cartesian product of each entry's lists, for every seed in `seeds`.
 sweeps: []

@@ -17,7 +17,7 @@ definitions:
     type: array
     items: {$ref: "#/definitions/positive"}
     uniqueItems: true
-required: [arrays, frequency, sky, beam, errors, gains, seeds, figure_seed, calibration, tables, pspec, signal, metrics, sweeps]
+required: [arrays, frequency, sky, beam, errors, gains, seeds, figure_seed, calibration, tables, pspec, signal, metrics, claims, sweeps]
 properties:
   arrays:
     type: object
@@ -122,6 +122,36 @@ properties:
     properties:
       lowk_kperp: {$ref: "#/definitions/positive"}
       lowk_kpar: {$ref: "#/definitions/positive"}
+  claims:
+    type: object
+    additionalProperties: false
+    required: [table2, gain_error_decimals, fig2_levels, fig2_tolerance_dex, fig2_comparable_factor, window_drop,
+               lowk_empty, recover, low_like_none, gaussian_clean, gain_delay, gain_rms_range]
+    properties:
+      table2:
+        type: array
+        items:
+          type: object
+          additionalProperties: false
+          required: [cutoff, n_bl, n_group, median_gain_error]
+          properties:
+            cutoff: {anyOf: [{enum: [minimum, none]}, {$ref: "#/definitions/positive"}]}
+            n_bl: {type: integer, minimum: 0}
+            n_group: {type: integer, minimum: 0}
+            median_gain_error: {$ref: "#/definitions/positive"}
+      gain_error_decimals: {type: integer, minimum: 0, maximum: 12}
+      fig2_levels:
+        type: object
+        additionalProperties: {$ref: "#/definitions/positive"}
+      fig2_tolerance_dex: {$ref: "#/definitions/positive"}
+      fig2_comparable_factor: {type: number, minimum: 1}
+      window_drop: {type: number, minimum: 0, maximum: 1}
+      lowk_empty: {type: number, minimum: 0, maximum: 1}
+      recover: {type: number, minimum: 0, maximum: 1}
+      low_like_none: {type: number, minimum: 0, maximum: 1}
+      gaussian_clean: {type: number, minimum: 0, maximum: 1}
+      gain_delay: {$ref: "#/definitions/positive"}
+      gain_rms_range: {type: array, minItems: 2, maxItems: 2, items: {$ref: "#/definitions/nonneg"}}
   sweeps:
     type: array
     items:

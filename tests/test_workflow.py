@@ -31,7 +31,7 @@ def run(tmp_path_factory):
     for item in ("Snakefile", "workflow", "config", "src", "resources"):
         src = ROOT / item
         if src.is_dir():
-            shutil.copytree(src, work / item, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info", "gleam_bright.csv"))
+            shutil.copytree(src, work / item, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
         elif src.exists():
             shutil.copy2(src, work / item)
     _snakemake(work)
@@ -49,6 +49,34 @@ def test_outputs_exist(run):
         assert png.stat().st_size > 5000
         assert png.with_suffix(".pdf").stat().st_size > 5000
     assert (run / "results" / "tables" / "errors.tex").exists()
+
+
+def test_claims_table(run):
+    table = pd.read_csv(run / "results" / "claims.csv", keep_default_na=False, dtype={"holds": str})
+    assert list(table.columns[:7]) == ["claim", "source", "statement", "quantity", "value", "criterion", "holds"]
+    assert set(table["holds"]) <= {"true", "false"}
+    assert {"table2_exact", "fig2_fiducial_level", "bigger_arrays_worse", "gain_structure_grows_with_cutoff"} <= set(
+        table["claim"])
+    # the reduced core is not the paper's: Table 2 cannot match
+    assert table.set_index("claim").loc["table2_exact", "holds"] == "false"
+    assert (run / "results" / "claims.md").read_text().startswith("# Claims")
+
+
+def test_report_holds_every_figure_and_the_claims(run):
+    import zipfile
+
+    _snakemake(run, "--report", "results/report.zip")
+    with zipfile.ZipFile(run / "results" / "report.zip") as zf:
+        names = zf.namelist()
+    figures = sorted(p.name for p in (run / "results" / "figures").glob("*.png"))
+    assert len(figures) == 12
+    for name in figures + ["claims.csv", "cutoffs.csv", "window.csv"]:
+        assert any(n.endswith("/" + name) for n in names), name
+    captions = sorted((run / "results" / "report" / "captions").glob("fig*.rst"))
+    assert [c.stem for c in captions] == [f.removesuffix(".png") for f in figures]
+    for caption in captions:
+        text = caption.read_text()
+        assert "This run" in text or "signal table" in text, caption
 
 
 def test_table2_of_the_reduced_array(run):

@@ -24,6 +24,9 @@ __all__ = [
     "window_metrics",
     "METRIC_COLUMNS",
     "metrics_table",
+    "redundancy_scatter",
+    "scatter_table",
+    "gain_metrics",
 ]
 
 #: Columns of results/metrics/window.csv, in order.
@@ -252,3 +255,98 @@ def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
     if dup.any():
         raise ValueError("metrics rows repeat a scenario (array, beam, errors, seed, cut)")
     return df.drop(columns="_cutnum").reset_index(drop=True)
+
+
+def redundancy_scatter(ds: xr.Dataset, group: int) -> np.ndarray:
+    """Relative scatter of a group's visibilities about the error-free one.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``results/vis`` dataset (needs ``vis_true``, ``vis_redundant``,
+        ``bl_group`` and, if present, ``bl_sign``).
+    group : int
+        Index of the redundant group.
+
+    Returns
+    -------
+    ndarray, shape (n_freq,)
+        ``std_b(V_b) / |V_g|``: the root-mean-square deviation of the
+        group's ``vis_true`` (baselines with ``bl_sign = -1`` conjugated
+        onto the canonical orientation) from their own mean, divided by
+        the modulus of ``vis_redundant`` of that group.
+
+    Raises
+    ------
+    ValueError
+        If the group index is out of range or the group has fewer than two
+        baselines.
+    """
+    n_group = ds.sizes["group"]
+    if not 0 <= int(group) < n_group:
+        raise ValueError(f"group must lie in [0, {n_group}), got {group}")
+    members = np.flatnonzero(ds["bl_group"].values == int(group))
+    if members.size < 2:
+        raise ValueError(f"group {group} has {members.size} baseline(s); a scatter needs at least two")
+    vis = ds["vis_true"].transpose("freq", "bl").values[:, members]
+    if "bl_sign" in ds:
+        flip = ds["bl_sign"].values[members] < 0
+        vis = np.where(flip[None, :], np.conj(vis), vis)
+    ref = np.abs(ds["vis_redundant"].transpose("freq", "group").values[:, int(group)])
+    return np.std(vis, axis=1) / ref
+
+
+def scatter_table(datasets, *, group: int = 0, group_length: float = math.nan) -> pd.DataFrame:
+    """Fig. 2 as numbers: the median over frequency of :func:`redundancy_scatter` per error type and level.
+
+    Parameters
+    ----------
+    datasets : iterable of xarray.Dataset
+        ``results/vis`` datasets whose ``errors`` attribute is ``{type}-{level}``.
+    group : int
+        The redundant group (0: the shortest, 14.6 m for HERA).
+    group_length : float
+        Its length, m (recorded in the table).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``errors, type, level, group, group_length, scatter`` (m; fraction).
+    """
+    rows = []
+    for ds in datasets:
+        errors = str(ds.attrs["errors"])
+        kind, _, level = errors.partition("-")
+        scatter = float(np.median(redundancy_scatter(ds, group)))
+        rows.append({"errors": errors, "type": kind, "level": level, "group": group, "group_length": float(group_length),
+                     "scatter": scatter})
+    return pd.DataFrame(rows, columns=["errors", "type", "level", "group", "group_length", "scatter"])
+
+
+def gain_metrics(cal: xr.Dataset, vis: xr.Dataset, *, delay_min: float = 200e-9) -> dict[str, float]:
+    """How wrong, and how spectrally structured, one calibration's gains are.
+
+    Parameters
+    ----------
+    cal : xarray.Dataset
+        A ``results/cal`` dataset (``gain``).
+    vis : xarray.Dataset
+        The vis dataset it calibrated (``gain_true``, ``freq``).
+    delay_min : float
+        Delay above which gain-error power counts as fine spectral structure, s.
+
+    Returns
+    -------
+    dict
+        ``rms_gain_error``: rms of ``|g / g_true - 1|`` over antennas and
+        frequency; ``frac_high_delay``: median over antennas of the fraction
+        of the gain error's power above ``delay_min``
+        (:func:`nonred.redcal.gain_error_delay_fraction`).
+    """
+    from nonred.redcal import gain_error_delay_fraction, relative_gain_error
+
+    gain = cal["gain"].transpose("freq", "ant").values
+    truth = vis["gain_true"].transpose("freq", "ant").values
+    err = relative_gain_error(gain, truth)
+    frac = gain_error_delay_fraction(gain, truth, vis["freq"].values, delay_min=delay_min)
+    return {"rms_gain_error": float(np.sqrt(np.mean(np.abs(err) ** 2))), "frac_high_delay": float(np.nanmedian(frac))}

@@ -9,12 +9,16 @@ SCENARIOS = paper_scenarios(config)
 def code(*modules):
     """Package modules a rule depends on (a change to them reruns the rule).
 
-    A name without ``.py`` is a subpackage: every module in it counts.
+    A name without ``.py`` is a subpackage (every module in it counts) or,
+    if there is no such directory, the module of that name.
     """
     files = []
     for m in ("__init__.py", "io.py", "workflow.py", *modules):
         path = SRC / m
-        files += sorted(str(f) for f in path.glob("*.py")) if path.is_dir() else [str(path)]
+        if path.is_dir():
+            files += sorted(str(f) for f in path.glob("*.py"))
+        else:
+            files.append(str(path if path.suffix == ".py" else path.with_suffix(".py")))
     return files
 
 
@@ -49,3 +53,15 @@ FIGURE_INPUTS = {
     "fig11_cutoffs": {"pspec": _files("pspec", FIGS["fig11"]), "signal": SIGNAL},
     "fig12_cutoff_comparison": {"pspec": _files("pspec", FIGS["fig12"]), "signal": SIGNAL},
 }
+
+
+def _gain_scenarios():
+    """Fiducial-error calibrations whose gains Figs. 3 and 10 draw, for every seed."""
+    found = set()
+    for seed in config["seeds"]:
+        figs = figure_scenarios(config, seed=int(seed))
+        found.update(figs["fig03"] + figs["fig10"])
+    return sorted(found)
+
+
+GAIN_SCENARIOS = _gain_scenarios()

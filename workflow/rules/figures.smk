@@ -13,7 +13,8 @@ for _name, _inputs in FIGURE_INPUTS.items():
             **_inputs,
         output:
             pdf=f"results/figures/{_name}.pdf",
-            png=f"results/figures/{_name}.png",
+            png=report(f"results/figures/{_name}.png", caption=f"../../results/report/captions/{_name}.rst",
+                       category="Figures of the paper"),
         params:
             figure=_name,
             cutoffs=config["tables"]["cutoffs"],

@@ -7,7 +7,7 @@ rule metrics:
         signal="results/signal/eor21.nc",
         pspec=[f"results/pspec/{sc.stem}.nc" for sc in SCENARIOS],
     output:
-        "results/metrics/window.csv",
+        report("results/metrics/window.csv", caption="../report/window.rst", category="Tables"),
     params:
         scenarios=[sc.as_dict() for sc in SCENARIOS],
         metrics=config["metrics"],

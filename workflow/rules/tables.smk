@@ -6,7 +6,7 @@ rule table_cutoffs:
         code=code("layout.py", "tables.py"),
         layout="results/layout/hera.nc",
     output:
-        csv="results/tables/cutoffs.csv",
+        csv=report("results/tables/cutoffs.csv", caption="../report/cutoffs.rst", category="Tables"),
         tex="results/tables/cutoffs.tex",
     params:
         cutoffs=config["tables"]["cutoffs"],

@@ -33,15 +33,19 @@ def _by(datasets: Sequence[xr.Dataset], key: str) -> dict[str, xr.Dataset]:
 
 
 def _sky_origins(inp: Mapping[str, list[xr.Dataset]]) -> list[str]:
-    origins = {str(ds.attrs.get("sky_origin", "")) for group in inp.values() for ds in group}
-    return sorted(origins - {""})
+    """The sky of the figure's data in words (``sky_label``; older files: the first clause of ``sky_origin``)."""
+    labels = set()
+    for group in inp.values():
+        for ds in group:
+            label = str(ds.attrs.get("sky_label", "")) or str(ds.attrs.get("sky_origin", "")).split(":")[0]
+            labels.add(label)
+    return sorted(labels - {""})
 
 
 def _label_sky(fig: Figure, origins: Sequence[str]) -> None:
-    """Write the sky model's origin in small print at the bottom of the figure."""
+    """Write the sky model in small print at the bottom of the figure."""
     if origins:
-        # the first clause of each origin ("Synthetic GLEAM-like catalogue (seed 0)", or the file)
-        text = "; ".join(o.split(":")[0] for o in origins)
+        text = "; ".join(origins)
         engine = fig.get_layout_engine()
         if engine is not None and hasattr(engine, "set"):
             engine.set(rect=(0.0, 0.025, 1.0, 0.975))  # keep a strip free at the bottom

@@ -14,51 +14,13 @@ import xarray as xr
 from matplotlib.figure import Figure
 
 from nonred.antennas import ERROR_TYPES, LEVELS
+from nonred.metrics import redundancy_scatter
 from nonred.plots.style import new_figure
 
 __all__ = ["redundancy_scatter", "fig02_redundancy_scatter"]
 
 _TYPE_TITLE = {"position": "Antenna position", "beamsize": "Beam size", "pointing": "Beam pointing"}
 _LEVEL_STYLE = {"low": ("C0", "-"), "fiducial": ("C1", "--"), "high": ("C3", ":")}
-
-
-def redundancy_scatter(ds: xr.Dataset, group: int) -> np.ndarray:
-    """Relative scatter of a group's visibilities about the error-free one.
-
-    Parameters
-    ----------
-    ds : xarray.Dataset
-        A ``results/vis`` dataset (needs ``vis_true``, ``vis_redundant``,
-        ``bl_group`` and, if present, ``bl_sign``).
-    group : int
-        Index of the redundant group.
-
-    Returns
-    -------
-    ndarray, shape (n_freq,)
-        ``std_b(V_b) / |V_g|``: the root-mean-square deviation of the
-        group's ``vis_true`` (baselines with ``bl_sign = -1`` conjugated
-        onto the canonical orientation) from their own mean, divided by
-        the modulus of ``vis_redundant`` of that group.
-
-    Raises
-    ------
-    ValueError
-        If the group index is out of range or the group has fewer than two
-        baselines.
-    """
-    n_group = ds.sizes["group"]
-    if not 0 <= int(group) < n_group:
-        raise ValueError(f"group must lie in [0, {n_group}), got {group}")
-    members = np.flatnonzero(ds["bl_group"].values == int(group))
-    if members.size < 2:
-        raise ValueError(f"group {group} has {members.size} baseline(s); a scatter needs at least two")
-    vis = ds["vis_true"].transpose("freq", "bl").values[:, members]
-    if "bl_sign" in ds:
-        flip = ds["bl_sign"].values[members] < 0
-        vis = np.where(flip[None, :], np.conj(vis), vis)
-    ref = np.abs(ds["vis_redundant"].transpose("freq", "group").values[:, int(group)])
-    return np.std(vis, axis=1) / ref
 
 
 def fig02_redundancy_scatter(datasets: Mapping[tuple[str, str], xr.Dataset], *, group: int) -> Figure:

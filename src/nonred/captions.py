@@ -1,0 +1,217 @@
+"""Captions of the Snakemake report: what the paper shows, and what this run shows.
+
+Every figure of the report gets a reStructuredText caption in two parts:
+a description of what Orosz et al. (2019) show in the corresponding figure
+(in our words), and the numbers this run measured for it, read from the
+results tables, followed by the verdict of the claims that figure supports
+(``claims.csv``). :func:`figure_captions` returns them all; the rule
+``captions`` writes one ``.rst`` file per figure.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import pandas as pd
+
+__all__ = ["ReportTables", "PAPER_TEXT", "figure_captions", "table_caption", "captions_from_files"]
+
+#: What the paper shows in each figure (our words; figure numbers as in the paper).
+PAPER_TEXT: dict[str, str] = {
+    "fig01_layout": "Fig. 1 of the paper: the 320-dish HERA core, a hexagon split into three sectors that are "
+    "shifted against each other so that more baselines are distinct while the array stays redundantly "
+    "calibratable.",
+    "fig02_redundancy_scatter": "Fig. 2: the scatter of the nominally redundant 14.6 m visibilities about the "
+    "error-free one, per error type (columns) and level; the paper chose the levels so that low, fiducial and high "
+    "give about 1 %, 10 % and 100 %.",
+    "fig03_gain_errors_arrays": "Fig. 3: the relative gain error of the north-west antenna for cores with half, one "
+    "and two times HERA's spacing, fiducial errors, no cutoff; the larger the array, the finer the spectral "
+    "structure.",
+    "fig04_beams": "Fig. 4: power spectra of perfectly calibrated, error-free data with a Gaussian and an Airy "
+    "beam of the same FWHM; the Gaussian beam removes the far-off sources and with them the wedge.",
+    "fig05_signal": "Fig. 5: the 21cmFAST power spectrum at z = 8.5 on the cylindrical grid, the yardstick of the "
+    "cyan (1x) and orange (0.1x) contours of the later figures.",
+    "fig06_fiducial": "Fig. 6: no errors, fiducial errors with every baseline calibrated, and their difference; "
+    "power moves from the wedge into the window and the low-k corner is lost.",
+    "fig07_error_grid": "Fig. 7: one error type at a time (columns) at low, fiducial and high levels (rows); low "
+    "errors change little, high errors contaminate most of the window.",
+    "fig08_array_sizes": "Fig. 8: fiducial errors, no cutoff, for the half-, normal- and double-spaced cores; "
+    "longer baselines carry more leakage into the window.",
+    "fig09_redundancy": "Fig. 9: every unique baseline of the HERA core, with the 3x to 15x cutoffs drawn as "
+    "circles.",
+    "fig10_gain_errors_cutoffs": "Fig. 10: the north-west antenna's gain error for each cutoff; tighter cutoffs "
+    "give smoother errors.",
+    "fig11_cutoffs": "Fig. 11: fiducial errors calibrated with the 3x to 15x cutoffs and without; 3x and 6x "
+    "recover most of the window, looser cutoffs progressively less.",
+    "fig12_cutoff_comparison": "Fig. 12: no errors, fiducial errors without a cutoff and with the 6x cutoff, and "
+    "the differences; the cutoff keeps the window clean by confining the calibration error to the wedge, not by "
+    "removing it.",
+}
+
+_FIG_NUMBER = re.compile(r"fig(\d\d)_")
+
+
+@dataclass(frozen=True)
+class ReportTables:
+    """The results tables the captions quote."""
+
+    window: pd.DataFrame
+    cutoffs: pd.DataFrame
+    scatter: pd.DataFrame
+    gains: pd.DataFrame
+    claims: pd.DataFrame
+    seed: int
+    sky: str = ""
+
+    def clean(self, column: str = "f_clean_1", *, array: str = "hera", beam: str = "airy",
+              errors: str = "fiducial", cut: str = "nocut") -> str:
+        """A window metric of the figure seed as a percentage string, or ``n/a``."""
+        w = self.window
+        sel = w[(w["array"] == array) & (w["beam"] == beam) & (w["errors"] == errors) & (w["cut"] == cut)
+                & (w["seed"] == self.seed)]
+        return f"{100 * float(sel[column].iloc[0]):.0f} %" if len(sel) else "n/a"
+
+    def gain(self, column: str, *, array: str = "hera", cut: str = "nocut") -> str:
+        """A gain metric of the figure seed, or ``n/a``."""
+        g = self.gains
+        sel = g[(g["array"] == array) & (g["cut"] == cut) & (g["seed"] == self.seed)]
+        return f"{float(sel[column].iloc[0]):.3g}" if len(sel) else "n/a"
+
+
+def _pair(t: ReportTables, **kw: str) -> str:
+    return f"{t.clean(**kw)} of the window, {t.clean('f_clean_lowk_1', **kw)} of the low-k corner"
+
+
+def _cuts(t: ReportTables) -> list[str]:
+    cuts = sorted({c for c in t.window["cut"] if c != "nocut"}, key=lambda c: float(c.removeprefix("cut")))
+    return cuts + ["nocut"]
+
+
+def _run_fig01(t: ReportTables) -> str:
+    row = t.cutoffs[t.cutoffs["cutoff"].astype(str) == "none"]
+    if row.empty:
+        return "This run: the cutoff table has no 'none' row."
+    return f"This run: {int(row['n_bl'].iloc[0]):,} baselines in {int(row['n_group'].iloc[0]):,} redundant groups."
+
+
+def _run_fig02(t: ReportTables) -> str:
+    parts = [f"{r['type']} {r['level']} {100 * r['scatter']:.2f} %" for r in t.scatter.to_dict("records")]
+    return "This run (median over frequency): " + "; ".join(parts) + "."
+
+
+def _run_fig03(t: ReportTables) -> str:
+    parts = [f"{a} {t.gain('frac_high_delay', array=a)}" for a in ("half", "hera", "double")]
+    return ("This run, median fraction of gain-error power above 200 ns: " + ", ".join(parts)
+            + f"; rms gain error of the HERA core {t.gain('rms_gain_error')}.")
+
+
+def _run_fig04(t: ReportTables) -> str:
+    return (f"This run, clean (foregrounds below the signal): Gaussian {_pair(t, beam='gaussian', errors='none')}; "
+            f"Airy {_pair(t, errors='none')}.")
+
+
+def _run_fig05(t: ReportTables) -> str:
+    return "The signal table is resources/eor21cmfast_z8.5.csv (21cmFAST 4.1.1, the paper's parameters)."
+
+
+def _run_fig06(t: ReportTables) -> str:
+    return f"This run, clean: no errors {_pair(t, errors='none')}; fiducial errors {_pair(t)}."
+
+
+def _run_fig07(t: ReportTables) -> str:
+    parts = [f"{e} {t.clean(errors=e)}" for e in
+             (f"{k}-{lvl}" for k in ("position", "beamsize", "pointing") for lvl in ("low", "fiducial", "high"))]
+    return "This run, clean fraction of the window: " + ", ".join(parts) + "."
+
+
+def _run_fig08(t: ReportTables) -> str:
+    return "This run, clean: " + "; ".join(f"{a} {_pair(t, array=a)}" for a in ("half", "hera", "double")) + "."
+
+
+def _run_fig09(t: ReportTables) -> str:
+    parts = [f"{r['cutoff']}: {int(r['n_group'])} groups" for r in t.cutoffs.to_dict("records")]
+    return "This run: " + ", ".join(parts) + "."
+
+
+def _run_fig10(t: ReportTables) -> str:
+    parts = [f"{c} {t.gain('frac_high_delay', cut=c)}" for c in _cuts(t)]
+    return "This run, median fraction of gain-error power above 200 ns: " + ", ".join(parts) + "."
+
+
+def _run_fig11(t: ReportTables) -> str:
+    return "This run, clean: " + "; ".join(f"{c} {_pair(t, cut=c)}" for c in _cuts(t)) + "."
+
+
+def _run_fig12(t: ReportTables) -> str:
+    return (f"This run, clean: no errors {_pair(t, errors='none')}; fiducial, no cutoff {_pair(t)}; "
+            f"fiducial, 6x {_pair(t, cut='cut6')}.")
+
+
+_RUN: dict[str, Callable[[ReportTables], str]] = {
+    "fig01_layout": _run_fig01,
+    "fig02_redundancy_scatter": _run_fig02,
+    "fig03_gain_errors_arrays": _run_fig03,
+    "fig04_beams": _run_fig04,
+    "fig05_signal": _run_fig05,
+    "fig06_fiducial": _run_fig06,
+    "fig07_error_grid": _run_fig07,
+    "fig08_array_sizes": _run_fig08,
+    "fig09_redundancy": _run_fig09,
+    "fig10_gain_errors_cutoffs": _run_fig10,
+    "fig11_cutoffs": _run_fig11,
+    "fig12_cutoff_comparison": _run_fig12,
+}
+
+
+def _claims_for(name: str, claims: pd.DataFrame) -> str:
+    number = int(_FIG_NUMBER.match(name).group(1))
+    rows = [r for r in claims.to_dict("records") if re.search(rf"Fig\. {number}\b", str(r["source"]))]
+    if not rows:
+        return ""
+    verdicts = [f"``{r['claim']}`` {'holds' if r['holds'] in (True, 'true') else 'does NOT hold'}" for r in rows]
+    return "Claims tested on this figure's data: " + "; ".join(verdicts) + " (see claims.csv)."
+
+
+def figure_captions(tables: ReportTables) -> dict[str, str]:
+    """One reStructuredText caption per figure of the paper.
+
+    Parameters
+    ----------
+    tables : ReportTables
+        The run's tables.
+
+    Returns
+    -------
+    dict
+        Figure name (as in ``results/figures``) -> caption text.
+    """
+    out = {}
+    for name, paper in PAPER_TEXT.items():
+        parts = [paper, _RUN[name](tables), _claims_for(name, tables.claims)]
+        if tables.sky and name not in ("fig01_layout", "fig09_redundancy", "fig05_signal"):
+            parts.append(f"Sky: {tables.sky}.")
+        out[name] = "\n\n".join(p for p in parts if p) + "\n"
+    return out
+
+
+def table_caption(claims: pd.DataFrame) -> str:
+    """Caption of the claims table: how many claims hold."""
+    n_ok = int((claims["holds"].astype(str) == "true").sum())
+    return (f"The paper's statements tested on this run: {n_ok} of {len(claims)} hold. Each row names the "
+            "section or figure of Orosz et al. (2019), the quantity read from the results, its value and the "
+            "criterion (thresholds from the ``claims`` section of the config).\n")
+
+
+def captions_from_files(paths: Mapping[str, str], *, seed: int, sky: str = "") -> ReportTables:
+    """Read the tables the captions need from their paths (keys as the fields of :class:`ReportTables`)."""
+    return ReportTables(
+        window=pd.read_csv(paths["window"]),
+        cutoffs=pd.read_csv(paths["cutoffs"], keep_default_na=False),
+        scatter=pd.read_csv(paths["scatter"]),
+        gains=pd.read_csv(paths["gains"]),
+        claims=pd.read_csv(paths["claims"], keep_default_na=False, dtype={"holds": str}),
+        seed=int(seed),
+        sky=sky,
+    )
