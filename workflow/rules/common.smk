@@ -20,7 +20,7 @@ def code(*modules):
 
 def sky_inputs(wildcards):
     extra = [config["sky"]["path"]] if config["sky"]["source"] == "file" else []
-    return code("sky.py") + extra
+    return code("sky") + extra
 
 
 def signal_inputs(wildcards):

@@ -3,7 +3,7 @@
 import numpy as np
 
 from nonred.io import write_dataset
-from nonred.sky import read_catalog, synthetic_catalog
+from nonred.sky import read_catalog, sky_label, synthetic_catalog
 from nonred.workflow import start
 
 log, config_hash = start(snakemake)
@@ -13,5 +13,6 @@ if sky["source"] == "file":
 else:
     seed = int(sky.get("synthetic_seed", 0))
     catalog = synthetic_catalog(rng=np.random.default_rng(seed), min_flux=float(sky["min_flux"]), seed_label=seed)
-log.info("%d sources: %s", catalog.sizes["source"], catalog.attrs.get("origin"))
+log.info("sky: %s", sky_label(catalog))
+log.info("provenance: %s", catalog.attrs.get("origin"))
 write_dataset(catalog, snakemake.output[0], config_hash=config_hash)
