@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import hashlib
 import sys
 import types
 from pathlib import Path
@@ -16,7 +18,9 @@ from astropy.table import MaskedColumn, Table
 
 from nonred import sky
 
-GLEAM_CSV = Path("/work/shared/data/gleam_bright_126.csv")
+#: The bright-source list shipped with the project (resources/README.md).
+GLEAM_CSV = Path(__file__).resolve().parents[1] / "resources" / "gleam_bright.csv"
+GLEAM_SHA256 = "883dfe243f6983edf9488b1acf20a4fb53c70bed20f23ec3e2be4234a34a5b22"
 FREQS = np.linspace(140e6, 160e6, 100)
 
 
@@ -183,11 +187,23 @@ def test_unreadable_and_empty_catalogues(tmp_path):
         sky.read_catalog(_write_csv(tmp_path, text, "text.csv"))
 
 
+def test_shipped_gleam_file_is_pinned():
+    """resources/gleam_bright.csv is the documented file: its checksum, 126 data rows, the project layout."""
+    assert hashlib.sha256(GLEAM_CSV.read_bytes()).hexdigest() == GLEAM_SHA256
+    with open(GLEAM_CSV, newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
+    assert rows[0] == ["name", "ra_deg", "dec_deg", "flux_151mhz_jy", "spectral_index"]
+    assert len(rows) - 1 == 126
+    assert all(r[0].startswith("GLEAM J") for r in rows[1:])
+
+
 def test_real_gleam_list_66_above_horizon():
-    if not GLEAM_CSV.is_file():
-        pytest.skip(f"{GLEAM_CSV} not available")
     cat = sky.read_catalog(GLEAM_CSV)
     assert cat.sizes["source"] == 126
+    # every row of the file is brighter than 15 Jy and has an index: nothing dropped
+    frame = pd.read_csv(GLEAM_CSV, comment="#")
+    np.testing.assert_array_equal(cat["flux"].values, frame["flux_151mhz_jy"].to_numpy())
+    assert frame["flux_151mhz_jy"].min() > 15.0
     lmn, flux, names = sky.field_sources(cat, freqs=FREQS, ra0_deg=150.0, lat_deg=-30.722)
     assert lmn.shape == (66, 3)
     assert flux.shape == (100, 66)
@@ -195,6 +211,8 @@ def test_real_gleam_list_66_above_horizon():
     # the astropy geometry puts the same sources above the horizon
     lmn_ap = sky.source_lmn_astropy(cat["ra"].values, cat["dec"].values)
     assert int(sky.above_horizon(lmn_ap).sum()) == 66
+    exact = sky.source_lmn(cat["ra"].values, cat["dec"].values)
+    np.testing.assert_array_equal(sky.above_horizon(lmn_ap), sky.above_horizon(exact))
 
 
 # ---------------------------------------------------------------------------
