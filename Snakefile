@@ -5,7 +5,8 @@ from pathlib import Path
 
 from snakemake.utils import min_version, validate
 
-from nonred.config import check_config, check_cutoffs
+from nonred.antennas import errors_pattern
+from nonred.config import AXES_PATTERN, CUT_PATTERN, check_config, check_cutoffs
 
 min_version("9.0")
 
@@ -28,9 +29,10 @@ check_cutoffs(config)
 wildcard_constraints:
     array="[A-Za-z][A-Za-z0-9]*",
     beam="airy|gaussian",
-    errors="none|fiducial|(position|beamsize|pointing)-(low|fiducial|high)",
+    errors=errors_pattern(config.get("error_sets") or None),
     seed="[0-9]+",
-    cut="nocut|cut[0-9]+(\\.[0-9]+)?",
+    axes=AXES_PATTERN,
+    cut=CUT_PATTERN,
 
 
 include: "workflow/rules/common.smk"

@@ -35,6 +35,28 @@ gains:
   amp_sigma: 0.2             # std of gamma in g = exp(gamma + 2 pi i tau nu)
   delay_sigma: 0.5e-9        # std of tau, s
 
+gain_structures:   # name -> spectral structure on the true gains (the {gains} axis, "_gains-<name>"; paper: smooth)
+  ripple3: {ripple: 1.0e-3, tracked: false}   # 0.1 % white-noise ripple (the paper's Sec. 2.3 remark)
+  ripple4: {ripple: 1.0e-4, tracked: false}   # 0.01 %
+  reflection: {reflection_delay_s: 300.0e-9, reflection_amplitude: 1.0e-3, tracked: false}  # a cable reflection
+  # ripple: rms of |r| in g -> g (1 + r), r complex white noise over frequency (own random stream);
+  # tracked: true if the calibration follows the structure channel by channel (redcal does, exactly, for
+  # redundant data); false if only the smooth part of the gains is solved for (solutions smoothed over
+  # frequency, as calibration pipelines do), so that the structure stays in the calibrated data.
+
+noise:             # the {noise} axis ("_noise-<name>"): radiometer noise on vis_obs (paper: none)
+  # HERA-like SEFD: T_sys = 100 K receiver + 180 K (nu / 180 MHz)^-2.6 sky = 389 K at 150 MHz, over
+  # A_eff = 0.6 x pi (7 m)^2 = 92.4 m^2 of a 14 m dish: SEFD = 2 k_B T_sys / A_eff = 11,635 Jy
+  # (nonred.noise.hera_noise_budget). Per real component N = SEFD / sqrt(2 dnu t).
+  sefd_jy: 11635.0
+  levels:          # name -> integration time, s
+    night: 10.7                   # one 10.7 s HERA integration
+    season: 1070.0                # one 10.7 s LST bin accumulated over 100 nights
+    deep: 107000.0                # x100 more (e.g. 100 LST bins combined coherently); N = 0.056 Jy
+
+error_sets: {}     # name -> {position: m, beamsize: deg, pointing: deg}: extra {errors} names (missing types 0)
+#  e.g. tight: {position: 0.01, beamsize: 0.05, pointing: 0.1}
+
 seeds: [1]                   # antenna errors and gains; every seed runs the whole study
 figure_seed: 1               # the seed whose results are drawn in the figures
 
@@ -85,6 +107,8 @@ claims:            # the paper's statements tested by rule `claims` (results/cla
   gaussian_clean: 0.99       # Gaussian beam, perfect calibration: at least 99 % of the window clean
   gain_delay: 200.0e-9       # s: gain-error power above this delay is "fine spectral structure" (Figs. 3, 10)
   gain_rms_range: [0.01, 0.1]  # "inaccurate at the 1-10 % level" (Sec. 4)
+  ripple_gains: [ripple3]    # gain_structures run without antenna errors for the 0.1 % remark (Sec. 2.3)
+  ripple_collapse: 0.5       # ... the low-k clean fraction with the ripple at most half that with smooth gains
 
 # Extra scenarios for window.csv (besides those the figures need): the
 # cartesian product of each entry's lists, for every seed in `seeds`.

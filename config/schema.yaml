@@ -17,7 +17,7 @@ definitions:
     type: array
     items: {$ref: "#/definitions/positive"}
     uniqueItems: true
-required: [arrays, frequency, sky, beam, errors, gains, seeds, figure_seed, calibration, tables, pspec, signal, metrics, claims, sweeps]
+required: [arrays, frequency, sky, beam, errors, gains, gain_structures, noise, error_sets, seeds, figure_seed, calibration, tables, pspec, signal, metrics, claims, sweeps]
 properties:
   arrays:
     type: object
@@ -122,11 +122,43 @@ properties:
     properties:
       lowk_kperp: {$ref: "#/definitions/positive"}
       lowk_kpar: {$ref: "#/definitions/positive"}
+  gain_structures:
+    type: object
+    propertyNames: {pattern: "^[a-z][a-z0-9]*$"}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      properties:
+        ripple: {$ref: "#/definitions/nonneg"}
+        reflection_delay_s: {$ref: "#/definitions/nonneg"}
+        reflection_amplitude: {$ref: "#/definitions/nonneg"}
+        tracked: {type: boolean, default: false}
+  noise:
+    type: object
+    additionalProperties: false
+    required: [sefd_jy, levels]
+    properties:
+      sefd_jy: {$ref: "#/definitions/positive"}
+      levels:
+        type: object
+        propertyNames: {pattern: "^[a-z][a-z0-9]*$", not: {const: none}}
+        additionalProperties: {$ref: "#/definitions/positive"}
+  error_sets:
+    type: object
+    propertyNames: {pattern: "^[a-z][a-z0-9]*$"}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      properties:
+        position: {$ref: "#/definitions/nonneg"}
+        beamsize: {$ref: "#/definitions/nonneg"}
+        pointing: {$ref: "#/definitions/nonneg"}
   claims:
     type: object
     additionalProperties: false
     required: [table2, gain_error_decimals, fig2_levels, fig2_tolerance_dex, fig2_comparable_factor, window_drop,
-               lowk_empty, recover, low_like_none, gaussian_clean, gain_delay, gain_rms_range]
+               lowk_empty, recover, low_like_none, gaussian_clean, gain_delay, gain_rms_range, ripple_gains,
+               ripple_collapse]
     properties:
       table2:
         type: array
@@ -152,6 +184,8 @@ properties:
       gaussian_clean: {type: number, minimum: 0, maximum: 1}
       gain_delay: {$ref: "#/definitions/positive"}
       gain_rms_range: {type: array, minItems: 2, maxItems: 2, items: {$ref: "#/definitions/nonneg"}}
+      ripple_gains: {type: array, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}}
+      ripple_collapse: {type: number, minimum: 0, maximum: 1}
   sweeps:
     type: array
     items:
@@ -161,5 +195,9 @@ properties:
       properties:
         arrays: {type: array, minItems: 1, items: {type: string}}
         beams: {type: array, minItems: 1, items: {enum: [airy, gaussian]}}
-        errors: {type: array, minItems: 1, items: {type: string, pattern: "^(none|fiducial|(position|beamsize|pointing)-(low|fiducial|high))$"}}
-        cuts: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|cut[0-9]+(\\.[0-9]+)?)$"}}
+        errors: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9.-]*$"}}
+        cuts: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}}
+        seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
+        noise: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}}
+        fields: {type: array, minItems: 1, items: {type: string, pattern: "^lst[0-9]+(\\.[0-9]+)?h$"}}
+        gains: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}}

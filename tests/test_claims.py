@@ -44,8 +44,12 @@ def _window(overrides: dict | None = None) -> pd.DataFrame:
         values[("hera", "airy", f"{kind}-fiducial", "nocut")] = (fid, 0.5)
         values[("hera", "airy", f"{kind}-high", "nocut")] = (high, 0.0)
     values.update(overrides or {})
+    ripple = values.pop("ripple3", (0.5, 0.1))
     rows = [{"array": a, "beam": b, "errors": e, "seed": 1, "cut": c, "n_window": 1000, "f_clean_1": f1,
-             "f_clean_0.1": f1 - 0.1, "f_clean_lowk_1": lk} for (a, b, e, c), (f1, lk) in values.items()]
+             "f_clean_0.1": f1 - 0.1, "f_clean_lowk_1": lk, "gains": "smooth"}
+            for (a, b, e, c), (f1, lk) in values.items()]
+    rows.append({**rows[0], "errors": "none", "cut": "nocut", "f_clean_1": ripple[0], "f_clean_lowk_1": ripple[1],
+                 "gains": "ripple3"})
     return pd.DataFrame(rows)
 
 
@@ -113,6 +117,12 @@ def test_lowk_corner_that_stays_clean_fails_the_fiducial_claim():
     rows = _evaluate(window=_window({("hera", "airy", "fiducial", "nocut"): (0.80, 0.7)}))
     assert rows["fiducial_nocut_empties_lowk"]["holds"] == "false"
     assert rows["fiducial_nocut_contaminates_window"]["holds"] == "true"
+
+
+def test_ripple_claim():
+    assert _evaluate()["gain_ripple3_collapses_lowk"]["holds"] == "true"
+    row = _evaluate(window=_window({"ripple3": (0.91, 0.7)}))["gain_ripple3_collapses_lowk"]
+    assert row["holds"] == "false" and row["value"] == "0.760, 0.700"
 
 
 def test_gain_structure_claims():

@@ -68,10 +68,20 @@ class ReportTables:
     def clean(self, column: str = "f_clean_1", *, array: str = "hera", beam: str = "airy",
               errors: str = "fiducial", cut: str = "nocut") -> str:
         """A window metric of the figure seed as a percentage string, or ``n/a``."""
-        w = self.window
+        w = self.paper_window()
         sel = w[(w["array"] == array) & (w["beam"] == beam) & (w["errors"] == errors) & (w["cut"] == cut)
                 & (w["seed"] == self.seed)]
         return f"{100 * float(sel[column].iloc[0]):.0f} %" if len(sel) else "n/a"
+
+    def paper_window(self) -> pd.DataFrame:
+        """The rows of the paper's axes: no noise, smooth gains, the paper's field."""
+        w = self.window
+        for column, value in (("noise", "none"), ("gains", "smooth")):
+            if column in w:
+                w = w[w[column] == value]
+        if "field" in w and len(w):
+            w = w[w["field"] == w["field"].mode().iloc[0]]
+        return w
 
     def gain(self, column: str, *, array: str = "hera", cut: str = "nocut") -> str:
         """A gain metric of the figure seed, or ``n/a``."""
@@ -85,8 +95,10 @@ def _pair(t: ReportTables, **kw: str) -> str:
 
 
 def _cuts(t: ReportTables) -> list[str]:
-    cuts = sorted({c for c in t.window["cut"] if c != "nocut"}, key=lambda c: float(c.removeprefix("cut")))
-    return cuts + ["nocut"]
+    """The binary cutoffs of the HERA core's fiducial run (as drawn in Figs. 10, 11), then ``nocut``."""
+    w = t.paper_window()
+    w = w[(w["array"] == "hera") & (w["errors"] == "fiducial") & w["cut"].str.fullmatch(r"cut[0-9.]+")]
+    return sorted(set(w["cut"]), key=lambda c: float(c.removeprefix("cut"))) + ["nocut"]
 
 
 def _run_fig01(t: ReportTables) -> str:

@@ -183,13 +183,18 @@ class _Window:
     """Seed-averaged window metrics looked up by scenario."""
 
     def __init__(self, window: pd.DataFrame) -> None:
-        keys = ["array", "beam", "errors", "cut"]
+        keys = ["array", "beam", "errors", "cut", "noise", "gains"]
         cols = ["f_clean_1", "f_clean_0.1", "f_clean_lowk_1"]
+        window = window.assign(**{k: v for k, v in (("noise", "none"), ("gains", "smooth")) if k not in window})
+        if "field" in window and len(window):
+            # the paper's field: that of the paper's own scenarios (no noise, smooth gains)
+            paper = window[(window["noise"] == "none") & (window["gains"] == "smooth")]
+            window = window[window["field"] == (paper["field"].mode().iloc[0] if len(paper) else window["field"].iloc[0])]
         self.mean = window.groupby(keys)[cols].mean() if not window.empty else pd.DataFrame(columns=cols)
 
     def get(self, column: str, *, array: str = "hera", beam: str = "airy", errors: str = "fiducial",
-            cut: str = "nocut") -> float:
-        key = (array, beam, errors, cut)
+            cut: str = "nocut", noise: str = "none", gains: str = "smooth") -> float:
+        key = (array, beam, errors, cut, noise, gains)
         if key not in self.mean.index:
             raise _Missing(f"{'_'.join(key)} not in window.csv")
         return float(self.mean.loc[key, column])
@@ -224,6 +229,7 @@ def window_claims(window: pd.DataFrame, *, thresholds: Mapping[str, Any], cutoff
         *[_claim_high_worst(w, kind) for kind in ("position", "beamsize", "pointing")],
         _claim_bigger_arrays_worse(w),
         _claim_gaussian_hides_wedge(w, t),
+        *[_claim_ripple_collapses(w, t, name) for name in t.get("ripple_gains", [])],
     ]
     return [_guard(make, **kw) for make, kw in specs]
 
@@ -366,6 +372,23 @@ def _claim_gaussian_hides_wedge(w: _Window, t: Mapping[str, Any]):
     def make() -> Claim:
         gauss, airy = w.get("f_clean_1", beam="gaussian", errors="none"), w.get("f_clean_1", errors="none")
         return Claim(value=_fmts([gauss, airy]), holds=bool(gauss >= float(t["gaussian_clean"]) and gauss > airy), **kw)
+
+    return make, kw
+
+
+def _claim_ripple_collapses(w: _Window, t: Mapping[str, Any], name: str):
+    kw = dict(
+        claim=f"gain_{name}_collapses_lowk",
+        source="Sec. 2.3",
+        statement="Small-scale spectral structure in the gains above about 0.1 % is enough to contaminate the EoR "
+        "window badly, even without antenna errors.",
+        quantity=f"f_clean_lowk_1: smooth gains, gains '{name}' (no antenna errors, nocut)",
+        criterion=f"'{name}' at most {t.get('ripple_collapse', 0.5):g} of the smooth-gain value",
+    )
+
+    def make() -> Claim:
+        smooth, ripple = w.get("f_clean_lowk_1", errors="none"), w.get("f_clean_lowk_1", errors="none", gains=name)
+        return Claim(value=_fmts([smooth, ripple]), holds=bool(ripple <= float(t["ripple_collapse"]) * smooth), **kw)
 
     return make, kw
 

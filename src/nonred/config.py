@@ -3,9 +3,18 @@
 The schema (``config/schema.yaml``) catches wrong keys, types and ranges;
 :func:`check_config` adds the checks that need more than one value at a
 time. The wildcard helpers fix how file names spell scenarios
-(``DESIGN.md``): ``{errors}`` is ``none``, ``fiducial`` or
-``{type}-{level}``; ``{cut}`` is ``nocut`` or ``cut{X}`` with X the cutoff
-in multiples of the array's separation, written as in the config.
+(``DESIGN.md``, README "Scenario names"):
+
+- ``{errors}``: ``none``, ``fiducial``, ``{type}-{level}`` (Table 1), a
+  scale of the fiducial set ``fiducialx{F}`` or ``{type}-fiducialx{F}``,
+  or a set named under ``error_sets`` (:func:`nonred.antennas.parse_errors`);
+- ``{cut}`` (the weighting): ``nocut``, ``cut{X}`` (binary cutoff at X
+  separations) or ``gauss{X}`` (Gaussian weights of width X separations);
+- the axes beyond the paper, written into a file name only where they
+  differ from the paper's default, in this order: ``_noise-{name}``
+  (thermal noise, ``noise.levels``), ``_lst{H}h`` (the field: zenith RA
+  = 15 H deg; default from ``sky.ra0_deg``), ``_gains-{name}`` (gain
+  structure, ``gain_structures``).
 """
 
 from __future__ import annotations
@@ -18,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from nonred.antennas import ERROR_TYPES, LEVELS, parse_errors
+from nonred.antennas import ERROR_TYPES, LEVELS, check_error_sets, parse_errors
 
 __all__ = [
     "ConfigError",
@@ -31,6 +40,15 @@ __all__ = [
     "frequencies",
     "format_cut",
     "parse_cut",
+    "parse_weighting",
+    "weighting_kind",
+    "format_field",
+    "parse_field",
+    "default_field",
+    "axes_suffix",
+    "parse_axes",
+    "AXES_PATTERN",
+    "CUT_PATTERN",
     "check_errors_name",
     "paper_scenarios",
     "sweep_scenarios",
@@ -42,6 +60,17 @@ __all__ = [
 ERROR_LEVELS = LEVELS
 BEAMS = ("airy", "gaussian")
 _CUT_RE = re.compile(r"^(nocut|cut(?P<x>[0-9]+(\.[0-9]+)?))$")
+_WEIGHT_RE = re.compile(r"^(?P<kind>nocut|cut|gauss)(?P<x>[0-9]+(\.[0-9]+)?)?$")
+_FIELD_RE = re.compile(r"^lst(?P<h>[0-9]+(\.[0-9]+)?)h$")
+_NAME = "[a-z][a-z0-9]*"
+#: Regular expression of the ``{cut}`` wildcard (the weighting).
+CUT_PATTERN = r"nocut|cut[0-9]+(\.[0-9]+)?|gauss[0-9]+(\.[0-9]+)?"
+#: Regular expression of the ``{axes}`` wildcard: the non-default axes of a scenario.
+AXES_PATTERN = rf"(_noise-{_NAME})?(_lst[0-9]+(\.[0-9]+)?h)?(_gains-{_NAME})?"
+_AXES_RE = re.compile(rf"^(_noise-(?P<noise>{_NAME}))?(_(?P<field>lst[0-9]+(\.[0-9]+)?h))?(_gains-(?P<gains>{_NAME}))?$")
+#: The paper's values of the new axes: no noise, smooth gains.
+NO_NOISE = "none"
+SMOOTH_GAINS = "smooth"
 
 
 class ConfigError(ValueError):
@@ -85,10 +114,93 @@ def parse_cut(cut: str) -> float | None:
     return value
 
 
-def check_errors_name(errors: str) -> str:
-    """Validate an ``{errors}`` wildcard (by :func:`nonred.antennas.parse_errors`); returns it unchanged."""
+def parse_weighting(cut: str) -> tuple[str, float | None]:
+    """The kind and scale of a ``{cut}`` wildcard.
+
+    Returns
+    -------
+    kind : {"uniform", "binary", "gaussian"}
+        ``nocut`` is uniform, ``cut{X}`` a binary cutoff, ``gauss{X}`` a
+        Gaussian weighting ``w_b = exp(-|b|^2 / (2 (X sep)^2))``.
+    scale : float or None
+        X in multiples of the array's separation (None for ``nocut``).
+
+    Raises
+    ------
+    ConfigError
+        For a malformed name or a non-positive X.
+    """
+    match = _WEIGHT_RE.match(str(cut))
+    if match is None or (match.group("kind") == "nocut") != (match.group("x") is None):
+        raise ConfigError(f"weighting {cut!r} is none of 'nocut', 'cut<X>', 'gauss<X>' (X a positive number)")
+    if match.group("kind") == "nocut":
+        return "uniform", None
+    value = float(match.group("x"))
+    if value <= 0:
+        raise ConfigError(f"weighting {cut!r}: X must be positive")
+    return ("binary" if match.group("kind") == "cut" else "gaussian"), value
+
+
+def weighting_kind(cut: str) -> str:
+    """``uniform``, ``binary`` or ``gaussian`` (the ``weighting`` column of window.csv)."""
+    return parse_weighting(cut)[0]
+
+
+def format_field(ra0_deg: float) -> str:
+    """The field name of a zenith RA: ``lst{H}h`` with H = RA / 15 deg (150 deg -> ``lst10h``)."""
+    hours = round(float(ra0_deg) / 15.0, 6)
+    if not 0 <= hours < 24:
+        raise ConfigError(f"field RA {ra0_deg} deg is outside [0, 360)")
+    return f"lst{int(hours)}h" if float(hours).is_integer() else f"lst{hours:g}h"
+
+
+def parse_field(field: str) -> float:
+    """The zenith RA, deg, of a field name ``lst{H}h``."""
+    match = _FIELD_RE.match(str(field))
+    if match is None or not float(match.group("h")) < 24:
+        raise ConfigError(f"field {field!r} is not 'lst<H>h' with 0 <= H < 24 (the LST of the zenith, hours)")
+    return 15.0 * float(match.group("h"))
+
+
+def default_field(config: Mapping[str, Any]) -> str:
+    """The paper's field (from ``sky.ra0_deg``), which file names leave out."""
+    return format_field(float(config["sky"]["ra0_deg"]))
+
+
+def axes_suffix(*, noise: str, field: str, gains: str, config: Mapping[str, Any]) -> str:
+    """The ``{axes}`` part of a file name: each axis that differs from the paper's default."""
+    parts = []
+    if noise != NO_NOISE:
+        parts.append(f"_noise-{noise}")
+    if field != default_field(config):
+        parts.append(f"_{field}")
+    if gains != SMOOTH_GAINS:
+        parts.append(f"_gains-{gains}")
+    return "".join(parts)
+
+
+def parse_axes(axes: str, config: Mapping[str, Any]) -> dict[str, str]:
+    """Inverse of :func:`axes_suffix`: ``{"noise", "field", "gains"}`` with defaults filled in."""
+    match = _AXES_RE.match(axes)
+    if match is None:
+        raise ConfigError(f"scenario axes {axes!r} do not read as [_noise-<name>][_lst<H>h][_gains-<name>]")
+    return {
+        "noise": match.group("noise") or NO_NOISE,
+        "field": match.group("field") or default_field(config),
+        "gains": match.group("gains") or SMOOTH_GAINS,
+    }
+
+
+def check_errors_name(errors: str, config: Mapping[str, Any] | None = None) -> str:
+    """Validate an ``{errors}`` wildcard (by :func:`nonred.antennas.parse_errors`); returns it unchanged.
+
+    With ``config``, its ``errors`` levels and ``error_sets`` are used.
+    """
+    kwargs: dict[str, Any] = {}
+    if config is not None:
+        kwargs = {"levels": config["errors"], "sets": config.get("error_sets") or None}
     try:
-        parse_errors(errors)
+        parse_errors(errors, **kwargs)
     except ValueError as err:
         raise ConfigError(str(err)) from err
     return errors
@@ -102,27 +214,47 @@ def frequencies(config: Mapping[str, Any]) -> np.ndarray:
 
 @dataclass(frozen=True, order=True)
 class Scenario:
-    """One calibrated simulation: the wildcards of a cal/pspec file."""
+    """One calibrated simulation: the wildcards of a cal/pspec file.
+
+    ``axes`` is the file-name suffix of the axes beyond the paper
+    (:func:`axes_suffix`; empty for the paper's scenarios); ``noise``,
+    ``field`` and ``gains`` are their values with the defaults filled in.
+    """
 
     array: str
     beam: str
     errors: str
     seed: int
     cut: str
+    noise: str = NO_NOISE
+    field: str = "lst10h"
+    gains: str = SMOOTH_GAINS
+    axes: str = ""
 
     def as_dict(self) -> dict[str, Any]:
-        """The wildcards as a plain dict."""
-        return {"array": self.array, "beam": self.beam, "errors": self.errors, "seed": self.seed, "cut": self.cut}
+        """The scenario's axes as a plain dict (``weighting`` is the kind of ``cut``)."""
+        return {"array": self.array, "beam": self.beam, "errors": self.errors, "seed": self.seed, "cut": self.cut,
+                "noise": self.noise, "field": self.field, "gains": self.gains, "weighting": weighting_kind(self.cut)}
 
     @property
     def vis_stem(self) -> str:
-        """``{array}_{beam}_{errors}_s{seed}``, the stem of the vis file."""
-        return f"{self.array}_{self.beam}_{self.errors}_s{self.seed}"
+        """``{array}_{beam}_{errors}_s{seed}{axes}``, the stem of the vis file."""
+        return f"{self.array}_{self.beam}_{self.errors}_s{self.seed}{self.axes}"
 
     @property
     def stem(self) -> str:
-        """``{array}_{beam}_{errors}_s{seed}_{cut}``, the stem of cal and pspec files."""
+        """``{array}_{beam}_{errors}_s{seed}{axes}_{cut}``, the stem of cal and pspec files."""
         return f"{self.vis_stem}_{self.cut}"
+
+
+def make_scenario(
+    config: Mapping[str, Any], array: str, beam: str, errors: str, seed: int, cut: str, *,
+    noise: str = NO_NOISE, field: str | None = None, gains: str = SMOOTH_GAINS,
+) -> Scenario:
+    """A :class:`Scenario` with its file-name suffix worked out from the config's defaults."""
+    field = default_field(config) if field is None else field
+    axes = axes_suffix(noise=noise, field=field, gains=gains, config=config)
+    return Scenario(array, beam, errors, int(seed), cut, noise, field, gains, axes)
 
 
 def _cuts(config: Mapping[str, Any]) -> list[str]:
@@ -135,7 +267,10 @@ def figure_scenarios(config: Mapping[str, Any], *, seed: int | None = None) -> d
     Figures are drawn for ``figure_seed`` unless ``seed`` is given.
     """
     s = int(config["figure_seed"] if seed is None else seed)
-    sc = Scenario
+
+    def sc(*args: Any) -> Scenario:
+        return make_scenario(config, *args)
+
     grid = [f"{t}-{lvl}" for t in ERROR_TYPES for lvl in ERROR_LEVELS]
     sizes = [a for a in ("half", "hera", "double") if a in config["arrays"]]
     cuts = _cuts(config)
@@ -153,6 +288,11 @@ def figure_scenarios(config: Mapping[str, Any], *, seed: int | None = None) -> d
             sc("hera", "airy", "fiducial", s, "nocut"),
             sc("hera", "airy", "fiducial", s, "cut6"),
         ],
+        # the claim on gain structure (paper Sec. 2.3): a 0.1 % ripple on otherwise perfect data
+        "claims": [
+            make_scenario(config, "hera", "airy", "none", s, "nocut", gains=name)
+            for name in (config.get("claims") or {}).get("ripple_gains", [])
+        ],
     }
 
 
@@ -160,10 +300,14 @@ def sweep_scenarios(config: Mapping[str, Any]) -> list[Scenario]:
     """Scenarios of the ``sweeps`` block: each entry's cartesian product, for every seed."""
     out: list[Scenario] = []
     for entry in config.get("sweeps", []) or []:
-        for a, b, e, c, s in itertools.product(
-            entry["arrays"], entry["beams"], entry["errors"], entry["cuts"], config["seeds"]
+        seeds = entry.get("seeds", config["seeds"])
+        noises = entry.get("noise", [NO_NOISE])
+        fields = entry.get("fields", [default_field(config)])
+        gains = entry.get("gains", [SMOOTH_GAINS])
+        for a, b, e, c, s, n, f, g in itertools.product(
+            entry["arrays"], entry["beams"], entry["errors"], entry["cuts"], seeds, noises, fields, gains
         ):
-            out.append(Scenario(a, b, e, int(s), c))
+            out.append(make_scenario(config, a, b, e, int(s), c, noise=n, field=f, gains=g))
     return out
 
 
@@ -183,8 +327,13 @@ def _check_scenarios(config: Mapping[str, Any], scenarios: Iterable[Scenario]) -
             raise ConfigError(f"sweeps: array {sc.array!r} is not defined under 'arrays' ({sorted(config['arrays'])})")
         if sc.beam not in BEAMS:
             raise ConfigError(f"sweeps: beam {sc.beam!r} is not one of {BEAMS}")
-        check_errors_name(sc.errors)
-        parse_cut(sc.cut)
+        check_errors_name(sc.errors, config)
+        parse_weighting(sc.cut)
+        if sc.noise != NO_NOISE and sc.noise not in (config.get("noise") or {}).get("levels", {}):
+            raise ConfigError(f"sweeps: noise {sc.noise!r} is not defined under 'noise.levels'")
+        parse_field(sc.field)
+        if sc.gains != SMOOTH_GAINS and sc.gains not in (config.get("gain_structures") or {}):
+            raise ConfigError(f"sweeps: gains {sc.gains!r} is not defined under 'gain_structures'")
 
 
 def check_config(config: Mapping[str, Any]) -> None:
@@ -193,7 +342,8 @@ def check_config(config: Mapping[str, Any]) -> None:
     - ``frequency.stop`` above ``frequency.start``;
     - ``figure_seed`` one of ``seeds``;
     - every scenario of ``sweeps`` names a defined array and valid wildcards;
-    - ``sky.path`` given when ``sky.source`` is ``file``.
+    - ``sky.path`` given when ``sky.source`` is ``file``;
+    - ``error_sets`` names that do not clash with the built-in ``{errors}`` grammar.
     """
     f = config["frequency"]
     if not float(f["stop"]) > float(f["start"]):
@@ -205,6 +355,10 @@ def check_config(config: Mapping[str, Any]) -> None:
     for key in ("calibration", "tables"):
         for c in config[key]["cutoffs"]:
             format_cut(c)
+    try:
+        check_error_sets(config.get("error_sets") or None)
+    except ValueError as err:
+        raise ConfigError(f"error_sets: {err}") from err
     _check_scenarios(config, sweep_scenarios(config))
 
 
@@ -241,8 +395,8 @@ def check_cutoffs(config: Mapping[str, Any]) -> dict[str, float]:
     for key in ("calibration", "tables"):
         checks += [(f"{key}.cutoffs", name, float(c)) for c in config[key]["cutoffs"] for name in config["arrays"]]
     for sc in sweep_scenarios(config):
-        value = parse_cut(sc.cut)
-        if value is not None:
+        kind, value = parse_weighting(sc.cut)
+        if kind == "binary":
             checks.append(("sweeps", sc.array, value))
     for key, name, value in checks:
         if value < minima[name] - 1e-9:

@@ -23,6 +23,7 @@ __all__ = [
     "window_mask",
     "window_metrics",
     "METRIC_COLUMNS",
+    "SCENARIO_COLUMNS",
     "metrics_table",
     "redundancy_scatter",
     "scatter_table",
@@ -40,7 +41,13 @@ METRIC_COLUMNS = (
     "f_clean_1",
     "f_clean_0.1",
     "f_clean_lowk_1",
+    "noise",
+    "field",
+    "gains",
+    "weighting",
 )
+#: The columns that name a scenario (its axes).
+SCENARIO_COLUMNS = ("array", "beam", "errors", "seed", "cut", "noise", "field", "gains")
 
 
 def _check_pspec(pspec: xr.Dataset) -> None:
@@ -211,6 +218,11 @@ def _cut_key(cut: object) -> tuple[float, str]:
     s = str(cut)
     if s in ("nocut", "none"):
         return (math.inf, s)
+    if s.startswith("gauss"):
+        try:
+            return (1e9 + float(s.removeprefix("gauss")), s)
+        except ValueError:
+            return (math.inf, s)
     try:
         return (float(s.removeprefix("cut")), s)
     except ValueError:
@@ -224,15 +236,17 @@ def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
     ----------
     rows : iterable of mapping
         Each with at least the keys of :data:`METRIC_COLUMNS` (the scenario's
-        wildcards ``array, beam, errors, seed, cut`` and the output of
-        :func:`window_metrics`); other keys are ignored.
+        axes ``array, beam, errors, seed, cut, noise, field, gains``, the
+        kind of weighting, and the output of :func:`window_metrics`); other
+        keys are ignored.
 
     Returns
     -------
     pandas.DataFrame
         Columns exactly :data:`METRIC_COLUMNS`, rows sorted by array, beam,
-        errors, seed (numerically) and cut (numerically by cutoff, ``nocut``
-        last), index 0..n-1.
+        errors, seed (numerically), noise, field, gains and cut (binary
+        cutoffs numerically, then Gaussian widths, then ``nocut``), index
+        0..n-1.
     """
     rows = [dict(r) for r in rows]
     for i, r in enumerate(rows):
@@ -246,14 +260,15 @@ def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
     df["n_window"] = df["n_window"].astype(int)
     for c in ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1"):
         df[c] = df[c].astype(float)
-    for c in ("array", "beam", "errors", "cut"):
+    for c in ("array", "beam", "errors", "cut", "noise", "field", "gains", "weighting"):
         df[c] = df[c].astype(str)
     sort_key = df["cut"].map(_cut_key)
     df = df.assign(_cutnum=sort_key.map(lambda t: t[0]))
-    df = df.sort_values(["array", "beam", "errors", "seed", "_cutnum", "cut"], kind="mergesort")
-    dup = df.duplicated(["array", "beam", "errors", "seed", "cut"])
+    df = df.sort_values(["array", "beam", "errors", "seed", "noise", "field", "gains", "_cutnum", "cut"],
+                        kind="mergesort")
+    dup = df.duplicated(list(SCENARIO_COLUMNS))
     if dup.any():
-        raise ValueError("metrics rows repeat a scenario (array, beam, errors, seed, cut)")
+        raise ValueError(f"metrics rows repeat a scenario ({', '.join(SCENARIO_COLUMNS)})")
     return df.drop(columns="_cutnum").reset_index(drop=True)
 
 

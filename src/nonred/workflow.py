@@ -14,7 +14,7 @@ from typing import Any
 
 from nonred.io import config_sha256
 
-__all__ = ["start"]
+__all__ = ["start", "scenario_attrs"]
 
 
 def start(snakemake: Any) -> tuple[logging.Logger, str]:
@@ -45,3 +45,32 @@ def start(snakemake: Any) -> tuple[logging.Logger, str]:
     logger = logging.getLogger(f"nonred.rule.{snakemake.rule}")
     logger.info("rule %s, wildcards %s", snakemake.rule, dict(snakemake.wildcards))
     return logger, config_sha256(snakemake.config)
+
+
+def scenario_attrs(wildcards: Any, axes: dict[str, Any]) -> dict[str, Any]:
+    """Every axis of a scenario as file attributes, from a rule's wildcards and ``axis_params``.
+
+    Parameters
+    ----------
+    wildcards : snakemake.io.Wildcards
+        ``array, beam, errors, seed`` and, for cal and pspec files, ``cut``.
+    axes : dict
+        The rule's ``params.axes`` (``noise``, ``field``, ``gains``; None
+        for the paper's no noise and smooth gains).
+
+    Returns
+    -------
+    dict
+        ``array, beam, errors, seed, noise, field, gains`` (and ``cut``,
+        ``weighting`` when the wildcards have a cut).
+    """
+    from nonred.config import weighting_kind
+
+    out: dict[str, Any] = {"array": wildcards.array, "beam": wildcards.beam, "errors": wildcards.errors,
+                           "seed": int(wildcards.seed),
+                           "noise": axes["noise"]["name"] if axes.get("noise") else "none",
+                           "field": axes["field"],
+                           "gains": axes["gains"]["name"] if axes.get("gains") else "smooth"}
+    if "cut" in wildcards.keys():
+        out.update(cut=wildcards.cut, weighting=weighting_kind(wildcards.cut))
+    return out

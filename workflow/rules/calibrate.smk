@@ -5,15 +5,16 @@ rule calibrate:
     input:
         code=code("layout.py", "redcal.py"),
         layout="results/layout/{array}.nc",
-        vis="results/vis/{array}_{beam}_{errors}_s{seed}.nc",
+        vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
     output:
-        "results/cal/{array}_{beam}_{errors}_s{seed}_{cut}.nc",
+        "results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc",
     params:
         calibration={k: config["calibration"][k] for k in ("tol", "max_iter")},
+        axes=axis_params,
     log:
-        "results/logs/cal/{array}_{beam}_{errors}_s{seed}_{cut}.log",
+        "results/logs/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.log",
     benchmark:
-        "results/benchmarks/cal/{array}_{beam}_{errors}_s{seed}_{cut}.tsv"
+        "results/benchmarks/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.tsv"
     resources:
         mem_mb=3000,
         runtime=20,

@@ -1,5 +1,5 @@
 # Shared definitions: scenario lists, code inputs and input functions.
-from nonred.config import figure_scenarios, paper_scenarios
+from nonred.config import figure_scenarios, paper_scenarios, parse_axes, parse_field
 
 SRC = Path(workflow.basedir) / "src" / "nonred"
 FIGS = figure_scenarios(config)
@@ -65,3 +65,16 @@ def _gain_scenarios():
 
 
 GAIN_SCENARIOS = _gain_scenarios()
+
+
+def axis_params(wildcards):
+    """The values of the axes beyond the paper for a scenario's ``{axes}`` wildcard (rule params)."""
+    axes = parse_axes(wildcards.axes, config)
+    noise = None
+    if axes["noise"] != "none":
+        noise = {"name": axes["noise"], "sefd_jy": float(config["noise"]["sefd_jy"]),
+                 "integration_s": float(config["noise"]["levels"][axes["noise"]])}
+    structure = None
+    if axes["gains"] != "smooth":
+        structure = {"name": axes["gains"], **config["gain_structures"][axes["gains"]]}
+    return {"noise": noise, "field": axes["field"], "gains": structure}

@@ -5,17 +5,18 @@ rule pspec:
     input:
         code=code("layout.py", "beams.py", "redcal.py", "pspec.py"),
         layout="results/layout/{array}.nc",
-        vis="results/vis/{array}_{beam}_{errors}_s{seed}.nc",
-        cal="results/cal/{array}_{beam}_{errors}_s{seed}_{cut}.nc",
+        vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
+        cal="results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc",
     output:
-        "results/pspec/{array}_{beam}_{errors}_s{seed}_{cut}.nc",
+        "results/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc",
     params:
         pspec=config["pspec"],
         aperture=config["beam"]["aperture"],
+        axes=axis_params,
     log:
-        "results/logs/pspec/{array}_{beam}_{errors}_s{seed}_{cut}.log",
+        "results/logs/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.log",
     benchmark:
-        "results/benchmarks/pspec/{array}_{beam}_{errors}_s{seed}_{cut}.tsv"
+        "results/benchmarks/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.tsv"
     resources:
         mem_mb=2000,
         runtime=10,

@@ -7,17 +7,19 @@ rule simulate:
         layout="results/layout/{array}.nc",
         catalog="results/sky/catalog.nc",
     output:
-        "results/vis/{array}_{beam}_{errors}_s{seed}.nc",
+        "results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
     params:
         frequency=config["frequency"],
         beam=config["beam"],
         levels=config["errors"],
         gains=config["gains"],
-        field={k: config["sky"][k] for k in ("ra0_deg", "lat_deg")},
+        lat_deg=config["sky"]["lat_deg"],
+        error_sets=config["error_sets"],
+        axes=axis_params,
     log:
-        "results/logs/vis/{array}_{beam}_{errors}_s{seed}.log",
+        "results/logs/vis/{array}_{beam}_{errors}_s{seed}{axes}.log",
     benchmark:
-        "results/benchmarks/vis/{array}_{beam}_{errors}_s{seed}.tsv"
+        "results/benchmarks/vis/{array}_{beam}_{errors}_s{seed}{axes}.tsv"
     resources:
         mem_mb=2000,
         runtime=10,

@@ -2,31 +2,49 @@
 
 import numpy as np
 
-from nonred.antennas import draw_antennas, draw_gains, parse_errors
+from nonred.antennas import add_gain_structure, draw_antennas, draw_gains, parse_errors
+from nonred.config import parse_field
 from nonred.io import read_dataset, write_dataset
 from nonred.layout import layout_from_dataset
+from nonred.noise import noise_rng, noise_std
 from nonred.simulate import simulate_scenario
-from nonred.sky import field_sources
-from nonred.workflow import start
+from nonred.sky import field_sources, sky_label
+from nonred.workflow import scenario_attrs, start
 
 log, config_hash = start(snakemake)
 p, wc = snakemake.params, snakemake.wildcards
+seed = int(wc.seed)
 freqs = np.linspace(float(p.frequency["start"]), float(p.frequency["stop"]), int(p.frequency["n_chan"]))
 layout = layout_from_dataset(read_dataset(snakemake.input.layout))
 catalog = read_dataset(snakemake.input.catalog)
-lmn, flux, names = field_sources(catalog, freqs=freqs, ra0_deg=p.field["ra0_deg"], lat_deg=p.field["lat_deg"])
-log.info("%d of %d sources above the horizon", lmn.shape[0], catalog.sizes["source"])
+lmn, flux, names = field_sources(catalog, freqs=freqs, ra0_deg=parse_field(p.axes["field"]), lat_deg=p.lat_deg)
+log.info("field %s: %d of %d sources above the horizon", p.axes["field"], lmn.shape[0], catalog.sizes["source"])
 antennas = draw_antennas(
     layout.n_ant,
-    sigmas=parse_errors(wc.errors, p.levels),
-    seed=int(wc.seed),
+    sigmas=parse_errors(wc.errors, p.levels, sets=p.error_sets or None),
+    seed=seed,
     nominal_aperture=float(p.beam["aperture"]),
     ref_freq=float(p.beam["ref_freq"]),
 )
-gains = draw_gains(freqs, layout.n_ant, seed=int(wc.seed), amp_sigma=p.gains["amp_sigma"],
-                   delay_sigma=p.gains["delay_sigma"])
+smooth = draw_gains(freqs, layout.n_ant, seed=seed, amp_sigma=p.gains["amp_sigma"], delay_sigma=p.gains["delay_sigma"])
+structure = p.axes["gains"] or {}
+gains = add_gain_structure(smooth, freqs, seed=seed, ripple_level=float(structure.get("ripple", 0.0)),
+                           reflection_delay_s=float(structure.get("reflection_delay_s", 0.0)),
+                           reflection_amplitude=float(structure.get("reflection_amplitude", 0.0)))
+noise = {}
+if p.axes["noise"]:
+    n = p.axes["noise"]
+    std = noise_std(sefd_jy=n["sefd_jy"], channel_width_hz=float(freqs[1] - freqs[0]), integration_s=n["integration_s"])
+    noise = {"noise_std": std, "rng": noise_rng(seed), "noise_sefd_jy": n["sefd_jy"],
+             "noise_integration_s": n["integration_s"]}
+    log.info("thermal noise: %.4g Jy per real component (SEFD %g Jy, %g s)", std, n["sefd_jy"], n["integration_s"])
 ds = simulate_scenario(layout, freqs=freqs, lmn=lmn, flux=flux, beam=wc.beam, antennas=antennas, gains=gains,
-                       nominal_aperture=float(p.beam["aperture"]), baseline_beam=p.beam.get("baseline", "sqrt_power"))
-ds.attrs.update(array=wc.array, beam=wc.beam, errors=wc.errors, seed=int(wc.seed),
-                sky_origin=str(catalog.attrs.get("origin", "")))
+                       nominal_aperture=float(p.beam["aperture"]), baseline_beam=p.beam.get("baseline", "sqrt_power"),
+                       **noise)
+if structure:
+    ds["gain_structure"] = (("freq", "ant"), gains / smooth,
+                            {"units": "1", "long_name": "spectral structure multiplied into gain_true"})
+    ds.attrs.update(gain_structure_tracked=int(bool(structure.get("tracked", False))))
+ds.attrs.update(**scenario_attrs(wc, p.axes), sky_origin=str(catalog.attrs.get("origin", "")),
+                sky_label=sky_label(catalog, n_above=lmn.shape[0]))
 write_dataset(ds, snakemake.output[0], config_hash=config_hash)
