@@ -5,6 +5,7 @@ rule paper:
     input:
         tex="paper/ms.tex",
         macros="results/paper/numbers.tex",
+        claims="results/paper/claims.tex",
         tables=rules.tables.input,
         figures=rules.figures.input,
     output:
@@ -28,8 +29,11 @@ rule paper_numbers:
         window="results/metrics/window.csv",
         cutoffs="results/tables/cutoffs.csv",
         catalog="results/sky/catalog.nc",
+        claims="results/claims.csv",
+        vis=_files("vis", FIGS["fig06"][:1]),
     output:
-        "results/paper/numbers.tex",
+        numbers="results/paper/numbers.tex",
+        claims="results/paper/claims.tex",
     params:
         seed=config["figure_seed"],
     log:

@@ -1,16 +1,20 @@
-"""Rule `paper_numbers`: LaTeX macros with the results quoted by paper/ms.tex."""
+"""Rule `paper_numbers`: LaTeX macros and the claims table quoted by paper/ms.tex."""
 
 import pandas as pd
 
-from nonred.io import read_dataset
-
-from nonred.io import write_text
-from nonred.report import paper_macros
+from nonred.io import read_dataset, write_text
+from nonred.report import claims_latex, paper_macros
 from nonred.workflow import start
 
 log, config_hash = start(snakemake)
-window = pd.read_csv(snakemake.input.window)
-cutoffs = pd.read_csv(snakemake.input.cutoffs, dtype={"cutoff": str})
-origin = str(read_dataset(snakemake.input.catalog).attrs.get("origin", ""))
-text = paper_macros(window, cutoffs, seed=int(snakemake.params.seed), sky_origin=origin)
-write_text(f"% config_sha256 {config_hash}\n" + text, snakemake.output[0])
+inp = snakemake.input
+window = pd.read_csv(inp.window)
+cutoffs = pd.read_csv(inp.cutoffs, dtype={"cutoff": str})
+claims = pd.read_csv(inp.claims, keep_default_na=False, dtype={"holds": str})
+origin = str(read_dataset(inp.catalog).attrs.get("origin", ""))
+label = str(read_dataset(inp.vis[0]).attrs.get("sky_label", ""))
+text = paper_macros(window, cutoffs, seed=int(snakemake.params.seed), sky_origin=origin, sky_label=label,
+                    claims=claims)
+write_text(f"% config_sha256 {config_hash}\n" + text, snakemake.output.numbers)
+write_text(f"% generated from results/claims.csv (config_sha256 {config_hash}); do not edit\n"
+           + claims_latex(claims), snakemake.output.claims)
