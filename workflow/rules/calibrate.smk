@@ -3,7 +3,7 @@
 
 rule calibrate:
     input:
-        code=code("layout.py", "redcal.py"),
+        code=code("layout.py", "redcal", "weighting.py", "pipeline.py", "config.py"),
         layout="results/layout/{array}.nc",
         vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
     output:
