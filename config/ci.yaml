@@ -9,3 +9,11 @@ calibration:
   cutoffs: [3, 6]
 tables:
   cutoffs: [3, 6]
+study:             # a handful of scenarios: two error levels, noise, a second field, a ripple
+  seeds: [1, 2]
+  weightings: [cut3, cut6, nocut, gauss2]
+  slices:
+    levels: {errors: [fiducialx0.5, fiducial]}
+    noise:  {errors: [fiducial], noise: [none, season]}
+    fields: {errors: [fiducial], fields: [lst4h, lst10h]}
+    gains:  {errors: [none], gains: [smooth, ripple3], weightings: [cut3, nocut]}

@@ -114,3 +114,15 @@ claims:            # the paper's statements tested by rule `claims` (results/cla
 # cartesian product of each entry's lists, for every seed in `seeds`.
 sweeps: []
 #  - {arrays: [hera], beams: [airy], errors: [fiducial, position-high], cuts: [nocut, cut4, cut5]}
+
+study:             # `snakemake -c2 study` (not in the default target): which weighting is best? (beyond the paper)
+  array: hera
+  beam: airy
+  seeds: [1, 2, 3, 4, 5]
+  # binary cutoffs from just above the minimum (2.309 sep) to none, and Gaussian widths (Ewall-Wice et al. 2017)
+  weightings: [cut2.31, cut2.5, cut3, cut4, cut5, cut6, cut7.5, cut9, cut12, cut15, nocut, gauss1.5, gauss2, gauss3, gauss5, gauss8]
+  slices:          # name -> the axes varied together (omitted: the paper's value); a slice may set weightings, seeds
+    levels: {errors: [fiducialx0.25, fiducialx0.5, fiducial, fiducialx2, fiducialx4, position-fiducial, beamsize-fiducial, pointing-fiducial]}
+    noise:  {errors: [fiducial], noise: [none, season]}
+    fields: {errors: [fiducial], fields: [lst4h, lst10h, lst16h]}
+    gains:  {errors: [none, fiducial], gains: [smooth, ripple4, ripple3], weightings: [cut3, cut6, nocut, gauss3]}

@@ -153,6 +153,29 @@ properties:
         position: {$ref: "#/definitions/nonneg"}
         beamsize: {$ref: "#/definitions/nonneg"}
         pointing: {$ref: "#/definitions/nonneg"}
+  study:
+    type: object
+    additionalProperties: false
+    required: [array, beam, seeds, weightings, slices]
+    properties:
+      array: {type: string}
+      beam: {enum: [airy, gaussian]}
+      seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
+      weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}}
+      slices:
+        type: object
+        minProperties: 1
+        propertyNames: {pattern: "^[a-z][a-z0-9]*$"}
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          properties:
+            errors: {type: array, minItems: 1, items: {type: string}}
+            noise: {type: array, minItems: 1, items: {type: string}}
+            fields: {type: array, minItems: 1, items: {type: string, pattern: "^lst[0-9]+(\\.[0-9]+)?h$"}}
+            gains: {type: array, minItems: 1, items: {type: string}}
+            weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}}
+            seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
   claims:
     type: object
     additionalProperties: false

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-__all__ = ["ReportTables", "PAPER_TEXT", "figure_captions", "table_caption", "captions_from_files"]
+__all__ = ["ReportTables", "PAPER_TEXT", "figure_captions", "table_caption", "captions_from_files", "study_captions"]
 
 #: What the paper shows in each figure (our words; figure numbers as in the paper).
 PAPER_TEXT: dict[str, str] = {
@@ -227,3 +227,36 @@ def captions_from_files(paths: Mapping[str, str], *, seed: int, sky: str = "") -
         seed=int(seed),
         sky=sky,
     )
+
+
+def _best_lines(optimum: pd.DataFrame, slice_name: str, metric: str, label: Callable[[dict], str]) -> str:
+    rows = optimum[(optimum["slice"] == slice_name) & (optimum["metric"] == metric)].to_dict("records")
+    if not rows:
+        return f"(slice '{slice_name}' not run)"
+    return "; ".join(f"{label(r)}: {r['best_weighting']} ({r['best_mean']:.3f} ± {r['best_std']:.3f}; within 1 sd: "
+                     f"{str(r['within_1sd']).replace(';', ', ')})" for r in rows)
+
+
+def study_captions(optimum: pd.DataFrame) -> dict[str, str]:
+    """Captions of the study figures (13-15), with this run's optima from ``optimum.csv``."""
+    lowk, whole = "f_clean_lowk_1", "f_clean_1"
+    return {
+        "fig13_weighting_curves": (
+            "Beyond the paper (its Sec. 3.2 leaves the choice of cutoff open). Clean fractions of the EoR window "
+            "against the weighting's effective baseline length (binary cutoff X, or Gaussian width X, in antenna "
+            "separations), one curve per error level; bands are the scatter over seeds.\n\n"
+            "This run, best weighting for the low-k corner (mean ± sd over seeds): "
+            + _best_lines(optimum, "levels", lowk, lambda r: str(r["errors"])) + ".\n"),
+        "fig14_optimum_vs_level": (
+            "The best weighting's effective length against the error level (fiducial set scaled by F), for the whole "
+            "window and the low-k corner; with thermal noise the short weightings pay for their noisier gains "
+            "(the gains come from the noisy data, the spectrum from the noise-free data calibrated with them).\n\n"
+            "This run, low-k corner, with and without noise: "
+            + _best_lines(optimum, "noise", lowk, lambda r: f"noise {r['noise']}") + ". Whole window, by level: "
+            + _best_lines(optimum, "levels", whole, lambda r: str(r["errors"])) + ".\n"),
+        "fig15_optimum_fields_gains": (
+            "How the answer depends on the field (LST of the zenith) and on spectral structure in the gains.\n\n"
+            "This run, low-k corner, by field: " + _best_lines(optimum, "fields", lowk, lambda r: str(r["field"]))
+            + ". By gain structure: "
+            + _best_lines(optimum, "gains", lowk, lambda r: f"{r['errors']} errors, {r['gains']} gains") + ".\n"),
+    }

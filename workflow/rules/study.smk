@@ -1,0 +1,111 @@
+# The study beyond the paper: which weighting is best, against error level, noise, field and gain
+# structure (`snakemake -c2 study`; config section `study`). One job per vis file calibrates every
+# weighting of that file, forms the power spectra and measures the window, keeping only the numbers.
+from nonred.study import study_plan, study_vis_weightings
+
+STUDY_PLAN = study_plan(config)
+STUDY_VIS = study_vis_weightings(STUDY_PLAN)
+STUDY_FIGURES = ["fig13_weighting_curves", "fig14_optimum_vs_level", "fig15_optimum_fields_gains"]
+
+
+rule study_vis:
+    input:
+        code=code("layout.py", "redcal", "weighting.py", "pipeline.py", "config.py", "metrics.py", "pspec.py",
+                  "beams.py", "simulate.py"),
+        layout="results/layout/{array}.nc",
+        vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
+        signal="results/signal/eor21.nc",
+    output:
+        "results/study/rows/{array}_{beam}_{errors}_s{seed}{axes}.csv",
+    params:
+        weightings=lambda wc: STUDY_VIS[f"{wc.array}_{wc.beam}_{wc.errors}_s{wc.seed}{wc.axes}"],
+        calibration={k: config["calibration"][k] for k in ("tol", "max_iter")},
+        pspec=config["pspec"],
+        aperture=config["beam"]["aperture"],
+        metrics=config["metrics"],
+        axes=axis_params,
+    log:
+        "results/logs/study/{array}_{beam}_{errors}_s{seed}{axes}.log",
+    benchmark:
+        "results/benchmarks/study/{array}_{beam}_{errors}_s{seed}{axes}.tsv"
+    resources:
+        mem_mb=3000,
+        runtime=30,
+    conda:
+        "../envs/nonred.yaml"
+    script:
+        "../scripts/study_vis.py"
+
+
+rule study_tables:
+    input:
+        code=code("study.py", "metrics.py"),
+        rows=[f"results/study/rows/{stem}.csv" for stem in STUDY_VIS],
+    output:
+        window=report("results/study/window.csv", caption="../report/study_window.rst", category="Study"),
+        optimum=report("results/study/optimum.csv", caption="../report/study_optimum.rst", category="Study"),
+        markdown="results/study/optimum.md",
+    params:
+        plan=STUDY_PLAN.to_dict("records"),
+    log:
+        "results/logs/study/tables.log",
+    benchmark:
+        "results/benchmarks/study/tables.tsv"
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/nonred.yaml"
+    script:
+        "../scripts/study_tables.py"
+
+
+rule study_figure:
+    input:
+        code=code("study.py", "plots/__init__.py", "plots/style.py", "plots/study.py"),
+        window="results/study/window.csv",
+        optimum="results/study/optimum.csv",
+    output:
+        pdf="results/figures/{study_fig}.pdf",
+        png=report("results/figures/{study_fig}.png", caption="../../results/report/captions/{study_fig}.rst",
+                   category="Beyond the paper: the study"),
+    wildcard_constraints:
+        study_fig="|".join(STUDY_FIGURES),
+    log:
+        "results/logs/figures/{study_fig}.log",
+    benchmark:
+        "results/benchmarks/figures/{study_fig}.tsv"
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/nonred.yaml"
+    script:
+        "../scripts/study_figure.py"
+
+
+rule study_captions:
+    input:
+        code=code("study.py", "captions.py"),
+        optimum="results/study/optimum.csv",
+        window="results/study/window.csv",
+    output:
+        [f"results/report/captions/{name}.rst" for name in STUDY_FIGURES],
+    log:
+        "results/logs/report/study_captions.log",
+    benchmark:
+        "results/benchmarks/report/study_captions.tsv"
+    resources:
+        mem_mb=500,
+        runtime=2,
+    conda:
+        "../envs/nonred.yaml"
+    script:
+        "../scripts/study_captions.py"
+
+
+rule study:
+    input:
+        rules.study_tables.output,
+        [f"results/figures/{name}.{ext}" for name in STUDY_FIGURES for ext in ("pdf", "png")],
+        rules.study_captions.output,

@@ -1,0 +1,14 @@
+"""Rule `study_captions`: report captions of figures 13-15 with this run's optima."""
+
+from pathlib import Path
+
+import pandas as pd
+
+from nonred.captions import study_captions
+from nonred.io import write_text
+from nonred.workflow import start
+
+log, config_hash = start(snakemake)
+captions = study_captions(pd.read_csv(snakemake.input.optimum, keep_default_na=False))
+for path in snakemake.output:
+    write_text(captions[Path(path).stem] + f"\nconfig_sha256 ``{config_hash}``\n", path)
