@@ -1,0 +1,529 @@
+"""The weighting study: which baseline weighting calibrates best, and when.
+
+Orosz et al. (2019, Sec. 3.2) leave open which baseline-length cutoff is
+best and how the answer depends on the error level, the noise and the
+field. The ``study`` section of the config lays out *slices* of scenario
+space, each varying a few axes around the paper's scenario:
+
+.. code-block:: yaml
+
+    study:
+      array: hera
+      beam: airy
+      seeds: [1, 2, 3]
+      weightings: [cut3, cut6, nocut, gauss3]
+      slices:
+        levels: {errors: [fiducialx0.5, fiducial, fiducialx2]}
+        noise:  {errors: [fiducial], noise: [none, season]}
+        gains:  {gains: [smooth, ripple4], weightings: [cut3, nocut]}
+
+An axis a slice leaves out takes the paper's value (errors ``fiducial``,
+noise ``none``, the field of ``sky.ra0_deg``, gains ``smooth``); a slice
+may override ``weightings`` and ``seeds``.
+
+:func:`study_plan` expands the section into one row per calibrated
+scenario, :func:`study_vis_weightings` groups them by vis file (one job per
+vis file calibrates all of its weightings), and :func:`optimum_table`
+reduces ``results/study/window.csv`` to the best weighting of each point of
+each slice, with the spread over seeds.
+
+Effective length
+----------------
+To compare binary cutoffs with Gaussian weightings on one axis, each
+weighting is given an *effective baseline length* in separations
+(:func:`effective_length`): the cutoff X of ``cut{X}``, the width X of
+``gauss{X}`` (the length at which the weight has fallen to
+``exp(-1/2) = 0.61``; a binary cutoff at X and a Gaussian of width X both
+give most of their weight to baselines shorter than X separations), and
+infinity for ``nocut``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from nonred.antennas import DEFAULT_LEVELS, ERROR_TYPES, parse_errors
+from nonred.config import (
+    BEAMS,
+    NO_NOISE,
+    SMOOTH_GAINS,
+    ConfigError,
+    check_errors_name,
+    default_field,
+    make_scenario,
+    parse_field,
+    parse_weighting,
+)
+
+__all__ = [
+    "PLAN_COLUMNS",
+    "GROUP_COLUMNS",
+    "OPTIMUM_COLUMNS",
+    "METRICS",
+    "SLICE_AXES",
+    "TIE_TOLERANCE",
+    "study_plan",
+    "study_vis_weightings",
+    "effective_length",
+    "weighting_order",
+    "error_scale",
+    "seed_statistics",
+    "optimum_table",
+    "optimum_markdown",
+]
+
+#: Columns of :func:`study_plan`.
+PLAN_COLUMNS = ("slice", "array", "beam", "errors", "seed", "noise", "field", "gains", "weighting", "vis_stem", "stem")
+#: The columns that name one point of a slice (the seeds and weightings vary within it).
+GROUP_COLUMNS = ("slice", "errors", "noise", "field", "gains")
+#: Columns of :func:`optimum_table`.
+OPTIMUM_COLUMNS = GROUP_COLUMNS + (
+    "metric", "best_weighting", "best_mean", "best_std", "n_seeds",
+    "within_1sd", "within_1sd_min_len", "within_1sd_max_len",
+)
+#: The clean fractions of window.csv the study ranks weightings by.
+METRICS = ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1")
+#: Keys a slice may give: the axes it varies and the lists it overrides.
+SLICE_AXES = ("errors", "noise", "fields", "gains", "weightings", "seeds")
+#: Two means closer than this (absolute, clean fractions) count as a tie.
+TIE_TOLERANCE = 1e-12
+
+_STUDY_KEYS = ("array", "beam", "seeds", "weightings", "slices")
+_SLICE_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+_KIND_ORDER = {"binary": 0, "gaussian": 1, "uniform": 2}
+
+
+# --------------------------------------------------------------------------
+# Weightings
+# --------------------------------------------------------------------------
+def effective_length(weighting: str) -> float:
+    """The effective baseline length of a weighting, in separations.
+
+    Parameters
+    ----------
+    weighting : str
+        A ``{cut}`` wildcard: ``cut{X}``, ``gauss{X}`` or ``nocut``.
+
+    Returns
+    -------
+    float
+        ``X`` for a binary cutoff at X separations; ``X`` for a Gaussian
+        weighting of width X (the weight is ``exp(-1/2)`` there; the width,
+        not the FWHM, is chosen so that ``gauss{X}`` and ``cut{X}`` share a
+        name and a position); ``math.inf`` for ``nocut``.
+
+    Raises
+    ------
+    nonred.config.ConfigError
+        For a malformed name.
+    """
+    kind, value = parse_weighting(weighting)
+    return math.inf if kind == "uniform" else float(value)
+
+
+def weighting_order(weighting: str) -> tuple[float, int, str]:
+    """Sort key of a weighting: effective length, then binary before Gaussian, then name."""
+    kind, _ = parse_weighting(weighting)
+    return (effective_length(weighting), _KIND_ORDER[kind], str(weighting))
+
+
+def error_scale(
+    errors: str,
+    *,
+    levels: Mapping[str, Mapping[str, float]] = DEFAULT_LEVELS,
+    sets: Mapping[str, Mapping[str, float]] | None = None,
+) -> tuple[str, float]:
+    """The family and scale of an ``{errors}`` value relative to the fiducial set.
+
+    Parameters
+    ----------
+    errors : str
+        An ``{errors}`` wildcard (:func:`nonred.antennas.parse_errors`).
+    levels, sets : mapping, optional
+        The config's ``errors`` and ``error_sets`` (default: Table 1).
+
+    Returns
+    -------
+    family : str
+        ``"all"`` when every error type is present, the type's name when only
+        one is, ``"none"`` without errors, or ``"mixed"`` otherwise.
+    scale : float
+        ``F`` with every present sigma ``F`` times its fiducial value
+        (``fiducialx2`` -> 2, ``fiducial`` -> 1, ``position-high`` -> 5 with
+        Table 1); 0 for ``none``; NaN when the present types are scaled by
+        different factors.
+    """
+    sigmas = parse_errors(errors, levels, sets=sets)
+    present = [t for t in ERROR_TYPES if sigmas[t] != 0.0]
+    if not present:
+        return "none", 0.0
+    ratios = [sigmas[t] / float(levels[t]["fiducial"]) for t in present]
+    scale = ratios[0] if np.allclose(ratios, ratios[0], rtol=1e-9, atol=0) else math.nan
+    if len(present) == len(ERROR_TYPES):
+        family = "all"
+    elif len(present) == 1:
+        family = present[0]
+    else:
+        family = "mixed"
+    return family, float(scale)
+
+
+# --------------------------------------------------------------------------
+# The plan
+# --------------------------------------------------------------------------
+def _list(value: Any, key: str) -> list[Any]:
+    if not isinstance(value, (list, tuple)) or len(value) == 0:
+        raise ConfigError(f"{key} must be a non-empty list, got {value!r}")
+    if len(set(map(str, value))) != len(value):
+        raise ConfigError(f"{key} repeats an entry: {list(value)}")
+    return list(value)
+
+
+def _seeds(value: Any, key: str) -> list[int]:
+    seeds = _list(value, key)
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
+            raise ConfigError(f"{key}: seed {s!r} is not a non-negative integer")
+    return [int(s) for s in seeds]
+
+
+def _weightings(value: Any, key: str) -> list[str]:
+    out = [str(w) for w in _list(value, key)]
+    for w in out:
+        try:
+            parse_weighting(w)
+        except ConfigError as err:
+            raise ConfigError(f"{key}: {err}") from err
+    return out
+
+
+def _check_axis(config: Mapping[str, Any], axis: str, values: list[Any], key: str) -> list[str]:
+    values = [str(v) for v in values]
+    for v in values:
+        if axis == "errors":
+            try:
+                check_errors_name(v, config)
+            except ConfigError as err:
+                raise ConfigError(f"{key}: {err}") from err
+        elif axis == "noise":
+            if v != NO_NOISE and v not in ((config.get("noise") or {}).get("levels") or {}):
+                raise ConfigError(f"{key}: noise {v!r} is neither {NO_NOISE!r} nor defined under 'noise.levels'")
+        elif axis == "fields":
+            try:
+                parse_field(v)
+            except ConfigError as err:
+                raise ConfigError(f"{key}: {err}") from err
+        elif axis == "gains":
+            if v != SMOOTH_GAINS and v not in (config.get("gain_structures") or {}):
+                raise ConfigError(f"{key}: gains {v!r} is neither {SMOOTH_GAINS!r} nor defined under 'gain_structures'")
+    return values
+
+
+def _study_section(config: Mapping[str, Any]) -> Mapping[str, Any]:
+    study = config.get("study")
+    if not isinstance(study, Mapping):
+        raise ConfigError(f"study must be a mapping with keys {', '.join(_STUDY_KEYS)}, got {study!r}")
+    unknown = [k for k in study if k not in _STUDY_KEYS]
+    if unknown:
+        raise ConfigError(f"study.{unknown[0]} is not a study key (allowed: {', '.join(_STUDY_KEYS)})")
+    missing = [k for k in _STUDY_KEYS if k not in study]
+    if missing:
+        raise ConfigError(f"study.{missing[0]} is required")
+    if study["array"] not in config["arrays"]:
+        raise ConfigError(f"study.array {study['array']!r} is not defined under 'arrays' ({sorted(config['arrays'])})")
+    if study["beam"] not in BEAMS:
+        raise ConfigError(f"study.beam {study['beam']!r} is not one of {BEAMS}")
+    if not isinstance(study["slices"], Mapping) or not study["slices"]:
+        raise ConfigError(f"study.slices must be a non-empty mapping of slice name -> axes, got {study['slices']!r}")
+    return study
+
+
+def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
+    """Every calibrated scenario of the study, one row each.
+
+    Parameters
+    ----------
+    config : mapping
+        The workflow config with a ``study`` section (see the module
+        docstring): ``array``, ``beam``, ``seeds``, ``weightings`` and
+        ``slices`` (name -> ``{axis: [values]}`` with axes ``errors``,
+        ``noise``, ``fields``, ``gains``, and optional overrides
+        ``weightings`` and ``seeds``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`PLAN_COLUMNS`, one row per (slice, errors, noise,
+        field, gains, seed, weighting), in that nesting order with slices
+        and values in config order. ``vis_stem`` and ``stem`` are those of
+        :func:`nonred.config.make_scenario`. A scenario shared by two slices
+        appears once in each.
+
+    Raises
+    ------
+    nonred.config.ConfigError
+        Naming the offending key (``study.<key>`` or
+        ``study.slices.<name>.<axis>``).
+    """
+    study = _study_section(config)
+    array, beam = str(study["array"]), str(study["beam"])
+    seeds = _seeds(study["seeds"], "study.seeds")
+    weightings = _weightings(study["weightings"], "study.weightings")
+    defaults = {"errors": ["fiducial"], "noise": [NO_NOISE], "fields": [default_field(config)], "gains": [SMOOTH_GAINS]}
+    rows: list[dict[str, Any]] = []
+    for name, spec in study["slices"].items():
+        key = f"study.slices.{name}"
+        if not isinstance(name, str) or _SLICE_NAME.match(name) is None:
+            raise ConfigError(f"{key}: a slice name must match {_SLICE_NAME.pattern}")
+        if not isinstance(spec, Mapping) or not spec:
+            raise ConfigError(f"{key} must be a non-empty mapping of axis -> list, got {spec!r}")
+        unknown = [k for k in spec if k not in SLICE_AXES]
+        if unknown:
+            raise ConfigError(f"{key}.{unknown[0]} is not a slice axis (allowed: {', '.join(SLICE_AXES)})")
+        axes = {}
+        for axis, default in defaults.items():
+            values = _list(spec[axis], f"{key}.{axis}") if axis in spec else default
+            axes[axis] = _check_axis(config, axis, values, f"{key}.{axis}")
+        s_seeds = _seeds(spec["seeds"], f"{key}.seeds") if "seeds" in spec else seeds
+        s_weightings = _weightings(spec["weightings"], f"{key}.weightings") if "weightings" in spec else weightings
+        for errors, noise, field, gains, seed, weighting in itertools.product(
+            axes["errors"], axes["noise"], axes["fields"], axes["gains"], s_seeds, s_weightings
+        ):
+            sc = make_scenario(config, array, beam, errors, seed, weighting, noise=noise, field=field, gains=gains)
+            rows.append({"slice": name, "array": array, "beam": beam, "errors": errors, "seed": seed,
+                         "noise": noise, "field": field, "gains": gains, "weighting": weighting,
+                         "vis_stem": sc.vis_stem, "stem": sc.stem})
+    plan = pd.DataFrame(rows, columns=list(PLAN_COLUMNS))
+    return plan.astype({"seed": int})
+
+
+def study_vis_weightings(plan: pd.DataFrame) -> dict[str, list[str]]:
+    """The weightings to calibrate for each vis file of a plan.
+
+    Parameters
+    ----------
+    plan : pandas.DataFrame
+        The output of :func:`study_plan`.
+
+    Returns
+    -------
+    dict
+        ``vis_stem`` -> weightings, both unique and in plan order (the union
+        over the slices that share the vis file).
+    """
+    out: dict[str, list[str]] = {}
+    for vis_stem, weighting in zip(plan["vis_stem"], plan["weighting"]):
+        group = out.setdefault(str(vis_stem), [])
+        if weighting not in group:
+            group.append(str(weighting))
+    return out
+
+
+# --------------------------------------------------------------------------
+# The optimum
+# --------------------------------------------------------------------------
+def _weighting_names(window: pd.DataFrame) -> pd.Series:
+    """The weighting name of each row.
+
+    ``results/study/window.csv`` names it in ``weighting``; in
+    ``results/metrics/window.csv`` ``weighting`` is the kind and ``cut`` the
+    name, so ``cut`` is used when ``weighting`` does not hold names.
+    """
+    for col in ("weighting", "cut"):
+        if col in window.columns:
+            names = window[col].astype(str)
+            try:
+                for w in names.unique():
+                    parse_weighting(w)
+            except ConfigError:
+                continue
+            return names
+    raise ValueError("window has no column of weighting names ('weighting' or 'cut': nocut, cut<X>, gauss<X>)")
+
+
+def _check_window(window: pd.DataFrame, metrics: Sequence[str]) -> pd.DataFrame:
+    needed = list(GROUP_COLUMNS) + ["seed"] + list(metrics)
+    missing = [c for c in needed if c not in window.columns]
+    if missing:
+        raise ValueError(f"window lacks column(s) {', '.join(missing)}")
+    for col in ("array", "beam"):
+        if col in window.columns and window[col].nunique() > 1:
+            raise ValueError(f"window mixes several {col}s ({sorted(window[col].unique())}); the study has one")
+    df = window.copy()
+    df["weighting"] = _weighting_names(window)
+    for col in GROUP_COLUMNS:
+        df[col] = df[col].astype(str)
+    keys = list(GROUP_COLUMNS) + ["seed", "weighting"]
+    dup = df.duplicated(keys)
+    if dup.any():
+        first = df.loc[dup, keys].iloc[0].to_dict()
+        raise ValueError(f"window repeats a row of the study: {first}")
+    return df
+
+
+def seed_statistics(window: pd.DataFrame, *, metrics: Iterable[str] = METRICS) -> pd.DataFrame:
+    """Mean and spread over seeds of each metric, per point of a slice and weighting.
+
+    Parameters
+    ----------
+    window : pandas.DataFrame
+        ``results/study/window.csv`` (columns :data:`GROUP_COLUMNS`, ``seed``,
+        ``weighting`` and the metrics).
+    metrics : iterable of str, optional
+        The metric columns.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``GROUP_COLUMNS + (weighting, length, metric, mean, std,
+        n_seeds)``: ``n_seeds`` counts the seeds with a finite value, ``mean``
+        is their mean and ``std`` their sample standard deviation (``ddof=1``;
+        NaN for a single seed), ``length`` is :func:`effective_length`. Rows
+        are in the window's order of points, then metric order, then
+        weighting order (:func:`weighting_order`).
+    """
+    metrics = list(metrics)
+    df = _check_window(window, metrics)
+    long = df.melt(id_vars=list(GROUP_COLUMNS) + ["seed", "weighting"], value_vars=metrics,
+                   var_name="metric", value_name="value")
+    long["value"] = long["value"].astype(float)
+    keys = list(GROUP_COLUMNS) + ["metric", "weighting"]
+    grouped = long.groupby(keys, sort=False)["value"]
+    stats = pd.DataFrame({
+        "mean": grouped.mean(),
+        "std": grouped.std(ddof=1),
+        "n_seeds": grouped.count(),
+    }).reset_index()
+    stats["length"] = stats["weighting"].map(effective_length)
+    point_order = {k: i for i, k in enumerate(dict.fromkeys(df[list(GROUP_COLUMNS)].itertuples(index=False, name=None)))}
+    stats["_point"] = [point_order[k] for k in stats[list(GROUP_COLUMNS)].itertuples(index=False, name=None)]
+    stats["_metric"] = stats["metric"].map({m: i for i, m in enumerate(metrics)})
+    stats["_w"] = stats["weighting"].map(weighting_order)
+    stats = stats.sort_values(["_point", "_metric", "_w"], kind="mergesort")
+    cols = list(GROUP_COLUMNS) + ["weighting", "length", "metric", "mean", "std", "n_seeds"]
+    return stats[cols].reset_index(drop=True).astype({"n_seeds": int})
+
+
+def _best(group: pd.DataFrame) -> dict[str, Any]:
+    """The best weighting of one point and metric (rows in weighting order)."""
+    finite = group[np.isfinite(group["mean"].to_numpy(dtype=float))]
+    if finite.empty:
+        return {"best_weighting": "", "best_mean": math.nan, "best_std": math.nan, "n_seeds": 0,
+                "within_1sd": "", "within_1sd_min_len": math.nan, "within_1sd_max_len": math.nan}
+    top = finite["mean"].max()
+    # the rows are in weighting order, so the first of the tied is the shortest
+    best = finite[finite["mean"] >= top - TIE_TOLERANCE].iloc[0]
+    spread = float(best["std"]) if np.isfinite(best["std"]) else 0.0
+    within = finite[finite["mean"] >= float(best["mean"]) - spread - TIE_TOLERANCE]
+    return {
+        "best_weighting": str(best["weighting"]),
+        "best_mean": float(best["mean"]),
+        "best_std": float(best["std"]),
+        "n_seeds": int(best["n_seeds"]),
+        "within_1sd": ";".join(within["weighting"]),
+        "within_1sd_min_len": float(within["length"].min()),
+        "within_1sd_max_len": float(within["length"].max()),
+    }
+
+
+def optimum_table(window: pd.DataFrame, *, metrics: Iterable[str] = METRICS) -> pd.DataFrame:
+    """The best weighting of each point of each slice, per metric.
+
+    Parameters
+    ----------
+    window : pandas.DataFrame
+        ``results/study/window.csv``: columns at least ``slice, errors,
+        noise, field, gains, seed, weighting`` and the metrics (a
+        ``weighting`` column of kinds with a ``cut`` column of names, as in
+        ``results/metrics/window.csv``, is read too).
+    metrics : iterable of str, optional
+        Clean-fraction columns to rank by (higher is better).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`OPTIMUM_COLUMNS`, one row per point (``slice, errors,
+        noise, field, gains``, in the window's order) and metric:
+
+        - ``best_weighting``: the highest mean over seeds; means within
+          :data:`TIE_TOLERANCE` of each other tie, and a tie goes to the
+          smaller effective length (then binary before Gaussian), the
+          gentler departure from the paper's short cutoffs being preferred
+          at equal merit;
+        - ``best_mean``, ``best_std`` (sample std over seeds, NaN for one
+          seed), ``n_seeds`` (seeds with a finite value) of that weighting;
+        - ``within_1sd``: the weightings whose mean is at least ``best_mean
+          - best_std`` (the best included; a NaN std counts as 0), ``;``-joined
+          in :func:`weighting_order`, and their smallest and largest
+          effective lengths (``inf`` for ``nocut``).
+
+        Weightings whose metric is NaN for every seed are left out; a point
+        where all are gives an empty ``best_weighting`` and NaNs.
+    """
+    metrics = list(metrics)
+    stats = seed_statistics(window, metrics=metrics)
+    rows = []
+    for key, group in stats.groupby(list(GROUP_COLUMNS) + ["metric"], sort=False):
+        rows.append(dict(zip(list(GROUP_COLUMNS) + ["metric"], key)) | _best(group))
+    out = pd.DataFrame(rows, columns=list(OPTIMUM_COLUMNS))
+    return out.astype({"n_seeds": int}) if not out.empty else out
+
+
+def _fmt_len(x: float) -> str:
+    if not np.isfinite(x):
+        return "none" if x == math.inf else ""
+    return f"{x:g}"
+
+
+def _fmt_num(x: float) -> str:
+    return f"{x:.3f}" if np.isfinite(x) else "n/a"
+
+
+def optimum_markdown(optimum: pd.DataFrame) -> str:
+    """The optimum table as Markdown, one table per slice.
+
+    Parameters
+    ----------
+    optimum : pandas.DataFrame
+        The output of :func:`optimum_table`.
+
+    Returns
+    -------
+    str
+        A ``## slice <name>`` heading and a pipe table per slice with the
+        point, the metric, the best weighting, ``mean ± std`` over seeds,
+        the number of seeds, the weightings within one standard deviation
+        and their range of effective length (separations; ``none`` for no
+        cutoff). Ends with a newline.
+    """
+    missing = [c for c in OPTIMUM_COLUMNS if c not in optimum.columns]
+    if missing:
+        raise ValueError(f"optimum lacks column(s) {', '.join(missing)}")
+    lines = [
+        "# Best calibration weighting per study point",
+        "",
+        "Mean ± standard deviation over seeds of the clean fraction; \"within 1 sd\" lists the weightings whose "
+        "mean is within one standard deviation (of the best) of the best; lengths in antenna separations "
+        "(cutoff X or Gaussian width X; none = no cutoff).",
+    ]
+    if optimum.empty:
+        return "\n".join(lines + ["", "No study results."]) + "\n"
+    header = "| errors | noise | field | gains | metric | best | mean ± std | seeds | within 1 sd | length range |"
+    rule = "|" + "|".join(["---"] * (header.count("|") - 1)) + "|"
+    for name, group in optimum.groupby("slice", sort=False):
+        lines += ["", f"## slice {name}", "", header, rule]
+        for r in group.itertuples(index=False):
+            spread = f" ± {r.best_std:.3f}" if np.isfinite(r.best_std) else ""
+            mean = f"{_fmt_num(r.best_mean)}{spread}"
+            span = f"{_fmt_len(r.within_1sd_min_len)}–{_fmt_len(r.within_1sd_max_len)}" if r.within_1sd else ""
+            within = r.within_1sd.replace(";", ", ")
+            lines.append(f"| {r.errors} | {r.noise} | {r.field} | {r.gains} | {r.metric} | "
+                         f"{r.best_weighting or 'n/a'} | {mean} | {r.n_seeds} | {within} | {span} |")
+    return "\n".join(lines) + "\n"
