@@ -522,7 +522,8 @@ def optimum_markdown(optimum: pd.DataFrame) -> str:
         for r in group.itertuples(index=False):
             spread = f" ± {r.best_std:.3f}" if np.isfinite(r.best_std) else ""
             mean = f"{_fmt_num(r.best_mean)}{spread}"
-            span = f"{_fmt_len(r.within_1sd_min_len)}–{_fmt_len(r.within_1sd_max_len)}" if r.within_1sd else ""
+            lo, hi = _fmt_len(r.within_1sd_min_len), _fmt_len(r.within_1sd_max_len)
+            span = "" if not r.within_1sd else lo if lo == hi else f"{lo}–{hi}"
             within = r.within_1sd.replace(";", ", ")
             lines.append(f"| {r.errors} | {r.noise} | {r.field} | {r.gains} | {r.metric} | "
                          f"{r.best_weighting or 'n/a'} | {mean} | {r.n_seeds} | {within} | {span} |")
