@@ -63,20 +63,20 @@ from nonred.config import (
 )
 
 __all__ = [
-    "PLAN_COLUMNS",
     "GROUP_COLUMNS",
-    "OPTIMUM_COLUMNS",
     "METRICS",
+    "OPTIMUM_COLUMNS",
+    "PLAN_COLUMNS",
     "SLICE_AXES",
     "TIE_TOLERANCE",
+    "effective_length",
+    "error_scale",
+    "optimum_markdown",
+    "optimum_table",
+    "seed_statistics",
     "study_plan",
     "study_vis_weightings",
-    "effective_length",
     "weighting_order",
-    "error_scale",
-    "seed_statistics",
-    "optimum_table",
-    "optimum_markdown",
 ]
 
 #: Columns of :func:`study_plan`.
@@ -220,9 +220,8 @@ def _check_axis(config: Mapping[str, Any], axis: str, values: list[Any], key: st
                 parse_field(v)
             except ConfigError as err:
                 raise ConfigError(f"{key}: {err}") from err
-        elif axis == "gains":
-            if v != SMOOTH_GAINS and v not in (config.get("gain_structures") or {}):
-                raise ConfigError(f"{key}: gains {v!r} is neither {SMOOTH_GAINS!r} nor defined under 'gain_structures'")
+        elif axis == "gains" and v != SMOOTH_GAINS and v not in (config.get("gain_structures") or {}):
+            raise ConfigError(f"{key}: gains {v!r} is neither {SMOOTH_GAINS!r} nor defined under 'gain_structures'")
     return values
 
 
@@ -509,9 +508,9 @@ def optimum_markdown(optimum: pd.DataFrame) -> str:
     lines = [
         "# Best calibration weighting per study point",
         "",
-        "Mean ± standard deviation over seeds of the clean fraction; \"within 1 sd\" lists the weightings whose "
-        "mean is within one standard deviation (of the best) of the best; lengths in antenna separations "
-        "(cutoff X or Gaussian width X; none = no cutoff).",
+        ("Mean ± standard deviation over seeds of the clean fraction; \"within 1 sd\" lists the weightings whose "
+         "mean is within one standard deviation (of the best) of the best; lengths in antenna separations "
+         "(cutoff X or Gaussian width X; none = no cutoff)."),
     ]
     if optimum.empty:
         return "\n".join(lines + ["", "No study results."]) + "\n"

@@ -37,7 +37,14 @@ from matplotlib.ticker import FixedLocator, NullLocator
 
 from nonred.config import NO_NOISE, SMOOTH_GAINS, parse_field, parse_weighting
 from nonred.plots.style import RC, new_figure
-from nonred.study import GROUP_COLUMNS, METRICS, effective_length, error_scale, seed_statistics, weighting_order
+from nonred.study import (
+    GROUP_COLUMNS,
+    METRICS,
+    effective_length,
+    error_scale,
+    seed_statistics,
+    weighting_order,
+)
 
 __all__ = [
     "METRIC_TITLES",
