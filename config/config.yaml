@@ -53,6 +53,8 @@ noise:             # the {noise} axis ("_noise-<name>"): radiometer noise on vis
     night: 10.7                   # one 10.7 s HERA integration
     season: 1070.0                # one 10.7 s LST bin accumulated over 100 nights
     deep: 107000.0                # x100 more (e.g. 100 LST bins combined coherently); N = 0.056 Jy
+    stable: 1.07e+8               # gains stable over a season, solved once from 10^5 integrations of each night
+                                  # (N = 0.0018 Jy: gain noise ~1e-4, where it competes with non-redundancy)
 
 error_sets: {}     # name -> {position: m, beamsize: deg, pointing: deg}: extra {errors} names (missing types 0)
 #  e.g. tight: {position: 0.01, beamsize: 0.05, pointing: 0.1}
@@ -123,6 +125,6 @@ study:             # `snakemake -c2 study` (not in the default target): which we
   weightings: [cut2.31, cut2.5, cut3, cut4, cut5, cut6, cut7.5, cut9, cut12, cut15, nocut, gauss1.5, gauss2, gauss3, gauss5, gauss8]
   slices:          # name -> the axes varied together (omitted: the paper's value); a slice may set weightings, seeds
     levels: {errors: [fiducialx0.25, fiducialx0.5, fiducial, fiducialx2, fiducialx4, position-fiducial, beamsize-fiducial, pointing-fiducial]}
-    noise:  {errors: [fiducial], noise: [none, season]}
+    noise:  {errors: [fiducial], noise: [none, season, stable]}
     fields: {errors: [fiducial], fields: [lst4h, lst10h, lst16h]}
     gains:  {errors: [none, fiducial], gains: [smooth, ripple4, ripple3], weightings: [cut3, cut6, nocut, gauss3]}

@@ -398,6 +398,14 @@ def check_cutoffs(config: Mapping[str, Any]) -> dict[str, float]:
         kind, value = parse_weighting(sc.cut)
         if kind == "binary":
             checks.append(("sweeps", sc.array, value))
+    study = config.get("study") or {}
+    study_cuts = list(study.get("weightings", [])) + [
+        w for sl in (study.get("slices") or {}).values() for w in (sl or {}).get("weightings", [])
+    ]
+    for w in study_cuts:
+        kind, value = parse_weighting(w)
+        if kind == "binary" and study.get("array") in minima:
+            checks.append(("study.weightings", study["array"], value))
     for key, name, value in checks:
         if value < minima[name] - 1e-9:
             sep = float(config["arrays"][name]["sep"])

@@ -69,6 +69,8 @@ rule study_figure:
         pdf="results/figures/{study_fig}.pdf",
         png=report("results/figures/{study_fig}.png", caption="../../results/report/captions/{study_fig}.rst",
                    category="Beyond the paper: the study"),
+    params:
+        sep=config["arrays"][config["study"]["array"]]["sep"],
     wildcard_constraints:
         study_fig="|".join(STUDY_FIGURES),
     log:

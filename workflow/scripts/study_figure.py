@@ -11,7 +11,7 @@ name = snakemake.wildcards.study_fig
 window = pd.read_csv(snakemake.input.window)
 optimum = pd.read_csv(snakemake.input.optimum, keep_default_na=False)
 draw = {
-    "fig13_weighting_curves": lambda: plots.fig13_weighting_curves(window),
+    "fig13_weighting_curves": lambda: plots.fig13_weighting_curves(window, sep=snakemake.params.sep),
     "fig14_optimum_vs_level": lambda: plots.fig14_optimum_vs_level(optimum, window),
     "fig15_optimum_fields_gains": lambda: plots.fig15_optimum_fields_gains(optimum, window),
 }[name]
