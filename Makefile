@@ -7,7 +7,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 CORES  ?= 2
 
-.PHONY: all test install lint bench clean-results report
+.PHONY: all test install lint bench clean-results report study
 
 all: install
 	$(BIN)/snakemake -c$(CORES)
@@ -15,7 +15,10 @@ all: install
 
 report: install
 	$(BIN)/snakemake -c$(CORES)
-	$(BIN)/snakemake --report results/report.zip
+	$(BIN)/snakemake --report results/report.zip all $(if $(wildcard results/study/optimum.csv),study,)
+
+study: install
+	$(BIN)/snakemake study -c$(CORES)
 
 test: install
 	$(BIN)/pytest

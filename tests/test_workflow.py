@@ -35,6 +35,7 @@ def run(tmp_path_factory):
         elif src.exists():
             shutil.copy2(src, work / item)
     _snakemake(work)
+    _snakemake(work, "study")
     return work
 
 
@@ -43,7 +44,8 @@ def _sha(path: Path) -> str:
 
 
 def test_outputs_exist(run):
-    figs = sorted(p.name for p in (run / "results" / "figures").glob("*.png"))
+    figs = sorted(p.name for p in (run / "results" / "figures").glob("fig0*.png")) + sorted(
+        p.name for p in (run / "results" / "figures").glob("fig1[0-2]*.png"))
     assert len(figs) == 12, figs
     for png in (run / "results" / "figures").glob("*.png"):
         assert png.stat().st_size > 5000
@@ -65,18 +67,35 @@ def test_claims_table(run):
 def test_report_holds_every_figure_and_the_claims(run):
     import zipfile
 
-    _snakemake(run, "--report", "results/report.zip")
+    _snakemake(run, "--report", "results/report.zip", "all", "study")
     with zipfile.ZipFile(run / "results" / "report.zip") as zf:
         names = zf.namelist()
     figures = sorted(p.name for p in (run / "results" / "figures").glob("*.png"))
-    assert len(figures) == 12
-    for name in figures + ["claims.csv", "cutoffs.csv", "window.csv"]:
+    assert len(figures) == 15
+    for name in figures + ["claims.csv", "cutoffs.csv", "window.csv", "optimum.csv"]:
         assert any(n.endswith("/" + name) for n in names), name
     captions = sorted((run / "results" / "report" / "captions").glob("fig*.rst"))
     assert [c.stem for c in captions] == [f.removesuffix(".png") for f in figures]
     for caption in captions:
         text = caption.read_text()
         assert "This run" in text or "signal table" in text, caption
+
+
+def test_reduced_study(run):
+    window = pd.read_csv(run / "results" / "study" / "window.csv")
+    for column in ["slice", "array", "beam", "errors", "seed", "weighting", "noise", "field", "gains", "n_window",
+                   "f_clean_1", "f_clean_0.1", "f_clean_lowk_1"]:
+        assert column in window.columns, column
+    # config/ci.yaml: levels 2 x 2 seeds x 4, noise 2 x 2 x 4, fields 2 x 2 x 4, gains 2 x 2 x 2 weightings
+    assert len(window) == 16 + 16 + 16 + 8
+    assert set(window["noise"]) == {"none", "season"} and set(window["field"]) == {"lst4h", "lst10h"}
+    assert window[["f_clean_1", "f_clean_lowk_1"]].apply(lambda c: c.between(0, 1)).all().all()
+    optimum = pd.read_csv(run / "results" / "study" / "optimum.csv", keep_default_na=False)
+    assert set(optimum["slice"]) == {"levels", "noise", "fields", "gains"}
+    assert set(optimum["best_weighting"]) <= {"cut3", "cut6", "nocut", "gauss2"}
+    for name in ("fig13_weighting_curves", "fig14_optimum_vs_level", "fig15_optimum_fields_gains"):
+        assert (run / "results" / "figures" / f"{name}.png").stat().st_size > 5000
+        assert "This run" in (run / "results" / "report" / "captions" / f"{name}.rst").read_text()
 
 
 def test_table2_of_the_reduced_array(run):
