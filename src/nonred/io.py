@@ -6,12 +6,17 @@ output behind. Files are written with the h5netcdf engine (byte-for-byte
 reproducible) and read with the netCDF4 engine and ``auto_complex=True``,
 which is also how any user reads them. Every netCDF file carries the attributes
 ``config_sha256`` (of the resolved configuration) and ``nonred_version``,
-and every variable a ``units`` attribute.
+and every variable a ``units`` attribute; besides, the versions of the key
+packages (``numpy_version``, ``scipy_version``, ``astropy_version``,
+``xarray_version``, ``snakemake_version``). CSV files get the same
+provenance in a JSON side file ``{name}.provenance.json``.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import importlib.metadata
 import json
 import os
 import tempfile
@@ -27,13 +32,49 @@ from nonred import __version__
 
 __all__ = [
     "config_sha256",
+    "KEY_PACKAGES",
+    "package_versions",
+    "version_attrs",
     "write_dataset",
     "read_dataset",
     "write_csv",
+    "provenance_path",
     "write_text",
     "atomic_path",
     "MissingUnitsError",
 ]
+
+
+#: Packages whose versions every output records (besides ``nonred_version``).
+KEY_PACKAGES = ("numpy", "scipy", "astropy", "xarray", "snakemake")
+
+
+@functools.cache
+def package_versions(packages: tuple[str, ...] = KEY_PACKAGES) -> dict[str, str]:
+    """Installed versions of the key packages.
+
+    Parameters
+    ----------
+    packages : tuple of str
+        Distribution names.
+
+    Returns
+    -------
+    dict
+        Name -> version string (``"not installed"`` for a missing one).
+    """
+    out = {}
+    for name in packages:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def version_attrs() -> dict[str, str]:
+    """Provenance attributes: ``nonred_version`` and ``{package}_version`` of each key package."""
+    return {"nonred_version": __version__, **{f"{k}_version": v for k, v in package_versions().items()}}
 
 
 class MissingUnitsError(ValueError):
@@ -126,7 +167,7 @@ def write_dataset(
     out = ds.copy()
     if config_hash is None:
         config_hash = config_sha256(config) if config is not None else "unknown"
-    out.attrs = {**ds.attrs, "config_sha256": config_hash, "nonred_version": __version__}
+    out.attrs = {**ds.attrs, "config_sha256": config_hash, **version_attrs()}
     # netCDF cannot store None or bool attributes: make them explicit strings.
     for key, value in list(out.attrs.items()):
         if value is None:
@@ -164,8 +205,28 @@ def read_dataset(path: str | os.PathLike) -> xr.Dataset:
     return ds
 
 
-def write_csv(frame: pd.DataFrame, path: str | os.PathLike, *, float_format: str | None = None) -> None:
-    """Write a table to CSV atomically (no index column)."""
+def provenance_path(path: str | os.PathLike) -> Path:
+    """The provenance side file of a CSV file: ``{name}.provenance.json`` beside it."""
+    path = Path(path)
+    return path.with_name(path.name + ".provenance.json")
+
+
+def write_csv(
+    frame: pd.DataFrame,
+    path: str | os.PathLike,
+    *,
+    float_format: str | None = None,
+    config_hash: str | None = None,
+) -> None:
+    """Write a table to CSV atomically (no index column), with a provenance side file.
+
+    A CSV file has no place for attributes, so the versions (:func:`version_attrs`)
+    and ``config_sha256`` (``"unknown"`` if not given) go to the JSON file
+    :func:`provenance_path` beside it; the CSV itself stays a plain table.
+    """
+    meta = {"config_sha256": config_hash or "unknown", **version_attrs()}
+    with atomic_path(provenance_path(path)) as tmp:
+        tmp.write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
     with atomic_path(path) as tmp:
         frame.to_csv(tmp, index=False, float_format=float_format, lineterminator="\n")
 

@@ -1,0 +1,59 @@
+# Export to pyuvdata formats for hera_cal / hera_pspec (not part of `all`):
+#   snakemake -c2 export
+# Needs the optional extra nonred[uvdata] (pyuvdata); see README "Export".
+
+EXPORT_VIS = sorted({sc.vis_stem for sc in SCENARIOS})
+EXPORT_CAL = sorted({sc.stem for sc in SCENARIOS})
+EXPORT_FIELD = {k: config["sky"][k] for k in ("ra0_deg", "lat_deg")}
+
+
+rule export:
+    input:
+        expand("results/export/{stem}.uvh5", stem=EXPORT_VIS),
+        expand("results/export/{stem}_true.calfits", stem=EXPORT_VIS),
+        expand("results/export/{stem}.calfits", stem=EXPORT_CAL),
+
+
+rule export_vis:
+    input:
+        code=code("export.py"),
+        layout="results/layout/{array}.nc",
+        vis="results/vis/{array}_{beam}_{errors}_s{seed}.nc",
+    output:
+        uvh5="results/export/{array}_{beam}_{errors}_s{seed}.uvh5",
+        true="results/export/{array}_{beam}_{errors}_s{seed}_true.calfits",
+    params:
+        field=EXPORT_FIELD,
+    log:
+        "results/logs/export/{array}_{beam}_{errors}_s{seed}.log",
+    benchmark:
+        "results/benchmarks/export/{array}_{beam}_{errors}_s{seed}.tsv"
+    resources:
+        mem_mb=3000,
+        runtime=10,
+    conda:
+        "../envs/nonred.yaml"
+    script:
+        "../scripts/export_vis.py"
+
+
+rule export_cal:
+    input:
+        code=code("export.py"),
+        layout="results/layout/{array}.nc",
+        cal="results/cal/{array}_{beam}_{errors}_s{seed}_{cut}.nc",
+    output:
+        "results/export/{array}_{beam}_{errors}_s{seed}_{cut}.calfits",
+    params:
+        field=EXPORT_FIELD,
+    log:
+        "results/logs/export/{array}_{beam}_{errors}_s{seed}_{cut}.log",
+    benchmark:
+        "results/benchmarks/export/{array}_{beam}_{errors}_s{seed}_{cut}.tsv"
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/nonred.yaml"
+    script:
+        "../scripts/export_cal.py"
