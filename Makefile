@@ -6,7 +6,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 CORES  ?= 2
 
-.PHONY: all test install lint bench clean-results
+.PHONY: all test install install-unpinned lock lint bench clean-results
 
 all: install
 	$(BIN)/snakemake -c$(CORES)
@@ -15,13 +15,40 @@ test: install
 	$(BIN)/pytest
 	$(BIN)/snakemake --lint
 
+# install: the locked versions of requirements.lock (every package pinned),
+# then nonred itself without dependencies. PINNED=0 (or `make
+# install-unpinned`) installs the newest releases allowed by pyproject.toml
+# instead. Both include the extras the tests need: test, uvdata (pyuvdata,
+# for `snakemake export`) and slurm (the SLURM executor plugin). The marker
+# $(VENV)/.installed records which of the two was installed.
+PINNED ?= 1
+EXTRAS := test,uvdata,slurm
+LOCK_CMD := uv pip compile pyproject.toml --extra test --extra uvdata --extra slurm \
+	--python-version 3.11 --python-platform x86_64-unknown-linux-gnu -o requirements.lock
+
 install: $(VENV)/.installed
 
-$(VENV)/.installed: pyproject.toml
+$(VENV)/.installed: pyproject.toml requirements.lock
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
-	touch $@
+ifeq ($(PINNED),0)
+	$(BIN)/python -m pip install --quiet -e '.[$(EXTRAS)]'
+	echo unpinned > $@
+else
+	$(BIN)/python -m pip install --quiet -r requirements.lock
+	$(BIN)/python -m pip install --quiet --no-deps -e .
+	echo pinned > $@
+endif
+
+install-unpinned:
+	rm -f $(VENV)/.installed
+	$(MAKE) install PINNED=0
+
+# Regenerate requirements.lock (after a change of the dependencies in pyproject.toml).
+lock:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet uv
+	$(BIN)/$(LOCK_CMD)
 
 lint: install
 	$(BIN)/snakemake --lint
