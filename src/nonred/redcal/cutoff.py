@@ -1,0 +1,194 @@
+"""Calibration with a baseline-length cutoff (Orosz et al. 2019, Sec. 3.1)."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from nonred.layout import GROUP_TOL, Layout, cutoff_group_mask, minimum_cutoff
+from nonred.redcal._arrays import as_vis, as_weights, bincount_rows
+from nonred.redcal.degeneracies import fix_degeneracies
+from nonred.redcal.lincal import LincalResult, lincal
+from nonred.redcal.model import calibrated_visibilities
+
+
+def _parse_cutoff(cutoff) -> float | None:
+    """Cutoff as a float (multiples of the separation) or None for no cutoff."""
+    if cutoff is None:
+        return None
+    if isinstance(cutoff, str):
+        if cutoff.strip().lower() in ("none", "nocut"):
+            return None
+        try:
+            cutoff = float(cutoff.strip().lower().removeprefix("cut"))
+        except ValueError:
+            raise ValueError(f"cutoff must be a number, None or 'none', got {cutoff!r}") from None
+    cut = float(cutoff)
+    if not np.isfinite(cut) or cut <= 0:
+        raise ValueError(f"cutoff must be a positive multiple of the separation, got {cutoff!r}")
+    return cut
+
+
+def calibrate(
+    vis_obs,
+    layout: Layout,
+    *,
+    cutoff,
+    gain0,
+    vis0,
+    gain_ref,
+    weights=None,
+    tol: float = 1.0e-10,
+    max_iter: int = 100,
+    freqs=None,
+    chunk: int | None = None,
+    vis_units: str = "Jy",
+) -> xr.Dataset:
+    """Redundantly calibrate with a baseline-length cutoff (Orosz et al. 2019, Sec. 3.1).
+
+    1. Baselines whose group is no longer than ``cutoff * sep`` (inclusive)
+       get their weight (default 1), all others weight 0, and
+       :func:`lincal` is run from ``(gain0, vis0)``.
+    2. The degeneracies are fixed to ``gain_ref`` (:func:`fix_degeneracies`).
+    3. Every baseline is calibrated with the fixed gains, oriented to its
+       group (conjugated for ``bl_sign = -1``) and averaged per group
+       (weighted by ``weights`` if given and non-zero in the group,
+       otherwise unweighted); this fills ``vis_sol`` for the groups that
+       were not solved (outside the cutoff). Solved groups keep their
+       lincal solution.
+
+    Parameters
+    ----------
+    vis_obs : array_like or xarray.DataArray, shape (n_freq, n_bl), complex
+        Observed visibilities (a DataArray's ``freq`` coordinate is used if
+        ``freqs`` is not given).
+    layout : Layout
+    cutoff : float, str or None
+        Cutoff in multiples of ``layout.sep``; ``None`` or ``"none"`` for no
+        cutoff. Must not be below :func:`nonred.layout.minimum_cutoff`.
+    gain0 : array_like, shape (n_freq, n_ant)
+        Starting gains (the true gains in the pipeline).
+    vis0 : array_like, shape (n_freq, n_group)
+        Starting unique visibilities (the error-free ones in the pipeline).
+    gain_ref : array_like, shape (n_freq, n_ant)
+        Gains whose degenerate components are adopted.
+    weights : array_like, shape (n_bl,) or (n_freq, n_bl), optional
+        Extra non-negative weights, multiplied by the cutoff mask.
+    tol, max_iter, chunk
+        Passed to :func:`lincal`.
+    freqs : array_like, shape (n_freq,), optional
+        Frequencies, Hz (the ``freq`` coordinate).
+    vis_units : str
+        Units of ``vis_obs`` (``vis_sol`` gets them, ``chisq`` their square).
+
+    Returns
+    -------
+    xarray.Dataset
+        ``gain`` (freq, ant), ``vis_sol`` (freq, group), ``chisq``,
+        ``n_iter``, ``converged`` (freq), ``bl_used`` (bl); attributes
+        ``cutoff`` (float or ``"none"``), ``n_bl_used``, ``n_group_used``.
+
+    Raises
+    ------
+    ValueError
+        If the cutoff is below the minimum calibratable one.
+    """
+    if isinstance(vis_obs, xr.DataArray) and freqs is None and "freq" in vis_obs.coords:
+        freqs = vis_obs["freq"].values
+    v = as_vis(vis_obs, layout.n_bl)
+    cut = _parse_cutoff(cutoff)
+    _check_cutoff(layout, cut)
+    w_user = as_weights(weights, v.shape[0], layout.n_bl)
+    w_solve = w_user * cutoff_group_mask(layout, cut)[layout.bl_group][None, :]
+    res = lincal(
+        v,
+        ant1=layout.ant1,
+        ant2=layout.ant2,
+        bl_group=layout.bl_group,
+        bl_sign=layout.bl_sign,
+        antpos=layout.antpos,
+        gain0=gain0,
+        vis0=vis0,
+        weights=w_solve,
+        tol=tol,
+        max_iter=max_iter,
+        chunk=chunk,
+    )
+    gain, vis = fix_degeneracies(
+        res.gain, res.vis, gain_ref=gain_ref, antpos=layout.antpos, group_vector=layout.group_vector
+    )
+    vis_sol = np.where(res.group_used, vis, _group_means(v, gain, layout, w_user))
+    bl_used = np.any(w_solve > 0, axis=0)
+    ds = _calibration_dataset(gain, vis_sol, res, bl_used, freqs, vis_units)
+    ds.attrs.update(
+        cutoff="none" if cut is None else cut,
+        n_bl_used=int(bl_used.sum()),
+        n_group_used=int(np.unique(layout.bl_group[bl_used]).size),
+        sep=layout.sep,
+        tol=float(tol),
+        max_iter=int(max_iter),
+    )
+    return ds
+
+
+def _check_cutoff(layout: Layout, cut: float | None) -> None:
+    """Refuse a cutoff below the minimum calibratable one."""
+    if cut is None:
+        return
+    minimum = minimum_cutoff(layout)
+    if cut < minimum - GROUP_TOL:
+        raise ValueError(
+            f"cutoff {cut:g} x sep is below the minimum calibratable cutoff "
+            f"{minimum:.6g} x sep = {minimum * layout.sep:.6g} m (more baselines are "
+            "needed to leave only the four degeneracies)"
+        )
+
+
+def _group_means(v: np.ndarray, gain: np.ndarray, layout: Layout, w_user: np.ndarray) -> np.ndarray:
+    """Mean calibrated visibility of each group, oriented to the group.
+
+    Weighted by ``w_user`` where the group has non-zero weight in a
+    channel, unweighted otherwise.
+    """
+    cal = calibrated_visibilities(v, gain, layout.ant1, layout.ant2)
+    cal = np.where(layout.bl_sign[None, :] < 0, np.conj(cal), cal)
+    grp, n_group = layout.bl_group, layout.n_group
+    w = np.ascontiguousarray(np.broadcast_to(w_user, v.shape))
+
+    def group_sum(x):
+        return bincount_rows(grp, np.ascontiguousarray(x.real), n_group) + 1j * bincount_rows(
+            grp, np.ascontiguousarray(x.imag), n_group
+        )
+
+    w_tot = bincount_rows(grp, w, n_group)
+    mean_w = np.divide(group_sum(w * cal), w_tot, out=np.zeros(w_tot.shape, complex), where=w_tot > 0)
+    mean_u = group_sum(cal) / np.maximum(bincount_rows(grp, np.ones_like(w), n_group), 1)
+    return np.where(w_tot > 0, mean_w, mean_u)
+
+
+def _calibration_dataset(gain, vis_sol, res: LincalResult, bl_used, freqs, vis_units: str) -> xr.Dataset:
+    """The variables and coordinates of :func:`calibrate`'s output."""
+    n_freq = gain.shape[0]
+    coords = {}
+    if freqs is not None:
+        f = np.asarray(freqs, dtype=float)
+        if f.shape != (n_freq,):
+            raise ValueError(f"freqs must have shape ({n_freq},), got {f.shape}")
+        coords["freq"] = ("freq", f, {"units": "Hz"})
+    long_gain = "gain solution, degeneracies fixed to gain_ref"
+    return xr.Dataset(
+        {
+            "gain": (("freq", "ant"), gain, {"units": "1", "long_name": long_gain}),
+            "vis_sol": (("freq", "group"), vis_sol, {"units": vis_units, "long_name": "unique visibility solution"}),
+            "chisq": ("freq", res.chisq, {"units": f"{vis_units}^2", "long_name": "weighted chi^2 of the solve"}),
+            "n_iter": ("freq", res.n_iter, {"units": "1"}),
+            "converged": ("freq", res.converged, {"units": "1"}),
+            "bl_used": ("bl", bl_used, {"units": "1", "long_name": "baseline used in the gain solve"}),
+            "group_solved": (
+                ("freq", "group"),
+                res.group_used,
+                {"units": "1", "long_name": "group solved by lincal (else filled by averaging)"},
+            ),
+        },
+        coords=coords,
+    )

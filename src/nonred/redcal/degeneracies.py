@@ -1,0 +1,69 @@
+"""Moving a solution along the degeneracies of redundant calibration."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def fix_degeneracies(gain, vis, *, gain_ref, antpos, group_vector) -> tuple[np.ndarray, np.ndarray]:
+    """Move a solution along the degeneracies to match reference gains.
+
+    Per channel, the degenerate transformation
+    ``g_i -> g_i exp(eta + i (phi0 + k . x_i))``,
+    ``V_g -> V_g exp(-2 eta + i k . b_g)`` (which leaves every model
+    visibility unchanged, see the module docstring) is chosen by least
+    squares on ``log(g_ref / g)`` over antennas: ``eta`` is the mean of
+    ``ln|g_ref_i / g_i|`` and ``(phi0, k)`` the linear fit of
+    ``arg(g_ref_i / g_i)`` on the nominal positions ``x_i`` (minimum-norm
+    in ``k``, so a planar array gets no vertical gradient). The phase is
+    first referred to its circular mean (so any overall phase offset is
+    fine), then fitted twice on the wrapped residual; this assumes that the
+    phase *gradient* part stays within about +-pi over the array, as for a
+    solution started near the reference.
+
+    Parameters
+    ----------
+    gain : array_like, shape (n_freq, n_ant), complex
+    vis : array_like, shape (n_freq, n_group), complex
+    gain_ref : array_like, shape (n_freq, n_ant), complex
+        Reference gains (the true gains in the pipeline).
+    antpos : array_like, shape (n_ant, 3)
+        Nominal positions, m.
+    group_vector : array_like, shape (n_group, 3)
+        Canonical vector of each group (``x_j - x_i`` of its ``s = +1``
+        members), m.
+
+    Returns
+    -------
+    gain, vis : ndarray
+        The transformed solution.
+    """
+    g = np.atleast_2d(np.asarray(gain, dtype=np.complex128))
+    v = np.atleast_2d(np.asarray(vis, dtype=np.complex128))
+    gr = np.atleast_2d(np.asarray(gain_ref, dtype=np.complex128))
+    pos = np.asarray(antpos, dtype=float)
+    bvec = np.asarray(group_vector, dtype=float)
+    if g.shape != gr.shape:
+        raise ValueError(f"gain {g.shape} and gain_ref {gr.shape} differ in shape")
+    if pos.ndim != 2 or pos.shape[0] != g.shape[1]:
+        raise ValueError(f"antpos must have shape (n_ant={g.shape[1]}, 3), got {pos.shape}")
+    if bvec.ndim != 2 or bvec.shape[0] != v.shape[1] or bvec.shape[1] != pos.shape[1]:
+        raise ValueError(f"group_vector must have shape (n_group={v.shape[1]}, {pos.shape[1]}), got {bvec.shape}")
+    if v.shape[0] != g.shape[0]:
+        raise ValueError(f"gain and vis have different numbers of channels: {g.shape[0]} and {v.shape[0]}")
+    if np.any(g == 0) or np.any(gr == 0):
+        raise ValueError("gains must be non-zero to fix the degeneracies")
+    ratio = gr / g
+    eta = np.mean(np.log(np.abs(ratio)), axis=1)
+    design = np.column_stack([np.ones(pos.shape[0]), pos])
+    coef = np.zeros((design.shape[1], g.shape[0]))
+    # Start from the circular mean phase, so that a large overall phase
+    # offset does not wrap, then fit (twice, on the wrapped residual).
+    coef[0] = np.angle(np.sum(ratio / np.abs(ratio), axis=1))
+    for _ in range(2):
+        resid = np.angle(ratio * np.exp(-1j * (design @ coef).T))
+        coef += np.linalg.lstsq(design, resid.T, rcond=None)[0]
+    k = coef[1:].T  # (n_freq, 3)
+    gain_new = g * np.exp(eta[:, None] + 1j * (design @ coef).T)
+    vis_new = v * np.exp(-2.0 * eta[:, None] + 1j * (k @ bvec.T))
+    return gain_new, vis_new

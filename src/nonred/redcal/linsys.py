@@ -1,0 +1,274 @@
+"""The linear systems of redundant calibration: Schur complements and projected solves.
+
+Both logcal and every lincal step solve two real least-squares problems per
+channel, with design matrices ``A_+ = [P_+ | G]`` (``+1`` on both antennas
+of a baseline; amplitudes) and ``A_- = [P_- | G]`` (``+1`` on ``ant1``,
+``-1`` on ``ant2``; phases), ``G`` the group indicator, and non-negative
+baseline weights ``q``. ``G^T Q G = diag(D)`` is diagonal, so the group
+unknowns are eliminated and the antenna Schur complement
+
+    ``S = P^T Q P - B D^-1 B^T``,  ``B = P^T Q G``
+
+is solved. ``B`` is sparse (``n_ant x n_group`` with at most two non-zeros
+per baseline), so it is built by one sparse product from per-baseline
+values, and ``B D^-1 B^T`` is a product of the dense ``B D^-1/2`` with its
+transpose, one BLAS call per channel. Both ``S`` are singular along the
+degeneracies; :func:`factor_projected` adds a multiple of the projector
+onto the known null vectors before the Cholesky factorisation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.linalg.blas
+import scipy.linalg.lapack
+import scipy.sparse
+
+from nonred.redcal._arrays import bincount_rows
+
+
+def null_bases(antpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal bases of the degenerate directions in antenna space.
+
+    Returns
+    -------
+    u_amp : ndarray, shape (n_ant, 1)
+        The normalised all-ones vector (overall amplitude).
+    u_phase : ndarray, shape (n_ant, rank)
+        Spans the overall phase and the phase gradients ``k . x_i`` over the
+        nominal positions (three columns for a planar array).
+    """
+    pos = np.asarray(antpos, dtype=float)
+    if pos.ndim != 2 or pos.shape[1] not in (2, 3):
+        raise ValueError(f"antpos must have shape (n_ant, 3), got {pos.shape}")
+    n = pos.shape[0]
+    x = np.column_stack([np.ones(n), pos - pos.mean(axis=0)])
+    u, s, _ = np.linalg.svd(x, full_matrices=False)
+    rank = int(np.count_nonzero(s > 1.0e-9 * s[0]))
+    return np.full((n, 1), 1.0 / np.sqrt(n)), u[:, :rank]
+
+
+def schur_pair(q: np.ndarray, a: np.ndarray, b: np.ndarray, grp: np.ndarray, n_ant: int, n_grp: int):
+    """Amplitude- and phase-type Schur complements by scatter-adds (for logcal).
+
+    Parameters
+    ----------
+    q : ndarray, shape (n_row, n_bl)
+        Non-negative baseline weights, one row per channel.
+    a, b, grp : ndarray of int, shape (n_bl,)
+        Antennas and group of each (``s = +1``) baseline.
+    n_ant, n_grp : int
+
+    Returns
+    -------
+    s_plus, s_minus : ndarray, shape (n_row, n_ant, n_ant)
+    d : ndarray, shape (n_row, n_grp)
+        Total weight of each group.
+    """
+    n_row = q.shape[0]
+    deg = bincount_rows(a, q, n_ant) + bincount_rows(b, q, n_ant)
+    pair = bincount_rows(a * n_ant + b, q, n_ant * n_ant).reshape(n_row, n_ant, n_ant)
+    pair += pair.transpose(0, 2, 1)
+    d = bincount_rows(grp, q, n_grp)
+    inv_sqrt = np.divide(1.0, np.sqrt(d), out=np.zeros_like(d), where=d > 0)
+    qs = q * inv_sqrt[:, grp]
+    idx = np.concatenate([a * n_grp + grp, b * n_grp + grp])
+    out = []
+    for sign in (1.0, -1.0):
+        mh = bincount_rows(idx, np.concatenate([qs, sign * qs], axis=1), n_ant * n_grp).reshape(n_row, n_ant, n_grp)
+        out.append(_finish_schur(sign * pair, mh, deg))
+    return out[0], out[1], d
+
+
+def _finish_schur(pair: np.ndarray, mh: np.ndarray, deg: np.ndarray) -> np.ndarray:
+    """``pair - mh mh^T`` plus ``deg`` on the diagonal (in place on the product)."""
+    s = mh @ mh.transpose(0, 2, 1)
+    np.subtract(pair, s, out=s)
+    diag = np.arange(s.shape[-1])
+    s[:, diag, diag] += deg
+    return s
+
+
+@dataclass(frozen=True)
+class BaselinePlan:
+    """Index structures of a set of ``s = +1`` baselines, built once per layout and weight pattern.
+
+    Every scatter-add of lincal is a product of per-baseline values ``X``
+    (one row per channel) with one of these sparse matrices, computed as
+    ``(M @ X^T)^T`` (:func:`spsum`).
+
+    Attributes
+    ----------
+    a, b, grp : ndarray of int, shape (n_bl,)
+    n_ant, n_grp : int
+    to_ant : scipy.sparse.csr_matrix, shape (2 n_ant, n_bl)
+        Rows ``i`` sum over baselines with ``a = i``, rows ``n_ant + i`` over ``b = i``.
+    to_grp : scipy.sparse.csr_matrix, shape (n_grp, n_bl)
+    to_pair : scipy.sparse.csr_matrix, shape (n_ant**2, n_bl)
+        Entry ``a * n_ant + b``.
+    to_b_plus, to_b_minus : scipy.sparse.csr_matrix, shape (n_ant n_grp, n_bl)
+        ``+1`` at ``(a, g)`` and ``+1`` (``-1``) at ``(b, g)`` of the dense
+        ``n_ant x n_grp`` matrices ``B`` of the two systems.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    grp: np.ndarray
+    n_ant: int
+    n_grp: int
+    to_ant: scipy.sparse.csr_matrix
+    to_grp: scipy.sparse.csr_matrix
+    to_pair: scipy.sparse.csr_matrix
+    to_b_plus: scipy.sparse.csr_matrix
+    to_b_minus: scipy.sparse.csr_matrix
+
+    @classmethod
+    def build(cls, a: np.ndarray, b: np.ndarray, grp: np.ndarray, n_ant: int, n_grp: int) -> BaselinePlan:
+        """Precompute the sparse matrices for baselines ``(a, b, grp)``."""
+        ones = np.ones(a.size)
+        ag, bg = a * n_grp + grp, b * n_grp + grp
+        return cls(
+            a=a,
+            b=b,
+            grp=grp,
+            n_ant=n_ant,
+            n_grp=n_grp,
+            to_ant=_scatter_matrix([a, n_ant + b], [ones, ones], 2 * n_ant),
+            to_grp=_scatter_matrix([grp], [ones], n_grp),
+            to_pair=_scatter_matrix([a * n_ant + b], [ones], n_ant * n_ant),
+            to_b_plus=_scatter_matrix([ag, bg], [ones, ones], n_ant * n_grp),
+            to_b_minus=_scatter_matrix([ag, bg], [ones, -ones], n_ant * n_grp),
+        )
+
+
+def _scatter_matrix(rows: list[np.ndarray], values: list[np.ndarray], n_rows: int) -> scipy.sparse.csr_matrix:
+    """CSR matrix (n_rows, n_bl) with ``values[k][b]`` at ``(rows[k][b], b)`` (duplicates summed)."""
+    n_bl = rows[0].size
+    cols = np.tile(np.arange(n_bl), len(rows))
+    mat = scipy.sparse.csr_matrix((np.concatenate(values), (np.concatenate(rows), cols)), shape=(n_rows, n_bl))
+    mat.sum_duplicates()
+    return mat
+
+
+def spsum(x: np.ndarray, mat: scipy.sparse.csr_matrix) -> np.ndarray:
+    """Scatter-add per-baseline rows: ``(mat @ x^T)^T``, shape (n_row, mat.shape[0])."""
+    return (mat @ x.T).T
+
+
+def factor_normal(q: np.ndarray, plan: BaselinePlan, bases, out_amp: np.ndarray, out_ph: np.ndarray) -> None:
+    """Assemble and factor the lincal Schur complements for baseline weights ``q`` (n_row, n_bl).
+
+    Per channel, ``S = +-P^T Q P + diag(deg) - B D^-1 B^T`` is built in
+    place in ``out_amp[c]`` / ``out_ph[c]``: ``P^T Q P``, the degrees and
+    ``B D^-1/2`` (dense, ``n_ant x n_grp``) come from sparse products of
+    the per-baseline weights, the product ``(B D^-1/2)(B D^-1/2)^T`` is one
+    BLAS call writing into the lower triangle. Then the multiple of the
+    null-space projector is added and LAPACK ``potrf`` factors it in place.
+    Each ``out[c]`` holds, read as a Fortran array (``out[c].T``), the lower
+    Cholesky factor (the other triangle is not referenced).
+    """
+    n_row, n, n_grp = q.shape[0], plan.n_ant, plan.n_grp
+    deg2 = spsum(q, plan.to_ant)
+    pair = spsum(q, plan.to_pair).reshape(n_row, n, n)
+    d = spsum(q, plan.to_grp)
+    inv_sqrt = np.divide(1.0, np.sqrt(d), out=np.zeros_like(d), where=d > 0)
+    qs = q * np.take(inv_sqrt, plan.grp, axis=1)
+    diag = np.arange(n)
+    for sign, to_b, out, basis, what in (
+        (1.0, plan.to_b_plus, out_amp, bases[0], "lincal amplitude"),
+        (-1.0, plan.to_b_minus, out_ph, bases[1], "lincal phase"),
+    ):
+        mh = spsum(qs, to_b).reshape(n_row, n, n_grp)
+        np.multiply(pair, sign, out=out)
+        out += out.transpose(0, 2, 1)
+        out[:, diag, diag] += deg2[:, :n] + deg2[:, n:]
+        proj = basis @ basis.T
+        bad = [c for c in range(n_row) if not _subtract_and_factor(out[c], mh[c], proj)]
+        if bad:
+            raise ValueError(
+                f"the {what} normal matrix is singular beyond the redundant-calibration "
+                f"degeneracies in {len(bad)} channel(s) of this chunk (local indices {bad[:10]}): "
+                "too few baselines (cutoff below the minimum?) or an antenna on no weighted baseline"
+            )
+
+
+#: Above this many groups the Gram product uses gemm (OpenBLAS syrk is slower there).
+SYRK_MAX_GROUPS = 512
+
+
+def _subtract_and_factor(s: np.ndarray, mh: np.ndarray, proj: np.ndarray) -> bool:
+    """``s -= mh mh^T``, add ``mean diag(s) * proj``, factor in place; False if not positive definite."""
+    sf, mf = s.T, mh.T  # Fortran views: sf is s, mf is (n_grp, n_ant)
+    if mh.shape[1] <= SYRK_MAX_GROUPS:
+        scipy.linalg.blas.dsyrk(-1.0, mf, beta=1.0, c=sf, trans=1, lower=1, overwrite_c=1)
+    else:
+        scipy.linalg.blas.dgemm(-1.0, mf, mf, beta=1.0, c=sf, trans_a=1, overwrite_c=1)
+    sf += (np.trace(s) / s.shape[0]) * proj
+    _, info = scipy.linalg.lapack.dpotrf(sf, lower=1, clean=0, overwrite_a=1)
+    return info == 0
+
+
+def solve_normal(low: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve with the factors of :func:`factor_normal`: ``low`` (n, m, m), ``rhs`` (n, m)."""
+    out = np.empty_like(rhs)
+    for c in range(rhs.shape[0]):
+        x, _ = scipy.linalg.lapack.dpotrs(low[c].T, rhs[c], lower=1)
+        out[c] = x
+    return out
+
+
+def factor_projected(s: np.ndarray, basis: np.ndarray, *, what: str) -> np.ndarray:
+    """Cholesky factors of ``S + c U U^T`` (batched), ``c`` the mean diagonal of ``S``.
+
+    ``U`` (orthonormal columns) spans the known null space of every ``S``.
+    For a right-hand side in the range of ``S``, solving with these factors
+    (:func:`solve_factored`) gives the minimum-norm solution ``pinv(S) rhs``.
+
+    Raises
+    ------
+    ValueError
+        If some ``S`` has null directions beyond ``U``.
+    """
+    scale = np.einsum("cii->c", s) / s.shape[-1]
+    reg = s + scale[:, None, None] * (basis @ basis.T)[None]
+    try:
+        return np.linalg.cholesky(reg)
+    except np.linalg.LinAlgError:
+        bad = [c for c in range(reg.shape[0]) if not _is_positive_definite(reg[c])]
+        raise ValueError(
+            f"the {what} normal matrix is singular beyond the redundant-calibration "
+            f"degeneracies in {len(bad)} channel(s) of this chunk (local indices {bad[:10]}): "
+            "too few baselines (cutoff below the minimum?) or an antenna on no weighted baseline"
+        ) from None
+
+
+def _is_positive_definite(mat: np.ndarray) -> bool:
+    try:
+        np.linalg.cholesky(mat)
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
+def solve_factored(low: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve ``L L^T x = rhs`` for stacks ``low`` (n, m, m) and ``rhs`` (n, m)."""
+    y = scipy.linalg.solve_triangular(low, rhs[..., None], lower=True)
+    return scipy.linalg.solve_triangular(low, y, lower=True, trans="T")[..., 0]
+
+
+def solve_projected(s: np.ndarray, rhs: np.ndarray, basis: np.ndarray | None, *, what: str) -> np.ndarray:
+    """Minimum-norm solution of the singular systems ``S x = rhs`` (batched).
+
+    With ``basis`` the projected Cholesky solve of :func:`factor_projected`;
+    without it ``pinv(S)`` from an eigendecomposition, dropping eigenvalues
+    below ``1e-10`` of the largest.
+    """
+    if basis is not None:
+        return solve_factored(factor_projected(s, basis, what=what), rhs)
+    lam, vec = np.linalg.eigh(s)
+    keep = lam > 1.0e-10 * lam[:, -1:]
+    inv = np.divide(1.0, lam, out=np.zeros_like(lam), where=keep)
+    return np.einsum("cij,cj->ci", vec, inv * np.einsum("cji,cj->ci", vec, rhs))
