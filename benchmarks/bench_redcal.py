@@ -4,14 +4,17 @@ Run with ``.venv/bin/python benchmarks/bench_redcal.py``. It
 
 1. simulates the 320-antenna HERA core (100 channels, 140-160 MHz, Airy
    beam, fiducial errors; GLEAM sources > 15 Jy above the horizon from
-   ``../shared/data/gleam_bright_126.csv`` if present, else a synthetic
-   66-source sky) with ``nonred.simulate`` — or, if that module cannot be
-   imported, with a small private generator;
-2. times :func:`nonred.redcal.lincal` from the true start (true gains and
-   error-free unique visibilities) to ``tol = 1e-10`` on all 51,040
-   baselines and on the 6x-cutoff subset, printing wall time, iterations,
-   converged fraction and peak memory (``ru_maxrss``; a high-water mark of
-   the whole process, simulation included);
+   ``resources/gleam_bright.csv``, else a synthetic 66-source sky) with
+   ``nonred.simulate`` — or, if that module cannot be imported, with a
+   small private generator;
+2. measures this machine (one core: dgemm rate, Cholesky rate, streaming
+   bandwidth) and times :func:`nonred.redcal.lincal` from the true start
+   (true gains and error-free unique visibilities) to ``tol = 1e-10`` on
+   all 51,040 baselines, the 6x-cutoff subset and the minimum cutoff,
+   printing wall and CPU time, the load average, iterations,
+   factorisations, converged fraction, peak memory (``ru_maxrss``; a
+   high-water mark of the whole process, simulation included), the floor
+   estimate of :func:`floor_estimate` and the issue's targets;
 3. prints, per cutoff (3, 6, 9, 12, 15, none) and for the half / hera /
    double arrays without a cutoff, the rms relative gain error and the
    fraction of its power above 200 ns (median over antennas);
@@ -40,7 +43,9 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from nonred.layout import build_layout, cutoff_group_mask, thermal_gain_error  # noqa: E402
+import scipy.linalg.lapack  # noqa: E402
+
+from nonred.layout import build_layout, cutoff_group_mask, minimum_cutoff, thermal_gain_error  # noqa: E402
 from nonred.redcal import (  # noqa: E402
     calibrate,
     fix_degeneracies,
@@ -51,7 +56,7 @@ from nonred.redcal import (  # noqa: E402
     relative_gain_error,
 )
 
-GLEAM = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "gleam_bright_126.csv"
+GLEAM = Path(__file__).resolve().parents[1] / "resources" / "gleam_bright.csv"
 FREQS = np.linspace(140e6, 160e6, 100)
 CUTOFFS = (3.0, 6.0, 9.0, 12.0, 15.0, None)
 
@@ -122,9 +127,59 @@ def scenario(layout, freqs, seed, *, errors="fiducial"):
 # ------------------------------------------------------------------ parts
 
 
-def time_lincal(layout, data, cutoff, label):
+def machine_rates(n_ant: int = 320, n_grp: int = 1501) -> dict:
+    """Single-core rates of this machine: dgemm and Cholesky (flop/s) and streaming copy (bytes/s)."""
+    rng = np.random.default_rng(0)
+
+    def best(f, n=7):
+        f()
+        times = []
+        for _ in range(n):
+            t0 = time.perf_counter()
+            f()
+            times.append(time.perf_counter() - t0)
+        return min(times)
+
+    x = rng.random((n_ant, n_grp))
+    gemm = 2.0 * n_ant * n_ant * n_grp / best(lambda: x @ x.T)
+    spd = x @ x.T + n_ant * np.eye(n_ant)
+    chol = n_ant**3 / 3.0 / best(lambda: scipy.linalg.lapack.dpotrf(spd, lower=1, clean=0))
+    big = np.ones(2**24)
+    out = np.empty_like(big)
+    copy = 2.0 * big.nbytes / best(lambda: np.copyto(out, big))
+    return {"gemm": gemm, "chol": chol, "bw": copy}
+
+
+def floor_estimate(layout, w, n_iter, n_factor, rates) -> tuple[float, str]:
+    """Lower bound on lincal's time for these iteration and factorisation counts, s.
+
+    Per factorisation and channel, the two Schur complements need at least
+    ``2 sum_g A_g^2`` multiply-adds each (``A_g`` antennas on group ``g``'s
+    baselines: the sparse Gram product ``B D^-1 B^T``) plus two Cholesky
+    factorisations of ``n_ant^3 / 3``, at the dgemm and potrf rates; every
+    iteration must stream the data, weights and residual (complex, real,
+    complex: 40 bytes per baseline and channel) at least once at the copy
+    bandwidth. Returns the seconds and a one-line description.
+    """
+    used = np.ones(layout.n_bl, bool) if w is None else w > 0
+    a = np.concatenate([layout.ant1[used], layout.ant2[used]])
+    g = np.concatenate([layout.bl_group[used]] * 2)
+    pairs = np.unique(g * layout.n_ant + a)
+    a_g = np.bincount(pairs // layout.n_ant)
+    n_ant, n_bl = layout.n_ant, int(used.sum())
+    flops_fact = 2 * (2.0 * np.sum(a_g.astype(float) ** 2)) + 2 * n_ant**3 / 3.0
+    t_fact = 2 * (2.0 * np.sum(a_g.astype(float) ** 2)) / rates["gemm"] + 2 * n_ant**3 / 3.0 / rates["chol"]
+    bytes_iter = 40.0 * n_bl
+    total = float(np.sum(n_factor) * t_fact + np.sum(n_iter) * bytes_iter / rates["bw"])
+    text = (f"floor {total:5.2f} s = {np.sum(n_factor)} factorisations x ({flops_fact / 1e6:.0f} Mflop) + "
+            f"{np.sum(n_iter)} channel-iterations x ({bytes_iter / 1e6:.2f} MB)")
+    return total, text
+
+
+def time_lincal(layout, data, cutoff, label, rates, target):
     w = None if cutoff is None else cutoff_group_mask(layout, cutoff)[layout.bl_group].astype(float)
-    t0 = time.perf_counter()
+    load = os.getloadavg()[0]
+    t0, c0 = time.perf_counter(), time.process_time()
     res = lincal(
         data["vis_obs"],
         ant1=layout.ant1,
@@ -138,12 +193,16 @@ def time_lincal(layout, data, cutoff, label):
         tol=1e-10,
         max_iter=100,
     )
-    dt = time.perf_counter() - t0
+    dt, dc = time.perf_counter() - t0, time.process_time() - c0
     n_bl = layout.n_bl if w is None else int(w.sum())
+    floor, text = floor_estimate(layout, w, res.n_iter, res.n_factor, rates)
     print(
-        f"lincal {label:>8s}: {n_bl:6d} baselines, wall {dt:6.2f} s, iterations max {res.n_iter.max()} "
-        f"median {np.median(res.n_iter):.0f}, converged {res.converged.mean():.2f}, peak RSS {peak_mb():.0f} MB"
+        f"lincal {label:>8s}: {n_bl:6d} baselines, wall {dt:6.2f} s (cpu {dc:6.2f} s, load {load:4.1f}; "
+        f"target < {target:g} s: {'met' if dt < target else 'MISSED'}), iterations max {res.n_iter.max()} "
+        f"median {np.median(res.n_iter):.0f}, factorisations median {np.median(res.n_factor):.0f}, "
+        f"converged {res.converged.mean():.2f}, peak RSS {peak_mb():.0f} MB"
     )
+    print(f"       {'':>8s}  {text}; measured / floor = {dt / floor:.1f}")
     return res
 
 
@@ -182,6 +241,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--n-real", type=int, default=30)
     parser.add_argument("--skip-arrays", action="store_true", help="skip the half/double simulations")
+    parser.add_argument("--timing-only", action="store_true", help="stop after the lincal timings")
     args = parser.parse_args()
 
     hera = build_layout(11, 14.6)
@@ -190,8 +250,17 @@ def main() -> None:
     print(f"data: {origin}; simulated in {time.perf_counter() - t0:.1f} s; peak RSS {peak_mb():.0f} MB")
     print(f"HERA core: {hera.n_ant} antennas, {hera.n_bl} baselines, {hera.n_group} groups, {FREQS.size} channels")
 
-    time_lincal(hera, data, None, "full")
-    time_lincal(hera, data, 6.0, "6x")
+    rates = machine_rates()
+    print(
+        f"machine (1 core): dgemm {rates['gemm'] / 1e9:.1f} Gflop/s, dpotrf(320) {rates['chol'] / 1e9:.1f} Gflop/s, "
+        f"copy {rates['bw'] / 1e9:.1f} GB/s; load average {os.getloadavg()[0]:.1f}"
+    )
+    time_lincal(hera, data, None, "full", rates, 4.0)
+    time_lincal(hera, data, 6.0, "6x", rates, 1.5)
+    mincut = minimum_cutoff(hera)
+    time_lincal(hera, data, mincut, f"{mincut:.3g}x", rates, 1.0)
+    if args.timing_only:
+        return
 
     nw = northwest_antenna(hera.antpos)
     print(f"\ngain errors, HERA core, fiducial errors (north-west antenna {nw}):")
@@ -221,7 +290,7 @@ def main() -> None:
 
     print()
     thermal_mc(hera, data, n_real=args.n_real)
-    print(f"final peak RSS {peak_mb():.0f} MB")
+    print(f"final peak RSS {peak_mb():.0f} MB (target < 1024 MB: {'met' if peak_mb() < 1024 else 'MISSED'})")
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ MAX_HALVINGS = 30
 #: last built add up to more than this, or when two steps together reduced
 #: the update by less than :data:`REFRESH_RATIO`; otherwise the previous
 #: factorisation is reused.
-REFRESH_ABOVE = 3.0e-2
+REFRESH_ABOVE = 1.0e-1
 REFRESH_RATIO = 0.25
 
 
@@ -262,18 +262,27 @@ def _gather_trials(parts: dict[int, tuple[Trial, int]], rows: np.ndarray) -> Tri
 
 
 def accept(st: ChunkState, step: Step, rows: np.ndarray, t: np.ndarray, tr: Trial) -> np.ndarray:
-    """Apply the accepted steps to ``rows``; return their previous ``chi^2``."""
+    """Apply the accepted steps to ``rows``; return their previous ``chi^2``.
+
+    The model and residual are updated by the exact model change ``dm``
+    (in place when every row is accepted, the common case).
+    """
     tk = t[rows][:, None]
     st.g[rows] = st.g[rows] * (1.0 + tk * step.eps[rows])
     st.v[rows] = st.v[rows] + tk * step.dv[rows]
-    st.c[rows] = tr.c_new
-    st.m[rows] = st.m[rows] + tr.dm
-    r_new = st.r[rows] - tr.dm
-    st.r[rows] = r_new
-    wr = st.wc[rows] * r_new
-    st.wr[rows] = wr
     chi_old = st.chi[rows]
-    st.chi[rows] = _rowdot(r_new, wr)
+    if rows.size == st.chan.size:
+        st.c = tr.c_new
+        st.m += tr.dm
+        st.r -= tr.dm
+        np.multiply(st.wc, st.r, out=st.wr)
+        st.chi = _rowdot(st.r, st.wr)
+        return chi_old
+    st.c[rows] = tr.c_new
+    st.m[rows] += tr.dm
+    st.r[rows] -= tr.dm
+    st.wr[rows] = st.wc[rows] * st.r[rows]
+    st.chi[rows] = _rowdot(st.r[rows], st.wr[rows])
     return chi_old
 
 

@@ -92,6 +92,12 @@ def _finish_schur(pair: np.ndarray, mh: np.ndarray, deg: np.ndarray) -> np.ndarr
     return s
 
 
+#: A group goes into the sparse part of the Gram product ``B D^-1 B^T`` when
+#: ``4 n_bl(g)^2 * SPARSE_COST < n_ant^2``: a scattered product costs about
+#: ``SPARSE_COST`` times a multiply-add inside dgemm.
+SPARSE_COST = 25.0
+
+
 @dataclass(frozen=True)
 class BaselinePlan:
     """Index structures of a set of ``s = +1`` baselines, built once per layout and weight pattern.
@@ -100,18 +106,27 @@ class BaselinePlan:
     (one row per channel) with one of these sparse matrices, computed as
     ``(M @ X^T)^T`` (:func:`spsum`).
 
+    The Schur complements are assembled in their upper triangle (C order;
+    the lower one of the Fortran view that BLAS and LAPACK get). The groups
+    are split in two: for a group with few baselines the outer products
+    ``q_b q_b' / D_g`` of its baseline pairs ``(b, b')`` are scattered
+    directly (``pair_i``, ``pair_j``), together with the pair and degree
+    terms (``to_upper_plus``, ``to_upper_minus`` act on
+    ``[q, q_b q_b' / D_g]``); the other ("dense") groups form the dense
+    ``n_ant x n_dense`` matrix ``B D^-1/2`` (``to_b_plus``, ``to_b_minus``)
+    whose Gram product is one BLAS call.
+
     Attributes
     ----------
     a, b, grp : ndarray of int, shape (n_bl,)
-    n_ant, n_grp : int
+    n_ant, n_grp, n_dense : int
     to_ant : scipy.sparse.csr_matrix, shape (2 n_ant, n_bl)
         Rows ``i`` sum over baselines with ``a = i``, rows ``n_ant + i`` over ``b = i``.
     to_grp : scipy.sparse.csr_matrix, shape (n_grp, n_bl)
-    to_pair : scipy.sparse.csr_matrix, shape (n_ant**2, n_bl)
-        Entry ``a * n_ant + b``.
-    to_b_plus, to_b_minus : scipy.sparse.csr_matrix, shape (n_ant n_grp, n_bl)
-        ``+1`` at ``(a, g)`` and ``+1`` (``-1``) at ``(b, g)`` of the dense
-        ``n_ant x n_grp`` matrices ``B`` of the two systems.
+    pair_i, pair_j : ndarray of int, shape (n_pair,)
+        Ordered baseline pairs of the sparse groups.
+    to_upper_plus, to_upper_minus : scipy.sparse.csr_matrix, shape (n_ant**2, n_bl + n_pair)
+    to_b_plus, to_b_minus : scipy.sparse.csr_matrix, shape (n_ant n_dense, n_bl)
     """
 
     a: np.ndarray
@@ -119,9 +134,13 @@ class BaselinePlan:
     grp: np.ndarray
     n_ant: int
     n_grp: int
+    n_dense: int
     to_ant: scipy.sparse.csr_matrix
     to_grp: scipy.sparse.csr_matrix
-    to_pair: scipy.sparse.csr_matrix
+    pair_i: np.ndarray
+    pair_j: np.ndarray
+    to_upper_plus: scipy.sparse.csr_matrix
+    to_upper_minus: scipy.sparse.csr_matrix
     to_b_plus: scipy.sparse.csr_matrix
     to_b_minus: scipy.sparse.csr_matrix
 
@@ -129,19 +148,70 @@ class BaselinePlan:
     def build(cls, a: np.ndarray, b: np.ndarray, grp: np.ndarray, n_ant: int, n_grp: int) -> BaselinePlan:
         """Precompute the sparse matrices for baselines ``(a, b, grp)``."""
         ones = np.ones(a.size)
-        ag, bg = a * n_grp + grp, b * n_grp + grp
+        size = np.bincount(grp, minlength=n_grp)
+        dense = 4.0 * size.astype(float) ** 2 * SPARSE_COST >= n_ant**2
+        col = np.cumsum(dense) - 1
+        pair_i, pair_j = _group_pairs(grp, ~dense)
+        upper = [_upper_matrix(a, b, pair_i, pair_j, n_ant, sign) for sign in (1.0, -1.0)]
+        on = dense[grp]
+        ag, bg = a[on] * dense.sum() + col[grp[on]], b[on] * dense.sum() + col[grp[on]]
+        cols = np.flatnonzero(on)
+        n_b_rows = n_ant * int(dense.sum())
         return cls(
             a=a,
             b=b,
             grp=grp,
             n_ant=n_ant,
             n_grp=n_grp,
+            n_dense=int(dense.sum()),
             to_ant=_scatter_matrix([a, n_ant + b], [ones, ones], 2 * n_ant),
             to_grp=_scatter_matrix([grp], [ones], n_grp),
-            to_pair=_scatter_matrix([a * n_ant + b], [ones], n_ant * n_ant),
-            to_b_plus=_scatter_matrix([ag, bg], [ones, ones], n_ant * n_grp),
-            to_b_minus=_scatter_matrix([ag, bg], [ones, -ones], n_ant * n_grp),
+            pair_i=pair_i,
+            pair_j=pair_j,
+            to_upper_plus=upper[0],
+            to_upper_minus=upper[1],
+            to_b_plus=_csr(np.r_[ag, bg], np.r_[cols, cols], np.ones(2 * cols.size), (n_b_rows, a.size)),
+            to_b_minus=_csr(np.r_[ag, bg], np.r_[cols, cols], np.r_[ones[on], -ones[on]], (n_b_rows, a.size)),
         )
+
+
+def _group_pairs(grp: np.ndarray, sparse: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """All ordered pairs ``(b, b')`` of baselines in the same group, for the groups flagged ``sparse``."""
+    members = [np.flatnonzero(grp == g) for g in np.flatnonzero(sparse)]
+    if not members:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    i = np.concatenate([np.repeat(m, m.size) for m in members])
+    j = np.concatenate([np.tile(m, m.size) for m in members])
+    return i, j
+
+
+def _upper_matrix(a, b, pair_i, pair_j, n_ant: int, sign: float) -> scipy.sparse.csr_matrix:
+    """Map ``[q, q_b q_b' / D_g]`` to the upper triangle of ``sign P^T Q P + diag(deg) - (sparse Gram)``.
+
+    Entry ``(r, c)`` goes to ``min * n + max``; for the Gram part, which
+    is symmetric and summed over ordered pairs, only entries with ``r <= c``
+    are kept (each appears once).
+    """
+    n_bl = a.size
+    bl = np.arange(n_bl)
+    rows = [np.minimum(a, b) * n_ant + np.maximum(a, b), a * (n_ant + 1), b * (n_ant + 1)]
+    cols = [bl, bl, bl]
+    vals = [np.full(n_bl, sign), np.ones(n_bl), np.ones(n_bl)]
+    pcol = n_bl + np.arange(pair_i.size)
+    for r_ant, c_ant, coef in ((a, a, 1.0), (a, b, sign), (b, a, sign), (b, b, 1.0)):
+        r, c = r_ant[pair_i], c_ant[pair_j]
+        keep = r <= c
+        rows.append(r[keep] * n_ant + c[keep])
+        cols.append(pcol[keep])
+        vals.append(np.full(int(keep.sum()), -coef))
+    shape = (n_ant * n_ant, n_bl + pair_i.size)
+    return _csr(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), shape)
+
+
+def _csr(rows, cols, vals, shape) -> scipy.sparse.csr_matrix:
+    mat = scipy.sparse.csr_matrix((vals, (rows, cols)), shape=shape)
+    mat.sum_duplicates()
+    return mat
 
 
 def _scatter_matrix(rows: list[np.ndarray], values: list[np.ndarray], n_rows: int) -> scipy.sparse.csr_matrix:
@@ -162,29 +232,24 @@ def factor_normal(q: np.ndarray, plan: BaselinePlan, bases, out_amp: np.ndarray,
     """Assemble and factor the lincal Schur complements for baseline weights ``q`` (n_row, n_bl).
 
     Per channel, ``S = +-P^T Q P + diag(deg) - B D^-1 B^T`` is built in
-    place in ``out_amp[c]`` / ``out_ph[c]``: ``P^T Q P``, the degrees and
-    ``B D^-1/2`` (dense, ``n_ant x n_grp``) come from sparse products of
-    the per-baseline weights, the product ``(B D^-1/2)(B D^-1/2)^T`` is one
-    BLAS call writing into the lower triangle. Then the multiple of the
-    null-space projector is added and LAPACK ``potrf`` factors it in place.
-    Each ``out[c]`` holds, read as a Fortran array (``out[c].T``), the lower
-    Cholesky factor (the other triangle is not referenced).
+    place in the upper triangle of ``out_amp[c]`` / ``out_ph[c]`` (see
+    :class:`BaselinePlan`): one sparse product gives the pair, degree and
+    sparse-group terms, one BLAS call subtracts the Gram product of the
+    dense groups. Then the multiple of the null-space projector is added
+    and LAPACK ``potrf`` factors it in place: ``out[c].T`` (Fortran order)
+    holds the lower Cholesky factor; the other triangle is not referenced.
     """
-    n_row, n, n_grp = q.shape[0], plan.n_ant, plan.n_grp
-    deg2 = spsum(q, plan.to_ant)
-    pair = spsum(q, plan.to_pair).reshape(n_row, n, n)
+    n_row, n = q.shape[0], plan.n_ant
     d = spsum(q, plan.to_grp)
     inv_sqrt = np.divide(1.0, np.sqrt(d), out=np.zeros_like(d), where=d > 0)
     qs = q * np.take(inv_sqrt, plan.grp, axis=1)
-    diag = np.arange(n)
-    for sign, to_b, out, basis, what in (
-        (1.0, plan.to_b_plus, out_amp, bases[0], "lincal amplitude"),
-        (-1.0, plan.to_b_minus, out_ph, bases[1], "lincal phase"),
+    values = np.concatenate([q, np.take(qs, plan.pair_i, axis=1) * np.take(qs, plan.pair_j, axis=1)], axis=1)
+    for to_upper, to_b, out, basis, what in (
+        (plan.to_upper_plus, plan.to_b_plus, out_amp, bases[0], "lincal amplitude"),
+        (plan.to_upper_minus, plan.to_b_minus, out_ph, bases[1], "lincal phase"),
     ):
-        mh = spsum(qs, to_b).reshape(n_row, n, n_grp)
-        np.multiply(pair, sign, out=out)
-        out += out.transpose(0, 2, 1)
-        out[:, diag, diag] += deg2[:, :n] + deg2[:, n:]
+        out[...] = (to_upper @ values.T).T.reshape(n_row, n, n)
+        mh = spsum(qs, to_b).reshape(n_row, n, plan.n_dense)
         proj = basis @ basis.T
         bad = [c for c in range(n_row) if not _subtract_and_factor(out[c], mh[c], proj)]
         if bad:
@@ -202,7 +267,9 @@ SYRK_MAX_GROUPS = 512
 def _subtract_and_factor(s: np.ndarray, mh: np.ndarray, proj: np.ndarray) -> bool:
     """``s -= mh mh^T``, add ``mean diag(s) * proj``, factor in place; False if not positive definite."""
     sf, mf = s.T, mh.T  # Fortran views: sf is s, mf is (n_grp, n_ant)
-    if mh.shape[1] <= SYRK_MAX_GROUPS:
+    if mh.shape[1] == 0:
+        pass
+    elif mh.shape[1] <= SYRK_MAX_GROUPS:
         scipy.linalg.blas.dsyrk(-1.0, mf, beta=1.0, c=sf, trans=1, lower=1, overwrite_c=1)
     else:
         scipy.linalg.blas.dgemm(-1.0, mf, mf, beta=1.0, c=sf, trans_a=1, overwrite_c=1)
