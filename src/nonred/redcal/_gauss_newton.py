@@ -160,7 +160,7 @@ def direction(st: ChunkState, plan: BaselinePlan, bases: tuple[np.ndarray, np.nd
     omega = st.wc * (st.c * cc)
     big = spsum(omega.real, plan.to_grp)
     inv = np.divide(1.0, big, out=np.zeros_like(big), where=big > 0)
-    rho = spsum(u, plan.to_grp) * inv
+    rho = spsum(u, plan.to_grp_c) * inv
     e = (u - omega * np.take(rho, plan.grp, axis=1)) * np.take(np.conj(st.v), plan.grp, axis=1)
     sums = spsum(e, plan.to_ant)
     n = plan.n_ant
@@ -171,7 +171,7 @@ def direction(st: ChunkState, plan: BaselinePlan, bases: tuple[np.ndarray, np.nd
     ea = np.take(eps, plan.a, axis=1)
     ebc = np.take(np.conj(eps), plan.b, axis=1)
     z = ea + ebc
-    zbar = spsum(omega * z, plan.to_grp) * inv
+    zbar = spsum(omega * z, plan.to_grp_c) * inv
     dv = np.where(big > 0, rho - st.v * zbar, 0.0)
     rel_dv = np.abs(dv) / np.maximum(np.abs(st.v), np.finfo(float).tiny)
     size = np.maximum(np.max(np.abs(eps), axis=1), np.max(rel_dv, axis=1, initial=0.0))

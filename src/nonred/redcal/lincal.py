@@ -196,9 +196,10 @@ def _check_start(g0: np.ndarray, v0: np.ndarray, n_freq: int, n_ant: int, tol: f
 
 
 def _prepare(v: np.ndarray, w_all: np.ndarray, baselines, pos: np.ndarray, n_ant: int) -> _Problem:
-    """Keep the baselines with weight somewhere and the groups they touch; orient them; build the plan."""
+    """Keep the baselines with weight somewhere (ordered by group) and their groups; orient them; build the plan."""
     a1, a2, grp_all, sgn = baselines
     keep = np.flatnonzero(np.any(w_all > 0, axis=0))
+    keep = keep[np.argsort(grp_all[keep], kind="stable")]  # group-contiguous: streaming group sums
     d_all, a_all, b_all = orient(v, a1, a2, sgn)
     a, b = a_all[keep], b_all[keep]
     used_groups, grp = np.unique(grp_all[keep], return_inverse=True)

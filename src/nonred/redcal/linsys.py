@@ -120,9 +120,10 @@ class BaselinePlan:
     ----------
     a, b, grp : ndarray of int, shape (n_bl,)
     n_ant, n_grp, n_dense : int
-    to_ant : scipy.sparse.csr_matrix, shape (2 n_ant, n_bl)
+    to_ant : scipy.sparse.csr_matrix, shape (2 n_ant, n_bl), complex
         Rows ``i`` sum over baselines with ``a = i``, rows ``n_ant + i`` over ``b = i``.
-    to_grp : scipy.sparse.csr_matrix, shape (n_grp, n_bl)
+    to_grp, to_grp_c : scipy.sparse.csr_matrix, shape (n_grp, n_bl)
+        Group sums, real and complex (a complex product needs complex matrix data).
     pair_i, pair_j : ndarray of int, shape (n_pair,)
         Ordered baseline pairs of the sparse groups.
     to_upper_plus, to_upper_minus : scipy.sparse.csr_matrix, shape (n_ant**2, n_bl + n_pair)
@@ -137,6 +138,7 @@ class BaselinePlan:
     n_dense: int
     to_ant: scipy.sparse.csr_matrix
     to_grp: scipy.sparse.csr_matrix
+    to_grp_c: scipy.sparse.csr_matrix
     pair_i: np.ndarray
     pair_j: np.ndarray
     to_upper_plus: scipy.sparse.csr_matrix
@@ -164,8 +166,9 @@ class BaselinePlan:
             n_ant=n_ant,
             n_grp=n_grp,
             n_dense=int(dense.sum()),
-            to_ant=_scatter_matrix([a, n_ant + b], [ones, ones], 2 * n_ant),
+            to_ant=_scatter_matrix([a, n_ant + b], [ones, ones], 2 * n_ant).astype(np.complex128),
             to_grp=_scatter_matrix([grp], [ones], n_grp),
+            to_grp_c=_scatter_matrix([grp], [ones], n_grp).astype(np.complex128),
             pair_i=pair_i,
             pair_j=pair_j,
             to_upper_plus=upper[0],
@@ -248,7 +251,8 @@ def factor_normal(q: np.ndarray, plan: BaselinePlan, bases, out_amp: np.ndarray,
         (plan.to_upper_plus, plan.to_b_plus, out_amp, bases[0], "lincal amplitude"),
         (plan.to_upper_minus, plan.to_b_minus, out_ph, bases[1], "lincal phase"),
     ):
-        out[...] = (to_upper @ values.T).T.reshape(n_row, n, n)
+        for c in range(n_row):
+            out[c] = (to_upper @ values[c]).reshape(n, n)
         mh = spsum(qs, to_b).reshape(n_row, n, plan.n_dense)
         proj = basis @ basis.T
         bad = [c for c in range(n_row) if not _subtract_and_factor(out[c], mh[c], proj)]
