@@ -17,9 +17,12 @@ it is missing. nonred does not depend on it. Install it in a separate
 environment, e.g.::
 
     python3 -m venv /work/side_hc
-    /work/side_hc/bin/pip install hera-calibration
-    /work/side_hc/bin/pip install -e /work/main
+    /work/side_hc/bin/pip install hera-calibration==3.8.1 xarray netCDF4 h5netcdf pandas pyyaml
+    /work/side_hc/bin/pip install -e . --no-deps
     OPENBLAS_NUM_THREADS=1 /work/side_hc/bin/python benchmarks/compare_hera_cal.py
+
+After the table it prints the wall-time ratios hera_cal / nonred on the same
+channels of the same run (and per channel and per iteration).
 
 Conventions. nonred models baseline ``(i, j) = (ant1, ant2)`` as
 ``g_i conj(g_j) V_g`` (``conj(V_g)`` for ``bl_sign = -1``), baseline vector
@@ -269,6 +272,7 @@ def compare(args) -> int:
         print(f"    {res_b['hera_cal lincal']['time']:.2f} s", flush=True)
         add_rows("B", ch_lin, res_b)
 
+    _print_speed_ratios(res_a, res_b if ch_lin.size and args.lincal_maxiter > 0 else None, ch_omni.size, ch_lin.size)
     print()
     print("chi^2 = sum over used baselines and channels of |V_obs - g_i conj(g_j) V_g|^2 (Jy^2), computed")
     print("here from each solution; chi0 = same at the true gains + vis_redundant (the start).")
@@ -290,6 +294,25 @@ def compare(args) -> int:
     print("crit med: median of hera_cal's final meta['conv_crit'] (relative L2 change of the solution).")
     print("wall s for hera_cal includes building its solver (equation parsing) and the run.")
     return 0
+
+
+def _print_speed_ratios(res_a, res_b, n_a, n_b) -> None:
+    """Wall-time ratios hera_cal / nonred on the same channels (and per channel, per iteration)."""
+    print()
+    ta = res_a["nonred lincal"]["time"]
+    print(f"load average {os.getloadavg()[0]:.1f}")
+    print(f"speed ratio hera_cal omnical / nonred lincal, same {n_a} channels: "
+          f"{res_a['hera_cal omnical']['time'] / ta:.1f}x")
+    if res_b is None:
+        return
+    tb, th = res_b["nonred lincal"]["time"], res_b["hera_cal lincal"]["time"]
+    it_n = float(np.sum(res_b["nonred lincal"]["n_iter"]))
+    it_h = float(np.sum(res_b["hera_cal lincal"]["n_iter"]))
+    print(f"speed ratio hera_cal lincal / nonred lincal, same {n_b} channels (same run): {th / tb:.0f}x "
+          f"(goal >= 500x at the 6x cutoff); hera_cal {th / n_b:.2f} s per channel")
+    print(f"  per channel against nonred's {n_a}-channel run ({ta / n_a * 1e3:.1f} ms per channel): "
+          f"{(th / n_b) / (ta / n_a):.0f}x; per iteration ({it_h:.0f} hera_cal, {it_n:.0f} nonred on these "
+          f"channels): {(th / max(it_h, 1)) / (tb / max(it_n, 1)):.0f}x")
 
 
 def main(argv=None) -> int:

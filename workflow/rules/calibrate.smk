@@ -3,7 +3,7 @@
 
 rule calibrate:
     input:
-        code=code("layout.py", "redcal.py"),
+        code=code("layout.py", "redcal"),
         layout="results/layout/{array}.nc",
         vis="results/vis/{array}_{beam}_{errors}_s{seed}.nc",
     output:

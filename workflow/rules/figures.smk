@@ -8,7 +8,7 @@ for _name, _inputs in FIGURE_INPUTS.items():
             _name
         input:
             code=code("plots/__init__.py", "plots/style.py", "plots/make.py", "plots/layout.py", "plots/visibility.py",
-                      "plots/gains.py", "plots/pspec.py", "plots/signal.py", "layout.py", "redcal.py", "metrics.py",
+                      "plots/gains.py", "plots/pspec.py", "plots/signal.py", "layout.py", "redcal", "metrics.py",
                       "signal.py"),
             **_inputs,
         output:

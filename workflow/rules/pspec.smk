@@ -3,7 +3,7 @@
 
 rule pspec:
     input:
-        code=code("layout.py", "beams.py", "redcal.py", "pspec.py"),
+        code=code("layout.py", "beams.py", "redcal", "pspec.py"),
         layout="results/layout/{array}.nc",
         vis="results/vis/{array}_{beam}_{errors}_s{seed}.nc",
         cal="results/cal/{array}_{beam}_{errors}_s{seed}_{cut}.nc",

@@ -32,7 +32,8 @@ def baseline_arrays(ant1, ant2, bl_group, bl_sign, n_ant: int | None, n_group: i
         _check_integer_1d(name, arr)
     if not (a1.size == a2.size == grp.size == sgn.size):
         raise ValueError(
-            f"ant1, ant2, bl_group and bl_sign must have equal lengths, got {a1.size}, {a2.size}, {grp.size}, {sgn.size}"
+            "ant1, ant2, bl_group and bl_sign must have equal lengths, got "
+            f"{a1.size}, {a2.size}, {grp.size}, {sgn.size}"
         )
     a1, a2, grp, sgn = (x.astype(np.int64) for x in (a1, a2, grp, sgn))
     if np.any((sgn != 1) & (sgn != -1)):
@@ -83,7 +84,7 @@ def as_weights(weights, n_freq: int, n_bl: int) -> np.ndarray:
 
 
 def rows_of(w: np.ndarray, sl: slice, shape: tuple[int, int]) -> np.ndarray:
-    """The rows ``sl`` of weights of shape (1|n_freq, n_bl), as a contiguous (n_rows, n_bl) array."""
+    """Return rows ``sl`` of weights of shape (1|n_freq, n_bl) as a contiguous (n_rows, n_bl) array."""
     part = w if w.shape[0] == 1 else w[sl]
     return np.ascontiguousarray(np.broadcast_to(part, shape))
 

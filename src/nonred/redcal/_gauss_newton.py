@@ -146,7 +146,7 @@ class Step:
 
 
 def direction(st: ChunkState, plan: BaselinePlan, bases: tuple[np.ndarray, np.ndarray]) -> Step:
-    """The step of the linearised problem, with the current factorisations.
+    """Solve the linearised problem for the step, with the current factorisations.
 
     With ``omega_b = w_b |c_b|^2``, ``Omega_g = sum_g omega_b`` and
     ``rho_g = sum_g w_b r_b conj(c_b) / Omega_g`` (the best ``dV_g`` at fixed

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse
 import xarray as xr
 
 from nonred.layout import GROUP_TOL, Layout, cutoff_group_mask, minimum_cutoff
-from nonred.redcal._arrays import as_vis, as_weights, bincount_rows
+from nonred.redcal._arrays import as_vis, as_weights
 from nonred.redcal.degeneracies import fix_degeneracies
 from nonred.redcal.lincal import LincalResult, lincal
+from nonred.redcal.linsys import spsum
 from nonred.redcal.model import calibrated_visibilities
 
 
@@ -152,22 +154,19 @@ def _group_means(v: np.ndarray, gain: np.ndarray, layout: Layout, w_user: np.nda
     """
     cal = calibrated_visibilities(v, gain, layout.ant1, layout.ant2)
     cal = np.where(layout.bl_sign[None, :] < 0, np.conj(cal), cal)
-    grp, n_group = layout.bl_group, layout.n_group
-    w = np.ascontiguousarray(np.broadcast_to(w_user, v.shape))
-
-    def group_sum(x):
-        return bincount_rows(grp, np.ascontiguousarray(x.real), n_group) + 1j * bincount_rows(
-            grp, np.ascontiguousarray(x.imag), n_group
-        )
-
-    w_tot = bincount_rows(grp, w, n_group)
-    mean_w = np.divide(group_sum(w * cal), w_tot, out=np.zeros(w_tot.shape, complex), where=w_tot > 0)
-    mean_u = group_sum(cal) / np.maximum(bincount_rows(grp, np.ones_like(w), n_group), 1)
+    n_bl = layout.n_bl
+    to_grp = scipy.sparse.csr_matrix(
+        (np.ones(n_bl), (layout.bl_group, np.arange(n_bl))), shape=(layout.n_group, n_bl)
+    ).astype(np.complex128)
+    w = np.broadcast_to(w_user, v.shape)
+    w_tot = spsum(w.astype(np.complex128), to_grp).real
+    mean_w = np.divide(spsum(w * cal, to_grp), w_tot, out=np.zeros(w_tot.shape, complex), where=w_tot > 0)
+    mean_u = spsum(cal, to_grp) / np.maximum(np.bincount(layout.bl_group, minlength=layout.n_group), 1)
     return np.where(w_tot > 0, mean_w, mean_u)
 
 
 def _calibration_dataset(gain, vis_sol, res: LincalResult, bl_used, freqs, vis_units: str) -> xr.Dataset:
-    """The variables and coordinates of :func:`calibrate`'s output."""
+    """Build the variables and coordinates of :func:`calibrate`'s output."""
     n_freq = gain.shape[0]
     coords = {}
     if freqs is not None:

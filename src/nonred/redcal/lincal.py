@@ -1,4 +1,52 @@
-"""lincal: weighted Gauss-Newton redundant calibration."""
+"""lincal: weighted Gauss-Newton redundant calibration.
+
+Formulation. Each step solves the linearised problem of Eq. 9-13. The
+gain increments are written ``dg_i = g_i (alpha_i + i beta_i)``, an
+invertible real-linear change of the unknowns ``(Re dg_i, Im dg_i)``,
+so the step is the same Gauss-Newton step. With ``c_b = g_i conj(g_j)``,
+``m_b = c_b V_g``, residual ``r_b``, the linear model is
+``r_b = m_b (alpha_i + alpha_j + i (beta_i - beta_j)) + c_b dV_g``.
+Minimising over ``dV_g`` first (the visibility block of the normal
+matrix is diagonal per group) leaves, per group, a weighted fit of the
+group-centred ``r_b / m_b`` whose real part involves only ``alpha`` and
+whose imaginary part only ``beta`` (baseline weights ``w_b |m_b|^2``).
+The ``2 n_ant x 2 n_ant`` Schur complement is therefore block-diagonal,
+with two ``n_ant x n_ant`` blocks (the weighted logcal amplitude and
+phase Schur complements evaluated at the current model), assembled from
+sparse per-baseline products (:mod:`nonred.redcal.linsys`) and solved by
+batched Cholesky. ``dV_g`` then follows in closed form. The update is
+additive: ``g += dg``, ``V += dV``.
+
+Reusing the factorisation. Near the minimum the normal matrix hardly
+changes from one step to the next, so a channel keeps its factorisation
+(a chord step: exact gradient, slightly stale matrix, the same fixed
+point and the same convergence test) until the relative updates since it
+was built add up to more than ``REFRESH_ABOVE``, the update shrank by
+less than a factor ``REFRESH_RATIO`` over two steps, or a step needed a
+halving (:func:`nonred.redcal._gauss_newton.plan_refresh`); the matrices
+are always built for the first step. From the true start this builds them
+two or three times per channel instead of at every one of the 7-13
+steps, with the same iteration counts as plain Gauss-Newton.
+
+Degeneracies. The amplitude block is singular along ``alpha = const``
+and the phase block along ``beta = phi0 + k . x_i`` (nominal
+positions). A multiple of the projector onto these known null vectors
+is added to each block, and the solution is projected orthogonally to
+them, so the step is the minimum-norm one and does not move along the
+degeneracies (to first order).
+
+Step control and convergence. A step is accepted only if it does not
+increase ``chi^2``; otherwise it is halved (up to ``MAX_HALVINGS``
+times). The change of ``chi^2`` is evaluated from the exact expansion
+of the model change rather than as a difference of two large sums, so
+it stays accurate near the minimum. A channel has converged when, for
+an accepted step, both ``|d chi^2| / max(chi^2, tol sum_b w_b |V_obs_b|^2)``
+(the floor lets exactly redundant, zero-residual problems converge) and
+the largest relative update ``max(|dg_i|/|g_i|, |dV_g|/|V_g|)`` are below
+``tol``; it is then no longer updated. A channel whose line search fails
+stops too, and counts as converged only if its full step already met the
+update criterion (the minimum is then resolved to rounding).
+"""
 
 from __future__ import annotations
 
@@ -80,49 +128,12 @@ def lincal(
     (Orosz et al. 2019, Eq. 7 with per-baseline weights) over the complex
     gains and the unique visibilities of the groups with non-zero weight.
 
-    Formulation. Each step solves the linearised problem of Eq. 9-13. The
-    gain increments are written ``dg_i = g_i (alpha_i + i beta_i)``, an
-    invertible real-linear change of the unknowns ``(Re dg_i, Im dg_i)``,
-    so the step is the same Gauss-Newton step. With ``c_b = g_i conj(g_j)``,
-    ``m_b = c_b V_g``, residual ``r_b``, the linear model is
-    ``r_b = m_b (alpha_i + alpha_j + i (beta_i - beta_j)) + c_b dV_g``.
-    Minimising over ``dV_g`` first (the visibility block of the normal
-    matrix is diagonal per group) leaves, per group, a weighted fit of the
-    group-centred ``r_b / m_b`` whose real part involves only ``alpha`` and
-    whose imaginary part only ``beta`` (baseline weights ``w_b |m_b|^2``).
-    The ``2 n_ant x 2 n_ant`` Schur complement is therefore block-diagonal,
-    with two ``n_ant x n_ant`` blocks (the weighted logcal amplitude and
-    phase Schur complements evaluated at the current model), assembled from
-    sparse per-baseline products (:mod:`nonred.redcal.linsys`) and solved by
-    batched Cholesky. ``dV_g`` then follows in closed form. The update is
-    additive: ``g += dg``, ``V += dV``.
-
-    Reusing the factorisation. Near the minimum the normal matrix hardly
-    changes from one step to the next, so a channel keeps its factorisation
-    (a chord step: exact gradient, slightly stale matrix, the same fixed
-    point) unless its last accepted step changed the solution by more than
-    ``REFRESH_ABOVE`` (relative), shrank the update by less than a factor
-    ``REFRESH_RATIO``, or needed a halving; the matrices are always built
-    for the first step.
-
-    Degeneracies. The amplitude block is singular along ``alpha = const``
-    and the phase block along ``beta = phi0 + k . x_i`` (nominal
-    positions). A multiple of the projector onto these known null vectors
-    is added to each block, and the solution is projected orthogonally to
-    them, so the step is the minimum-norm one and does not move along the
-    degeneracies (to first order).
-
-    Step control and convergence. A step is accepted only if it does not
-    increase ``chi^2``; otherwise it is halved (up to ``MAX_HALVINGS``
-    times). The change of ``chi^2`` is evaluated from the exact expansion
-    of the model change rather than as a difference of two large sums, so
-    it stays accurate near the minimum. A channel has converged when, for
-    an accepted step, both ``|d chi^2| / max(chi^2, tol sum_b w_b |V_obs_b|^2)``
-    (the floor lets exactly redundant, zero-residual problems converge) and
-    the largest relative update ``max(|dg_i|/|g_i|, |dV_g|/|V_g|)`` are below
-    ``tol``; it is then no longer updated. A channel whose line search fails
-    stops too, and counts as converged only if its full step already met the
-    update criterion (the minimum is then resolved to rounding).
+    The formulation (Eq. 9-13 in the ``(alpha, beta)`` parametrisation), the
+    reuse of the factorisations, the treatment of the degeneracies, the step
+    control and the convergence test are described in the docstring of
+    :mod:`nonred.redcal.lincal`; in short, a channel has converged when an
+    accepted step changed ``chi^2`` (relative) and the solution (largest
+    relative update) by less than ``tol``.
 
     Parameters
     ----------

@@ -264,6 +264,8 @@ def factor_normal(q: np.ndarray, plan: BaselinePlan, bases, out_amp: np.ndarray,
             )
 
 
+#: Smallest accepted squared Cholesky pivot, relative to the mean diagonal of ``S``.
+PIVOT_TOL = 1.0e-12
 #: Above this many groups the Gram product uses gemm (OpenBLAS syrk is slower there).
 SYRK_MAX_GROUPS = 512
 
@@ -277,9 +279,12 @@ def _subtract_and_factor(s: np.ndarray, mh: np.ndarray, proj: np.ndarray) -> boo
         scipy.linalg.blas.dsyrk(-1.0, mf, beta=1.0, c=sf, trans=1, lower=1, overwrite_c=1)
     else:
         scipy.linalg.blas.dgemm(-1.0, mf, mf, beta=1.0, c=sf, trans_a=1, overwrite_c=1)
-    sf += (np.trace(s) / s.shape[0]) * proj
+    scale = np.trace(s) / s.shape[0]
+    sf += scale * proj
     _, info = scipy.linalg.lapack.dpotrf(sf, lower=1, clean=0, overwrite_a=1)
-    return info == 0
+    # A null direction beyond the degeneracies may survive the factorisation
+    # as a rounding-level pivot instead of a failure: treat it as singular.
+    return info == 0 and float(np.min(np.diagonal(s))) ** 2 > PIVOT_TOL * scale
 
 
 def solve_normal(low: np.ndarray, rhs: np.ndarray) -> np.ndarray:
