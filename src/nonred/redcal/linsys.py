@@ -227,8 +227,15 @@ def _scatter_matrix(rows: list[np.ndarray], values: list[np.ndarray], n_rows: in
 
 
 def spsum(x: np.ndarray, mat: scipy.sparse.csr_matrix) -> np.ndarray:
-    """Scatter-add per-baseline rows: ``(mat @ x^T)^T``, shape (n_row, mat.shape[0])."""
-    return (mat @ x.T).T
+    """Scatter-add per-baseline rows: ``(mat @ x^T)^T``, shape (n_row, mat.shape[0]).
+
+    One sparse matrix-vector product per row (a product with the whole
+    ``x^T`` would first copy it to C order).
+    """
+    out = np.empty((x.shape[0], mat.shape[0]), dtype=np.result_type(x.dtype, mat.dtype))
+    for r in range(x.shape[0]):
+        out[r] = mat @ x[r]
+    return out
 
 
 def factor_normal(q: np.ndarray, plan: BaselinePlan, bases, out_amp: np.ndarray, out_ph: np.ndarray) -> None:
@@ -254,8 +261,7 @@ def factor_normal(q: np.ndarray, plan: BaselinePlan, bases, out_amp: np.ndarray,
         for c in range(n_row):
             out[c] = (to_upper @ values[c]).reshape(n, n)
         mh = spsum(qs, to_b).reshape(n_row, n, plan.n_dense)
-        proj = basis @ basis.T
-        bad = [c for c in range(n_row) if not _subtract_and_factor(out[c], mh[c], proj)]
+        bad = [c for c in range(n_row) if not _subtract_and_factor(out[c], mh[c], basis)]
         if bad:
             raise ValueError(
                 f"the {what} normal matrix is singular beyond the redundant-calibration "
@@ -270,8 +276,8 @@ PIVOT_TOL = 1.0e-12
 SYRK_MAX_GROUPS = 512
 
 
-def _subtract_and_factor(s: np.ndarray, mh: np.ndarray, proj: np.ndarray) -> bool:
-    """``s -= mh mh^T``, add ``mean diag(s) * proj``, factor in place; False if not positive definite."""
+def _subtract_and_factor(s: np.ndarray, mh: np.ndarray, basis: np.ndarray) -> bool:
+    """``s -= mh mh^T``, add ``mean diag(s) U U^T``, factor in place; False if not positive definite."""
     sf, mf = s.T, mh.T  # Fortran views: sf is s, mf is (n_grp, n_ant)
     if mh.shape[1] == 0:
         pass
@@ -280,7 +286,7 @@ def _subtract_and_factor(s: np.ndarray, mh: np.ndarray, proj: np.ndarray) -> boo
     else:
         scipy.linalg.blas.dgemm(-1.0, mf, mf, beta=1.0, c=sf, trans_a=1, overwrite_c=1)
     scale = np.trace(s) / s.shape[0]
-    sf += scale * proj
+    scipy.linalg.blas.dsyrk(scale, basis.T, beta=1.0, c=sf, trans=1, lower=1, overwrite_c=1)
     _, info = scipy.linalg.lapack.dpotrf(sf, lower=1, clean=0, overwrite_a=1)
     # A null direction beyond the degeneracies may survive the factorisation
     # as a rounding-level pivot instead of a failure: treat it as singular.
