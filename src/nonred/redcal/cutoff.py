@@ -8,8 +8,8 @@ import xarray as xr
 
 from nonred.layout import GROUP_TOL, Layout, cutoff_group_mask, minimum_cutoff
 from nonred.redcal._arrays import as_vis, as_weights
+from nonred.redcal._lincal import LincalResult, lincal
 from nonred.redcal.degeneracies import fix_degeneracies
-from nonred.redcal.lincal import LincalResult, lincal
 from nonred.redcal.linsys import spsum
 from nonred.redcal.model import calibrated_visibilities
 
