@@ -141,7 +141,8 @@ def machine_rates(n_ant: int = 320, n_grp: int = 1501) -> dict:
         return min(times)
 
     x = rng.random((n_ant, n_grp))
-    gemm = 2.0 * n_ant * n_ant * n_grp / best(lambda: x @ x.T)
+    y = rng.random((n_ant, n_grp))  # not x: numpy would use syrk (half the flops) for x @ x.T
+    gemm = 2.0 * n_ant * n_ant * n_grp / best(lambda: x @ y.T)
     spd = x @ x.T + n_ant * np.eye(n_ant)
     chol = n_ant**3 / 3.0 / best(lambda: scipy.linalg.lapack.dpotrf(spd, lower=1, clean=0))
     big = np.ones(2**24)

@@ -253,7 +253,7 @@ def factor_normal(q: np.ndarray, plan: BaselinePlan, bases, out_amp: np.ndarray,
     d = spsum(q, plan.to_grp)
     inv_sqrt = np.divide(1.0, np.sqrt(d), out=np.zeros_like(d), where=d > 0)
     qs = q * np.take(inv_sqrt, plan.grp, axis=1)
-    values = np.concatenate([q, np.take(qs, plan.pair_i, axis=1) * np.take(qs, plan.pair_j, axis=1)], axis=1)
+    values = _pair_values(q, qs, plan)
     for to_upper, to_b, out, basis, what in (
         (plan.to_upper_plus, plan.to_b_plus, out_amp, bases[0], "lincal amplitude"),
         (plan.to_upper_minus, plan.to_b_minus, out_ph, bases[1], "lincal phase"),
@@ -272,19 +272,26 @@ def factor_normal(q: np.ndarray, plan: BaselinePlan, bases, out_amp: np.ndarray,
 
 #: Smallest accepted squared Cholesky pivot, relative to the mean diagonal of ``S``.
 PIVOT_TOL = 1.0e-12
-#: Above this many groups the Gram product uses gemm (OpenBLAS syrk is slower there).
-SYRK_MAX_GROUPS = 512
+
+
+def _pair_values(q: np.ndarray, qs: np.ndarray, plan: BaselinePlan) -> np.ndarray:
+    """``[q, qs_b qs_b']`` per row: the input of the ``to_upper`` matrices."""
+    n_bl, n_pair = q.shape[1], plan.pair_i.size
+    values = np.empty((q.shape[0], n_bl + n_pair))
+    values[:, :n_bl] = q
+    if n_pair:
+        left = np.empty(n_pair)
+        for c in range(q.shape[0]):
+            np.take(qs[c], plan.pair_i, out=left)
+            np.multiply(left, np.take(qs[c], plan.pair_j), out=values[c, n_bl:])
+    return values
 
 
 def _subtract_and_factor(s: np.ndarray, mh: np.ndarray, basis: np.ndarray) -> bool:
     """``s -= mh mh^T``, add ``mean diag(s) U U^T``, factor in place; False if not positive definite."""
-    sf, mf = s.T, mh.T  # Fortran views: sf is s, mf is (n_grp, n_ant)
-    if mh.shape[1] == 0:
-        pass
-    elif mh.shape[1] <= SYRK_MAX_GROUPS:
-        scipy.linalg.blas.dsyrk(-1.0, mf, beta=1.0, c=sf, trans=1, lower=1, overwrite_c=1)
-    else:
-        scipy.linalg.blas.dgemm(-1.0, mf, mf, beta=1.0, c=sf, trans_a=1, overwrite_c=1)
+    sf = s.T  # Fortran view of the same memory; its lower triangle is the upper one of s
+    if mh.shape[1]:
+        scipy.linalg.blas.dsyrk(-1.0, mh.T, beta=1.0, c=sf, trans=1, lower=1, overwrite_c=1)
     scale = np.trace(s) / s.shape[0]
     scipy.linalg.blas.dsyrk(scale, basis.T, beta=1.0, c=sf, trans=1, lower=1, overwrite_c=1)
     _, info = scipy.linalg.lapack.dpotrf(sf, lower=1, clean=0, overwrite_a=1)
