@@ -94,8 +94,8 @@ def _finish_schur(pair: np.ndarray, mh: np.ndarray, deg: np.ndarray) -> np.ndarr
 
 #: A group goes into the sparse part of the Gram product ``B D^-1 B^T`` when
 #: ``4 n_bl(g)^2 * SPARSE_COST < n_ant^2``: a scattered product costs about
-#: ``SPARSE_COST`` times a multiply-add inside dgemm.
-SPARSE_COST = 25.0
+#: ``SPARSE_COST`` times a multiply-add inside the BLAS Gram product (syrk).
+SPARSE_COST = 50.0
 
 
 @dataclass(frozen=True)
