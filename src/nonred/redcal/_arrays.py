@@ -89,12 +89,15 @@ def rows_of(w: np.ndarray, sl: slice, shape: tuple[int, int]) -> np.ndarray:
     return np.ascontiguousarray(np.broadcast_to(part, shape))
 
 
-def orient(vis: np.ndarray, a1: np.ndarray, a2: np.ndarray, sgn: np.ndarray):
-    """Turn every baseline into an ``s = +1`` one (conjugate data, swap antennas)."""
+def orient(vis: np.ndarray, a1: np.ndarray, a2: np.ndarray, sgn: np.ndarray, *, copy: bool = True):
+    """Turn every baseline into an ``s = +1`` one (conjugate data, swap antennas).
+
+    With ``copy=False`` the data of flipped baselines are conjugated in place.
+    """
     flip = sgn < 0
     if not flip.any():
         return vis, a1, a2
-    d = vis.copy()
+    d = vis.copy() if copy else vis
     d[:, flip] = np.conj(d[:, flip])
     return d, np.where(flip, a2, a1), np.where(flip, a1, a2)
 

@@ -211,13 +211,12 @@ def _prepare(v: np.ndarray, w_all: np.ndarray, baselines, pos: np.ndarray, n_ant
     a1, a2, grp_all, sgn = baselines
     keep = np.flatnonzero(np.any(w_all > 0, axis=0))
     keep = keep[np.argsort(grp_all[keep], kind="stable")]  # group-contiguous: streaming group sums
-    d_all, a_all, b_all = orient(v, a1, a2, sgn)
-    a, b = a_all[keep], b_all[keep]
+    d, a, b = orient(v[:, keep], a1[keep], a2[keep], sgn[keep], copy=False)
     used_groups, grp = np.unique(grp_all[keep], return_inverse=True)
     w = w_all[:, keep]
     _check_coverage(a, b, w, n_ant)
     plan = BaselinePlan.build(a, b, grp.ravel(), n_ant, used_groups.size)
-    return _Problem(d=d_all[:, keep], w=w, used_groups=used_groups, plan=plan, bases=null_bases(pos))
+    return _Problem(d=d, w=w, used_groups=used_groups, plan=plan, bases=null_bases(pos))
 
 
 def _check_coverage(a: np.ndarray, b: np.ndarray, w: np.ndarray, n_ant: int) -> None:

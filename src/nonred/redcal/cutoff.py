@@ -7,7 +7,7 @@ import scipy.sparse
 import xarray as xr
 
 from nonred.layout import GROUP_TOL, Layout, cutoff_group_mask, minimum_cutoff
-from nonred.redcal._arrays import as_vis, as_weights
+from nonred.redcal._arrays import as_vis, as_weights, chunks, orient, rows_of
 from nonred.redcal._lincal import LincalResult, lincal
 from nonred.redcal.degeneracies import fix_degeneracies
 from nonred.redcal.linsys import spsum
@@ -146,23 +146,30 @@ def _check_cutoff(layout: Layout, cut: float | None) -> None:
         )
 
 
+#: Channels x baselines calibrated at once when averaging the groups (bounds the temporaries).
+MEAN_BLOCK = 2**18
+
+
 def _group_means(v: np.ndarray, gain: np.ndarray, layout: Layout, w_user: np.ndarray) -> np.ndarray:
     """Mean calibrated visibility of each group, oriented to the group.
 
     Weighted by ``w_user`` where the group has non-zero weight in a
-    channel, unweighted otherwise.
+    channel, unweighted otherwise. Computed in blocks of channels.
     """
-    cal = calibrated_visibilities(v, gain, layout.ant1, layout.ant2)
-    cal = np.where(layout.bl_sign[None, :] < 0, np.conj(cal), cal)
-    n_bl = layout.n_bl
+    n_bl, n_freq = layout.n_bl, v.shape[0]
     to_grp = scipy.sparse.csr_matrix(
         (np.ones(n_bl), (layout.bl_group, np.arange(n_bl))), shape=(layout.n_group, n_bl)
     ).astype(np.complex128)
-    w = np.broadcast_to(w_user, v.shape)
-    w_tot = spsum(w.astype(np.complex128), to_grp).real
-    mean_w = np.divide(spsum(w * cal, to_grp), w_tot, out=np.zeros(w_tot.shape, complex), where=w_tot > 0)
-    mean_u = spsum(cal, to_grp) / np.maximum(np.bincount(layout.bl_group, minlength=layout.n_group), 1)
-    return np.where(w_tot > 0, mean_w, mean_u)
+    count = np.maximum(np.bincount(layout.bl_group, minlength=layout.n_group), 1)
+    out = np.empty((n_freq, layout.n_group), dtype=np.complex128)
+    for sl in chunks(n_freq, max(1, MEAN_BLOCK // max(n_bl, 1)), 1.0):
+        d, a, b = orient(v[sl], layout.ant1, layout.ant2, layout.bl_sign)  # conj of a calibrated flip
+        cal = calibrated_visibilities(d, gain[sl], a, b)
+        w = rows_of(w_user, sl, cal.shape)
+        w_tot = spsum(w.astype(np.complex128), to_grp).real
+        mean_w = np.divide(spsum(w * cal, to_grp), w_tot, out=np.zeros(w_tot.shape, complex), where=w_tot > 0)
+        out[sl] = np.where(w_tot > 0, mean_w, spsum(cal, to_grp) / count)
+    return out
 
 
 def _calibration_dataset(gain, vis_sol, res: LincalResult, bl_used, freqs, vis_units: str) -> xr.Dataset:

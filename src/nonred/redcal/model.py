@@ -53,7 +53,10 @@ def calibrated_visibilities(vis_obs, gain, ant1, ant2) -> np.ndarray:
         raise ValueError(
             f"inconsistent shapes: vis_obs {v.shape}, gain {g.shape}, ant1 {a1.shape}, ant2 {a2.shape}"
         )
-    gg = g[:, a1] * np.conj(g[:, a2])
-    if np.any(gg == 0):
+    if np.any(g[:, np.unique(np.concatenate([a1, a2]))] == 0):
         raise ValueError("a gain is zero; cannot calibrate")
-    return v / gg
+    inv = 1.0 / np.where(g == 0, 1.0, g)  # per antenna: two gathers and products instead of a division
+    out = np.take(inv, a1, axis=1)
+    out *= np.take(np.conj(inv), a2, axis=1)
+    out *= v
+    return out
