@@ -9,12 +9,21 @@ unknowns are eliminated and the antenna Schur complement
 
     ``S = P^T Q P - B D^-1 B^T``,  ``B = P^T Q G``
 
-is solved. ``B`` is sparse (``n_ant x n_group`` with at most two non-zeros
-per baseline), so it is built by one sparse product from per-baseline
-values, and ``B D^-1 B^T`` is a product of the dense ``B D^-1/2`` with its
-transpose, one BLAS call per channel. Both ``S`` are singular along the
-degeneracies; :func:`factor_projected` adds a multiple of the projector
-onto the known null vectors before the Cholesky factorisation.
+is solved. Both ``S`` are singular along the degeneracies: a multiple of
+the projector onto the known null vectors is added before the Cholesky
+factorisation, which then gives the minimum-norm solution.
+
+logcal (:func:`schur_pair`, :func:`solve_projected`) builds ``S`` by
+scatter-adds. lincal builds it at every refresh of every channel, so its
+assembly is planned once per layout and weight pattern
+(:class:`BaselinePlan`): ``B`` is sparse (``n_ant x n_group``, at most two
+non-zeros per baseline) and a group only touches the antennas on its own
+baselines, so the groups with few baselines enter ``B D^-1 B^T`` through
+the products of their baseline pairs, scattered together with
+``P^T Q P`` by one sparse matrix-vector product, and the others through
+one BLAS ``syrk`` of the dense ``B D^-1/2`` restricted to them
+(:func:`factor_normal`). The factors stay in place, in LAPACK's layout,
+for the later chord steps (:func:`solve_normal`).
 """
 
 from __future__ import annotations
