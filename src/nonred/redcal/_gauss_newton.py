@@ -155,13 +155,17 @@ def direction(st: ChunkState, plan: BaselinePlan, bases: tuple[np.ndarray, np.nd
     antennas for ``alpha``, imaginary part with signs ``+, -`` for ``beta``),
     and ``dV_g = rho_g - V_g sum_g omega_b (eps_i + conj(eps_j)) / Omega_g``.
     """
-    cc = np.conj(st.c)
-    u = st.wr * cc
-    omega = st.wc * (st.c * cc)
+    omega = np.conj(st.c)
+    u = st.wr * omega
+    omega *= st.c
+    omega *= st.wc  # w |c|^2 (as complex numbers: complex x complex products are the fast ones)
     big = spsum(omega.real, plan.to_grp)
     inv = np.divide(1.0, big, out=np.zeros_like(big), where=big > 0)
     rho = spsum(u, plan.to_grp_c) * inv
-    e = (u - omega * np.take(rho, plan.grp, axis=1)) * np.take(np.conj(st.v), plan.grp, axis=1)
+    e = np.take(rho, plan.grp, axis=1)
+    e *= omega
+    np.subtract(u, e, out=e)
+    e *= np.take(np.conj(st.v), plan.grp, axis=1)
     sums = spsum(e, plan.to_ant)
     n = plan.n_ant
     rhs = sums[:, :n] + np.conj(sums[:, n:])  # rhs_amp + i rhs_ph
@@ -171,7 +175,8 @@ def direction(st: ChunkState, plan: BaselinePlan, bases: tuple[np.ndarray, np.nd
     ea = np.take(eps, plan.a, axis=1)
     ebc = np.take(np.conj(eps), plan.b, axis=1)
     z = ea + ebc
-    zbar = spsum(omega * z, plan.to_grp_c) * inv
+    omega *= z
+    zbar = spsum(omega, plan.to_grp_c) * inv
     dv = np.where(big > 0, rho - st.v * zbar, 0.0)
     rel_dv = np.abs(dv) / np.maximum(np.abs(st.v), np.finfo(float).tiny)
     size = np.maximum(np.max(np.abs(eps), axis=1), np.max(rel_dv, axis=1, initial=0.0))
@@ -203,15 +208,20 @@ def trial(st: ChunkState, step: Step, plan: BaselinePlan, rows, t: np.ndarray) -
     """
     ea, ebc, c = step.ea[rows], step.ebc[rows], st.c[rows]
     if np.all(t == 1.0):
-        f = step.z[rows] + ea * ebc
+        f = ea * ebc
+        f += step.z[rows]
         dvg = np.take(step.dv[rows], plan.grp, axis=1)
     else:
         tt = t[:, None]
         f = tt * step.z[rows] + tt**2 * (ea * ebc)
         dvg = np.take(tt * step.dv[rows], plan.grp, axis=1)
-    c_new = c + c * f
-    dm = st.m[rows] * f + c_new * dvg
-    dchi = _rowdot(dm, st.wc[rows] * dm) - 2.0 * _rowdot(st.wr[rows], dm)
+    c_new = c * f
+    c_new += c
+    dm = st.m[rows] * f
+    dvg *= c_new
+    dm += dvg
+    dvg = np.multiply(st.wc[rows], dm, out=dvg)
+    dchi = _rowdot(dm, dvg) - 2.0 * _rowdot(st.wr[rows], dm)
     return Trial(dchi=dchi, dm=dm, c_new=c_new)
 
 
