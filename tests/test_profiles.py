@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PROFILES = ROOT / "workflow" / "profiles"
 LOCK = ROOT / "requirements.lock"
 #: Targets dry-run with each profile (add "study" once it exists).
-TARGETS = ["all", "export"]
+TARGETS = ["all", "export", "study"]
 LOCK_EXTRAS = ("test", "uvdata", "slurm")
 
 

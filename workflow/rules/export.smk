@@ -4,7 +4,11 @@
 
 EXPORT_VIS = sorted({sc.vis_stem for sc in SCENARIOS})
 EXPORT_CAL = sorted({sc.stem for sc in SCENARIOS})
-EXPORT_FIELD = {k: config["sky"][k] for k in ("ra0_deg", "lat_deg")}
+
+
+def export_field(wildcards):
+    """The scenario's field: zenith RA from its ``{axes}`` (the paper's by default) and the latitude."""
+    return {"ra0_deg": parse_field(axis_params(wildcards)["field"]), "lat_deg": config["sky"]["lat_deg"]}
 
 
 rule export:
@@ -18,16 +22,16 @@ rule export_vis:
     input:
         code=code("export.py"),
         layout="results/layout/{array}.nc",
-        vis="results/vis/{array}_{beam}_{errors}_s{seed}.nc",
+        vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
     output:
-        uvh5="results/export/{array}_{beam}_{errors}_s{seed}.uvh5",
-        true="results/export/{array}_{beam}_{errors}_s{seed}_true.calfits",
+        uvh5="results/export/{array}_{beam}_{errors}_s{seed}{axes}.uvh5",
+        true="results/export/{array}_{beam}_{errors}_s{seed}{axes}_true.calfits",
     params:
-        field=EXPORT_FIELD,
+        field=export_field,
     log:
-        "results/logs/export/{array}_{beam}_{errors}_s{seed}.log",
+        "results/logs/export/{array}_{beam}_{errors}_s{seed}{axes}.log",
     benchmark:
-        "results/benchmarks/export/{array}_{beam}_{errors}_s{seed}.tsv"
+        "results/benchmarks/export/{array}_{beam}_{errors}_s{seed}{axes}.tsv"
     resources:
         mem_mb=3000,
         runtime=10,
@@ -41,15 +45,15 @@ rule export_cal:
     input:
         code=code("export.py"),
         layout="results/layout/{array}.nc",
-        cal="results/cal/{array}_{beam}_{errors}_s{seed}_{cut}.nc",
+        cal="results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc",
     output:
-        "results/export/{array}_{beam}_{errors}_s{seed}_{cut}.calfits",
+        "results/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.calfits",
     params:
-        field=EXPORT_FIELD,
+        field=export_field,
     log:
-        "results/logs/export/{array}_{beam}_{errors}_s{seed}_{cut}.log",
+        "results/logs/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.log",
     benchmark:
-        "results/benchmarks/export/{array}_{beam}_{errors}_s{seed}_{cut}.tsv"
+        "results/benchmarks/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.tsv"
     resources:
         mem_mb=1000,
         runtime=5,

@@ -2,6 +2,7 @@
 # installed by `make install`). Use from the repository root:
 #   snakemake --profile workflow/profiles/slurm            # the paper (`all`)
 #   snakemake --profile workflow/profiles/slurm export     # uvh5/calfits exports
+#   snakemake --profile workflow/profiles/slurm study      # the weighting study (80 vis files, 80 study jobs)
 # Account and partition: uncomment `slurm_account` / `slurm_partition` below
 # (or copy this folder and edit the copy); README "On a cluster".
 executor: slurm
@@ -44,6 +45,7 @@ set-threads:
   pspec: 1
   export_vis: 1
   export_cal: 1
+  study_vis: 1
 
 set-resources:
   layout: {mem_mb: 500, runtime: 5}
@@ -68,6 +70,11 @@ set-resources:
   fig12_cutoff_comparison: {mem_mb: 1000, runtime: 5}
   export_vis: {mem_mb: 2000, runtime: 10}
   export_cal: {mem_mb: 1000, runtime: 5}
+  # study_vis: one vis file, up to 16 weightings (calibrate + pspec + metrics each, ~5-10 s per weighting
+  # on the full core; memory as one calibrate job, the vis file read once)
+  study_vis: {mem_mb: 2000, runtime: 30}
+  redundancy_metrics: {mem_mb: 3000, runtime: 10}
+  gain_metrics: {mem_mb: 3000, runtime: 10}
 
 # Small jobs are batched: one SLURM job per group instead of one per rule
 # instance (each submission costs scheduler latency that dwarfs a few
@@ -92,6 +99,13 @@ groups:
   - fig11_cutoffs=summary
   - fig12_cutoff_comparison=summary
   - export_cal=export_cal
+  - claims=summary
+  - captions=summary
+  - redundancy_metrics=summary
+  - gain_metrics=summary
+  - study_tables=summary
+  - study_figure=summary
+  - study_captions=summary
 group-components:
   - setup=10
   - pspec=25
