@@ -1,6 +1,6 @@
 # Two entry points that work on a fresh machine with only Python 3.11:
 #   make all   set up .venv and run the whole pipeline (snakemake -c2)
-#   make test  set up .venv and run the tests (pytest, then snakemake --lint)
+#   make test  set up .venv and run the tests (ruff lint and format check, pytest, snakemake --lint)
 #   make report  the browsable Snakemake report of the last run (results/report.zip)
 PYTHON ?= python3
 VENV   := .venv
@@ -21,6 +21,8 @@ study: install
 	$(BIN)/snakemake study -c$(CORES)
 
 test: install
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 	$(BIN)/pytest
 	$(BIN)/snakemake --lint
 

@@ -42,7 +42,6 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
-
 import scipy.linalg.lapack  # noqa: E402
 
 from nonred.layout import build_layout, cutoff_group_mask, minimum_cutoff, thermal_gain_error  # noqa: E402
@@ -172,8 +171,10 @@ def floor_estimate(layout, w, n_iter, n_factor, rates) -> tuple[float, str]:
     t_fact = 2 * (2.0 * np.sum(a_g.astype(float) ** 2)) / rates["gemm"] + 2 * n_ant**3 / 3.0 / rates["chol"]
     bytes_iter = 40.0 * n_bl
     total = float(np.sum(n_factor) * t_fact + np.sum(n_iter) * bytes_iter / rates["bw"])
-    text = (f"floor {total:5.2f} s = {np.sum(n_factor)} factorisations x ({flops_fact / 1e6:.0f} Mflop) + "
-            f"{np.sum(n_iter)} channel-iterations x ({bytes_iter / 1e6:.2f} MB)")
+    text = (
+        f"floor {total:5.2f} s = {np.sum(n_factor)} factorisations x ({flops_fact / 1e6:.0f} Mflop) + "
+        f"{np.sum(n_iter)} channel-iterations x ({bytes_iter / 1e6:.2f} MB)"
+    )
     return total, text
 
 
@@ -265,16 +266,26 @@ def main() -> None:
 
     nw = northwest_antenna(hera.antpos)
     print(f"\ngain errors, HERA core, fiducial errors (north-west antenna {nw}):")
-    print(f"{'cutoff':>8s} {'n_bl':>6s} {'rms |g/g_true-1|':>17s} {'NW rms':>9s} {'f(>200ns) med':>14s} {'iter max':>8s}")
+    print(
+        f"{'cutoff':>8s} {'n_bl':>6s} {'rms |g/g_true-1|':>17s} {'NW rms':>9s} {'f(>200ns) med':>14s} {'iter max':>8s}"
+    )
     for cut in CUTOFFS:
         cal = calibrate(
-            data["vis_obs"], hera, cutoff=cut, gain0=data["gain_true"], vis0=data["vis_redundant"],
-            gain_ref=data["gain_true"], freqs=FREQS,
+            data["vis_obs"],
+            hera,
+            cutoff=cut,
+            gain0=data["gain_true"],
+            vis0=data["vis_redundant"],
+            gain_ref=data["gain_true"],
+            freqs=FREQS,
         )
         rms, frac, err = gain_stats(cal, data["gain_true"], FREQS)
         nw_rms = float(np.sqrt(np.mean(np.abs(err[:, nw]) ** 2)))
         name = "none" if cut is None else f"{cut:g}"
-        print(f"{name:>8s} {cal.attrs['n_bl_used']:6d} {rms:17.3e} {nw_rms:9.2e} {frac:14.3e} {int(cal['n_iter'].max()):8d}")
+        print(
+            f"{name:>8s} {cal.attrs['n_bl_used']:6d} {rms:17.3e} {nw_rms:9.2e} {frac:14.3e} "
+            f"{int(cal['n_iter'].max()):8d}"
+        )
 
     if not args.skip_arrays:
         print("\ngain errors by array size, no cutoff, fiducial errors:")
@@ -283,8 +294,13 @@ def main() -> None:
             lay = build_layout(11, sep)
             d = data if sep == 14.6 else scenario(lay, FREQS, args.seed)[0]
             cal = calibrate(
-                d["vis_obs"], lay, cutoff=None, gain0=d["gain_true"], vis0=d["vis_redundant"],
-                gain_ref=d["gain_true"], freqs=FREQS,
+                d["vis_obs"],
+                lay,
+                cutoff=None,
+                gain0=d["gain_true"],
+                vis0=d["vis_redundant"],
+                gain_ref=d["gain_true"],
+                freqs=FREQS,
             )
             rms, frac, _ = gain_stats(cal, d["gain_true"], FREQS)
             print(f"{name:>8s} {sep:5.1f} {rms:17.3e} {frac:14.3e}")

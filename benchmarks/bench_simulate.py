@@ -89,9 +89,11 @@ def main() -> None:
     print(f"output vis_true {ds['vis_true'].shape}, dataset {ds.nbytes / 1e6:.0f} MB")
 
     group = 0
-    print(f"\nfigure-2 ratio std(V)/|V_red|, group {group} "
-          f"({layout.group_length[group]:.2f} m, {layout.group_count[group]} baselines), "
-          "median over frequency [min, max]:")
+    print(
+        f"\nfigure-2 ratio std(V)/|V_red|, group {group} "
+        f"({layout.group_length[group]:.2f} m, {layout.group_count[group]} baselines), "
+        "median over frequency [min, max]:"
+    )
     print(f"{'type':<10}" + "".join(f"{lev:>26}" for lev in LEVELS))
     for typ in ERROR_TYPES:
         row = []

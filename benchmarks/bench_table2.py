@@ -25,8 +25,10 @@ def main(repeats: int = 3) -> None:
         times.append(time.perf_counter() - t0)
     print(table.to_string(index=False, float_format=lambda x: f"{x:.3f}"))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"Table 2 (layout + rank test + 7 rows): first {times[0]:.2f} s, best {min(times):.2f} s "
-          f"of {repeats}; peak RSS {peak:.0f} MB")
+    print(
+        f"Table 2 (layout + rank test + 7 rows): first {times[0]:.2f} s, best {min(times):.2f} s "
+        f"of {repeats}; peak RSS {peak:.0f} MB"
+    )
 
 
 if __name__ == "__main__":

@@ -163,8 +163,14 @@ def run_nonred(vis_obs, gain0, vis0, layout, weights, tol, max_iter):
 def run_hera(hc_redcal, method, vis_sub, gain0, vis0, sub, groups, n_ant, tol, max_iter):
     """Run hera_cal's ``RedundantCalibrator.<method>`` on the used baselines of ``vis_sub``."""
     reds, data, g0, v0 = _build_hera_inputs(
-        vis_sub, gain0, vis0, ant1=sub["ant1"], ant2=sub["ant2"], bl_group=sub["bl_group"],
-        bl_sign=sub["bl_sign"], groups=groups,
+        vis_sub,
+        gain0,
+        vis0,
+        ant1=sub["ant1"],
+        ant2=sub["ant2"],
+        bl_group=sub["bl_group"],
+        bl_sign=sub["bl_sign"],
+        groups=groups,
     )
     # Fresh copies: hera_cal's iterative solvers update the starting arrays in place.
     sol0 = hc_redcal.RedSol(reds, gains={k: v.copy() for k, v in g0.items()}, vis={k: v.copy() for k, v in v0.items()})
@@ -222,7 +228,10 @@ def compare(args) -> int:
         f"{int(bmask.sum())} baselines, {groups.size} groups, "
         f"{np.unique(np.r_[sub['ant1'], sub['ant2']]).size} antennas used"
     )
-    print(f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}; start: true gains + vis_redundant; tol {args.tol:g}")
+    print(
+        f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}; "
+        f"start: true gains + vis_redundant; tol {args.tol:g}"
+    )
     print()
 
     rows = []
@@ -235,40 +244,90 @@ def compare(args) -> int:
         fixed = {}
         for name, r in results.items():
             r["chisq"] = _chisq(vo, r["gain"], r["vis"], **kw)
-            g, _ = fix_degeneracies(r["gain"], r["vis"], gain_ref=gt, antpos=layout.antpos,
-                                    group_vector=layout.group_vector)
+            g, _ = fix_degeneracies(
+                r["gain"], r["vis"], gain_ref=gt, antpos=layout.antpos, group_vector=layout.group_vector
+            )
             fixed[name] = g
             r["err_true"] = np.sqrt(np.mean(np.abs(g / gt - 1.0) ** 2, axis=1))  # rms relative gain error
         ref = fixed["nonred lincal"]
         for name, r in results.items():
             reldiff = np.max(np.abs(fixed[name] - ref) / np.abs(ref))
-            rows.append(dict(set=label, n_ch=len(chans), solver=name, time=r["time"],
-                             it_med=float(np.median(r["n_iter"])), it_max=int(np.max(r["n_iter"])),
-                             conv=float(np.mean(r["converged"])), chi0=float(np.sum(chi0)),
-                             chisq=float(np.sum(r["chisq"])), chisq_max_ratio=float(np.max(r["chisq"] / chi0)),
-                             err=float(np.median(r["err_true"])), reldiff=float(reldiff),
-                             crit=float(np.median(r["conv_crit"])) if "conv_crit" in r else None))
+            rows.append(
+                dict(
+                    set=label,
+                    n_ch=len(chans),
+                    solver=name,
+                    time=r["time"],
+                    it_med=float(np.median(r["n_iter"])),
+                    it_max=int(np.max(r["n_iter"])),
+                    conv=float(np.mean(r["converged"])),
+                    chi0=float(np.sum(chi0)),
+                    chisq=float(np.sum(r["chisq"])),
+                    chisq_max_ratio=float(np.max(r["chisq"] / chi0)),
+                    err=float(np.median(r["err_true"])),
+                    reldiff=float(reldiff),
+                    crit=float(np.median(r["conv_crit"])) if "conv_crit" in r else None,
+                )
+            )
 
     # ---- set A: omnical on many channels
     print(f"[A] {ch_omni.size} channels: nonred lincal (max_iter {args.nonred_maxiter}) ...", flush=True)
-    res_a = {"nonred lincal": run_nonred(vis_obs_all[ch_omni], gain_true_all[ch_omni], vis_red_all[ch_omni],
-                                         layout, weights, args.tol, args.nonred_maxiter)}
+    res_a = {
+        "nonred lincal": run_nonred(
+            vis_obs_all[ch_omni],
+            gain_true_all[ch_omni],
+            vis_red_all[ch_omni],
+            layout,
+            weights,
+            args.tol,
+            args.nonred_maxiter,
+        )
+    }
     print(f"    {res_a['nonred lincal']['time']:.2f} s", flush=True)
     print(f"[A] {ch_omni.size} channels: hera_cal omnical (maxiter {args.omni_maxiter}) ...", flush=True)
-    res_a["hera_cal omnical"] = run_hera(hc_redcal, "omnical", vis_obs_all[ch_omni][:, bmask], gain_true_all[ch_omni],
-                                         vis_red_all[ch_omni], sub, groups, n_ant, args.tol, args.omni_maxiter)
+    res_a["hera_cal omnical"] = run_hera(
+        hc_redcal,
+        "omnical",
+        vis_obs_all[ch_omni][:, bmask],
+        gain_true_all[ch_omni],
+        vis_red_all[ch_omni],
+        sub,
+        groups,
+        n_ant,
+        args.tol,
+        args.omni_maxiter,
+    )
     print(f"    {res_a['hera_cal omnical']['time']:.2f} s", flush=True)
     add_rows("A", ch_omni, res_a)
 
     # ---- set B: linsolve lincal on a few channels
     if ch_lin.size and args.lincal_maxiter > 0:
         print(f"[B] channels {ch_lin.tolist()}: nonred lincal ...", flush=True)
-        res_b = {"nonred lincal": run_nonred(vis_obs_all[ch_lin], gain_true_all[ch_lin], vis_red_all[ch_lin],
-                                             layout, weights, args.tol, args.nonred_maxiter)}
+        res_b = {
+            "nonred lincal": run_nonred(
+                vis_obs_all[ch_lin],
+                gain_true_all[ch_lin],
+                vis_red_all[ch_lin],
+                layout,
+                weights,
+                args.tol,
+                args.nonred_maxiter,
+            )
+        }
         print(f"    {res_b['nonred lincal']['time']:.2f} s", flush=True)
         print(f"[B] channels {ch_lin.tolist()}: hera_cal lincal (maxiter {args.lincal_maxiter}) ...", flush=True)
-        res_b["hera_cal lincal"] = run_hera(hc_redcal, "lincal", vis_obs_all[ch_lin][:, bmask], gain_true_all[ch_lin],
-                                            vis_red_all[ch_lin], sub, groups, n_ant, args.tol, args.lincal_maxiter)
+        res_b["hera_cal lincal"] = run_hera(
+            hc_redcal,
+            "lincal",
+            vis_obs_all[ch_lin][:, bmask],
+            gain_true_all[ch_lin],
+            vis_red_all[ch_lin],
+            sub,
+            groups,
+            n_ant,
+            args.tol,
+            args.lincal_maxiter,
+        )
         print(f"    {res_b['hera_cal lincal']['time']:.2f} s", flush=True)
         add_rows("B", ch_lin, res_b)
 
@@ -279,14 +338,20 @@ def compare(args) -> int:
     print("gain err = median over channels of the rms |g/g_true - 1| after fix_degeneracies to g_true;")
     print("max rel diff = max over antennas, channels of |g - g_nonred| / |g_nonred|, both degeneracy-fixed.")
     print()
-    hdr = (f"{'set':3s} {'nch':>3s} {'solver':17s} {'wall s':>9s} {'iter med':>8s} {'iter max':>8s} "
-           f"{'conv':>5s} {'crit med':>8s} {'chi0':>12s} {'chi^2':>12s} {'max chi2/chi0':>13s} {'gain err':>9s} {'max rel diff':>12s}")
+    hdr = (
+        f"{'set':3s} {'nch':>3s} {'solver':17s} {'wall s':>9s} {'iter med':>8s} {'iter max':>8s} "
+        f"{'conv':>5s} {'crit med':>8s} {'chi0':>12s} {'chi^2':>12s} {'max chi2/chi0':>13s} {'gain err':>9s} "
+        f"{'max rel diff':>12s}"
+    )
     print(hdr)
     print("-" * len(hdr))
     for r in rows:
-        print(f"{r['set']:3s} {r['n_ch']:3d} {r['solver']:17s} {_fmt_time(r['time'])} {r['it_med']:8.1f} "
-              f"{r['it_max']:8d} {r['conv']:5.2f} {'-' if r['crit'] is None else format(r['crit'], '8.1e'):>8s} {r['chi0']:12.6e} {r['chisq']:12.6e} "
-              f"{r['chisq_max_ratio']:13.6f} {r['err']:9.3e} {r['reldiff']:12.3e}")
+        print(
+            f"{r['set']:3s} {r['n_ch']:3d} {r['solver']:17s} {_fmt_time(r['time'])} {r['it_med']:8.1f} "
+            f"{r['it_max']:8d} {r['conv']:5.2f} {'-' if r['crit'] is None else format(r['crit'], '8.1e'):>8s} "
+            f"{r['chi0']:12.6e} {r['chisq']:12.6e} "
+            f"{r['chisq_max_ratio']:13.6f} {r['err']:9.3e} {r['reldiff']:12.3e}"
+        )
     print()
     print("iterations: nonred = accepted Gauss-Newton steps; hera_cal omnical = last iteration with a chi^2")
     print("improvement (checked every 4th step); hera_cal lincal = linsolve iterations.")
@@ -301,18 +366,24 @@ def _print_speed_ratios(res_a, res_b, n_a, n_b) -> None:
     print()
     ta = res_a["nonred lincal"]["time"]
     print(f"load average {os.getloadavg()[0]:.1f}")
-    print(f"speed ratio hera_cal omnical / nonred lincal, same {n_a} channels: "
-          f"{res_a['hera_cal omnical']['time'] / ta:.1f}x")
+    print(
+        f"speed ratio hera_cal omnical / nonred lincal, same {n_a} channels: "
+        f"{res_a['hera_cal omnical']['time'] / ta:.1f}x"
+    )
     if res_b is None:
         return
     tb, th = res_b["nonred lincal"]["time"], res_b["hera_cal lincal"]["time"]
     it_n = float(np.sum(res_b["nonred lincal"]["n_iter"]))
     it_h = float(np.sum(res_b["hera_cal lincal"]["n_iter"]))
-    print(f"speed ratio hera_cal lincal / nonred lincal, same {n_b} channels (same run): {th / tb:.0f}x "
-          f"(goal >= 500x at the 6x cutoff); hera_cal {th / n_b:.2f} s per channel")
-    print(f"  per channel against nonred's {n_a}-channel run ({ta / n_a * 1e3:.1f} ms per channel): "
-          f"{(th / n_b) / (ta / n_a):.0f}x; per iteration ({it_h:.0f} hera_cal, {it_n:.0f} nonred on these "
-          f"channels): {(th / max(it_h, 1)) / (tb / max(it_n, 1)):.0f}x")
+    print(
+        f"speed ratio hera_cal lincal / nonred lincal, same {n_b} channels (same run): {th / tb:.0f}x "
+        f"(goal >= 500x at the 6x cutoff); hera_cal {th / n_b:.2f} s per channel"
+    )
+    print(
+        f"  per channel against nonred's {n_a}-channel run ({ta / n_a * 1e3:.1f} ms per channel): "
+        f"{(th / n_b) / (ta / n_a):.0f}x; per iteration ({it_h:.0f} hera_cal, {it_n:.0f} nonred on these "
+        f"channels): {(th / max(it_h, 1)) / (tb / max(it_n, 1)):.0f}x"
+    )
 
 
 def main(argv=None) -> int:

@@ -242,8 +242,20 @@ def test_scaled_fiducial_scales_the_same_deviates():
 
 
 @pytest.mark.parametrize(
-    "bad", ["fiducialx0", "fiducialx0.0", "fiducialx2.0", "fiducialx02", "fiducialx.5", "fiducialx1e-1",
-            "fiducialx-1", "fiducialx", "position-fiducialx0", "beam-fiducialx2", "fiducialx0.50"]
+    "bad",
+    [
+        "fiducialx0",
+        "fiducialx0.0",
+        "fiducialx2.0",
+        "fiducialx02",
+        "fiducialx.5",
+        "fiducialx1e-1",
+        "fiducialx-1",
+        "fiducialx",
+        "position-fiducialx0",
+        "beam-fiducialx2",
+        "fiducialx0.50",
+    ],
 )
 def test_bad_scale_factors_rejected(bad):
     with pytest.raises(ValueError, match=f"unknown errors value {bad!r}"):
@@ -293,9 +305,24 @@ ACCEPTED = (
     + [f"{t}-fiducialx{f}" for t in ERROR_TYPES for f in ("0.5", "3")]
 )
 REJECTED = [
-    "", "None", "medium", "position", "position-medium", "beam-low", "fiducial-position", "position-low-x",
-    "fiducialx0", "fiducialx2.0", "fiducialx.5", "fiducialx1e-1", "fiducialx", "xfiducial", "fiducial_x2",
-    "fiducialx2_s1", "position-fiducialx0.0", "tight",
+    "",
+    "None",
+    "medium",
+    "position",
+    "position-medium",
+    "beam-low",
+    "fiducial-position",
+    "position-low-x",
+    "fiducialx0",
+    "fiducialx2.0",
+    "fiducialx.5",
+    "fiducialx1e-1",
+    "fiducialx",
+    "xfiducial",
+    "fiducial_x2",
+    "fiducialx2_s1",
+    "position-fiducialx0.0",
+    "tight",
 ]
 
 
@@ -320,7 +347,9 @@ def test_errors_pattern_matches_exactly_the_accepted_names():
 
 def test_errors_pattern_works_inside_a_file_name_regex():
     # the way Snakemake embeds a wildcard constraint in a path pattern
-    rx = re.compile(rf"results/vis/(?P<array>[a-z]+)_(?P<beam>[a-z]+)_(?P<errors>{errors_pattern(SETS)})_s(?P<seed>\d+)\.nc$")
+    rx = re.compile(
+        rf"results/vis/(?P<array>[a-z]+)_(?P<beam>[a-z]+)_(?P<errors>{errors_pattern(SETS)})_s(?P<seed>\d+)\.nc$"
+    )
     m = rx.match("results/vis/hera_airy_position-fiducialx0.25_s1.nc")
     assert m and m["errors"] == "position-fiducialx0.25"
     m = rx.match("results/vis/hera_airy_tight_s12.nc")
@@ -407,8 +436,10 @@ def test_gain_structure_identity_at_zero_and_smooth_gains_unchanged():
     # asking for structure does not change the smooth gains (own streams)
     s = add_gain_structure(g, FREQS, seed=9, ripple_level=0.01, reflection_delay_s=1e-6, reflection_amplitude=0.02)
     np.testing.assert_array_equal(draw_gains(FREQS, 20, seed=9), g)
-    expect = g * gain_ripple(FREQS, 20, level=0.01, seed=9) * cable_reflection(
-        FREQS, 20, delay_s=1e-6, amplitude=0.02, seed=9
+    expect = (
+        g
+        * gain_ripple(FREQS, 20, level=0.01, seed=9)
+        * cable_reflection(FREQS, 20, delay_s=1e-6, amplitude=0.02, seed=9)
     )
     np.testing.assert_allclose(s, expect, rtol=1e-15, atol=0)
 

@@ -173,6 +173,7 @@ def test_gaussian_solid_angles_against_analytic():
 
 def test_airy_solid_angles_against_adaptive_quadrature():
     for f in (140e6, 160e6):
+
         def integrand(theta, power):
             return float(airy_power(np.sin(theta), 0.0, f, a_x=6.0, a_y=6.0)) ** power * np.sin(theta)
 

@@ -20,8 +20,15 @@ PAPER_CUTS = ["cut3", "cut6", "cut9", "cut12", "cut15", "nocut"]
 
 
 def _cutoffs() -> pd.DataFrame:
-    rows = [{"cutoff": str(r["cutoff"]), "n_bl": r["n_bl"], "n_group": r["n_group"],
-             "median_gain_error": r["median_gain_error"] + 2e-4} for r in CONFIG["claims"]["table2"]]
+    rows = [
+        {
+            "cutoff": str(r["cutoff"]),
+            "n_bl": r["n_bl"],
+            "n_group": r["n_group"],
+            "median_gain_error": r["median_gain_error"] + 2e-4,
+        }
+        for r in CONFIG["claims"]["table2"]
+    ]
     return pd.DataFrame(rows)
 
 
@@ -45,28 +52,74 @@ def _window(overrides: dict | None = None) -> pd.DataFrame:
         values[("hera", "airy", f"{kind}-high", "nocut")] = (high, 0.0)
     values.update(overrides or {})
     ripple = values.pop("ripple3", (0.5, 0.1))
-    rows = [{"array": a, "beam": b, "errors": e, "seed": 1, "cut": c, "n_window": 1000, "f_clean_1": f1,
-             "f_clean_0.1": f1 - 0.1, "f_clean_lowk_1": lk, "gains": "smooth"}
-            for (a, b, e, c), (f1, lk) in values.items()]
-    rows.append({**rows[0], "errors": "none", "cut": "nocut", "f_clean_1": ripple[0], "f_clean_lowk_1": ripple[1],
-                 "gains": "ripple3"})
+    rows = [
+        {
+            "array": a,
+            "beam": b,
+            "errors": e,
+            "seed": 1,
+            "cut": c,
+            "n_window": 1000,
+            "f_clean_1": f1,
+            "f_clean_0.1": f1 - 0.1,
+            "f_clean_lowk_1": lk,
+            "gains": "smooth",
+        }
+        for (a, b, e, c), (f1, lk) in values.items()
+    ]
+    rows.append(
+        {
+            **rows[0],
+            "errors": "none",
+            "cut": "nocut",
+            "f_clean_1": ripple[0],
+            "f_clean_lowk_1": ripple[1],
+            "gains": "ripple3",
+        }
+    )
     return pd.DataFrame(rows)
 
 
 def _scatter(position_high: float = 0.058) -> pd.DataFrame:
-    vals = {"position": (0.0023, 0.0113, position_high), "beamsize": (0.011, 0.056, 0.27),
-            "pointing": (0.021, 0.103, 0.54)}
-    rows = [{"errors": f"{t}-{lvl}", "type": t, "level": lvl, "group": 0, "group_length": 14.6, "scatter": v}
-            for t, vs in vals.items() for lvl, v in zip(("low", "fiducial", "high"), vs)]
+    vals = {
+        "position": (0.0023, 0.0113, position_high),
+        "beamsize": (0.011, 0.056, 0.27),
+        "pointing": (0.021, 0.103, 0.54),
+    }
+    rows = [
+        {"errors": f"{t}-{lvl}", "type": t, "level": lvl, "group": 0, "group_length": 14.6, "scatter": v}
+        for t, vs in vals.items()
+        for lvl, v in zip(("low", "fiducial", "high"), vs)
+    ]
     return pd.DataFrame(rows)
 
 
 def _gains(double: float = 7.8e-4) -> pd.DataFrame:
     frac = dict(zip(PAPER_CUTS, (2.3e-5, 1.3e-4, 1.5e-4, 1.6e-4, 1.8e-4, 2.0e-4)))
-    rows = [{"array": "hera", "beam": "airy", "errors": "fiducial", "seed": 1, "cut": c, "rms_gain_error": 0.083,
-             "frac_high_delay": f} for c, f in frac.items()]
-    rows += [{"array": a, "beam": "airy", "errors": "fiducial", "seed": 1, "cut": "nocut", "rms_gain_error": 0.082,
-              "frac_high_delay": f} for a, f in (("half", 8.6e-5), ("double", double))]
+    rows = [
+        {
+            "array": "hera",
+            "beam": "airy",
+            "errors": "fiducial",
+            "seed": 1,
+            "cut": c,
+            "rms_gain_error": 0.083,
+            "frac_high_delay": f,
+        }
+        for c, f in frac.items()
+    ]
+    rows += [
+        {
+            "array": a,
+            "beam": "airy",
+            "errors": "fiducial",
+            "seed": 1,
+            "cut": "nocut",
+            "rms_gain_error": 0.082,
+            "frac_high_delay": f,
+        }
+        for a, f in (("half", 8.6e-5), ("double", double))
+    ]
     return pd.DataFrame(rows)
 
 
@@ -106,8 +159,11 @@ def test_a_level_far_from_the_paper_fails():
 
 def test_window_claims_fail_where_the_numbers_contradict_the_paper():
     # a 9x cutoff better than 6x breaks the monotone trend; a bigger array that is cleaner breaks Fig. 8
-    rows = _evaluate(window=_window({("hera", "airy", "fiducial", "cut9"): (0.95, 0.9),
-                                     ("double", "airy", "fiducial", "nocut"): (0.95, 0.9)}))
+    rows = _evaluate(
+        window=_window(
+            {("hera", "airy", "fiducial", "cut9"): (0.95, 0.9), ("double", "airy", "fiducial", "nocut"): (0.95, 0.9)}
+        )
+    )
     assert rows["looser_cutoffs_progressively_worse"]["holds"] == "false"
     assert rows["bigger_arrays_worse"]["holds"] == "false"
     assert rows["short_cutoffs_recover_lowk"]["holds"] == "true"
@@ -148,8 +204,9 @@ def test_seeds_are_averaged():
 
 
 def test_markdown_summary():
-    table = claims_table(evaluate_claims(config=CONFIG, cutoffs=_cutoffs(), window=_window(), scatter=_scatter(),
-                                         gains=_gains()))
+    table = claims_table(
+        evaluate_claims(config=CONFIG, cutoffs=_cutoffs(), window=_window(), scatter=_scatter(), gains=_gains())
+    )
     text = claims_markdown(table)
     assert f"{len(table)} of {len(table)} claims hold." in text
     assert text.count("\n| ") == len(table) + 1
@@ -166,16 +223,30 @@ def test_claims_rule_on_constructed_inputs(tmp_path, holds):
     (tmp_path / "overlay.yaml").write_text(yaml.safe_dump(overlay))
     tables = {
         "results/tables/cutoffs.csv": _cutoffs(),
-        "results/metrics/window.csv": _window() if holds else _window({("hera", "airy", "fiducial", "cut9"):
-                                                                       (0.95, 0.9)}),
+        "results/metrics/window.csv": _window()
+        if holds
+        else _window({("hera", "airy", "fiducial", "cut9"): (0.95, 0.9)}),
         "results/metrics/redundancy.csv": _scatter(),
         "results/metrics/gains.csv": _gains(),
     }
     for rel, frame in tables.items():
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         frame.to_csv(tmp_path / rel, index=False)
-    cmd = [sys.executable, "-m", "snakemake", "-c1", "--configfile", "config/config.yaml", "overlay.yaml",
-           "--allowed-rules", "claims", "--rerun-triggers", "mtime", "--", "results/claims.csv"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "snakemake",
+        "-c1",
+        "--configfile",
+        "config/config.yaml",
+        "overlay.yaml",
+        "--allowed-rules",
+        "claims",
+        "--rerun-triggers",
+        "mtime",
+        "--",
+        "results/claims.csv",
+    ]
     out = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr[-3000:]
     table = pd.read_csv(tmp_path / "results/claims.csv", keep_default_na=False, dtype={"holds": str})

@@ -6,7 +6,6 @@ import erfa
 import numpy as np
 import pytest
 import xarray as xr
-from astropy import units
 from astropy.coordinates import AltAz, get_sun
 from astropy.time import Time
 from pyuvdata import UVCal, UVData
@@ -93,9 +92,17 @@ def test_pipeline_sign_matches_pyuvdata_phasing(context, small_layout):
     lmn = np.array([[np.cos(alt) * np.sin(az), np.cos(alt) * np.cos(az), np.sin(alt)]])
     n = layout.n_ant
     vis = simulate_visibilities(
-        layout.antpos, freqs, lmn, np.full((freqs.size, 1), 10.0), beam="airy",
-        aperture_x=np.full(n, 6.0), aperture_y=np.full(n, 6.0), pointing_l=np.zeros(n), pointing_m=np.zeros(n),
-        ant1=layout.ant1, ant2=layout.ant2,
+        layout.antpos,
+        freqs,
+        lmn,
+        np.full((freqs.size, 1), 10.0),
+        beam="airy",
+        aperture_x=np.full(n, 6.0),
+        aperture_y=np.full(n, 6.0),
+        pointing_l=np.zeros(n),
+        pointing_m=np.zeros(n),
+        ant1=layout.ant1,
+        ant2=layout.ant2,
     )
     fringe_phase = np.angle(vis)
     assert np.max(np.abs(fringe_phase)) > 1.0  # the test has teeth: the raw phases are large
@@ -104,8 +111,10 @@ def test_pipeline_sign_matches_pyuvdata_phasing(context, small_layout):
     # (Not cat_type="driftscan": pyuvdata 3.2.4 turns its hour angle into RA with the wrong sign.)
     ha, dec = erfa.ae2hd(az, alt, context.location.lat.rad)
     ra_icrs, dec_icrs = transform_app_to_icrs(
-        time_array=np.array([context.jd]), app_ra=np.array([(context.lst - ha) % (2 * np.pi)]),
-        app_dec=np.array([dec]), telescope_loc=context.location,
+        time_array=np.array([context.jd]),
+        app_ra=np.array([(context.lst - ha) % (2 * np.pi)]),
+        app_dec=np.array([dec]),
+        telescope_loc=context.location,
     )
     uvd.phase(ra=float(ra_icrs[0]), dec=float(dec_icrs[0]), phase_frame="icrs", cat_type="sidereal", cat_name="src")
     np.testing.assert_allclose(uvd.uvw_array[:, 2], layout.bl_vector @ lmn[0], atol=1e-6)  # w = b . s
@@ -179,7 +188,8 @@ def test_calfits_round_trip_exact(tmp_path, context, small_layout):
 def test_failed_write_leaves_nothing(tmp_path, context, small_layout):
     uvd = ex.vis_to_uvdata(
         _vis_dataset(small_layout, np.ones((2, small_layout.n_bl), complex), np.array([150e6, 151e6])),
-        small_layout.antpos, context,
+        small_layout.antpos,
+        context,
     )
     uvd.data_array = uvd.data_array[:, :1]  # inconsistent with Nfreqs: pyuvdata refuses to write
     with pytest.raises(Exception):
@@ -225,7 +235,7 @@ def test_export_satisfies_hera_cal_model(tmp_path, context):
     layout = build_layout(4, SEP, split=True)  # the CI core (hex 3 split is not calibratable)
     rng = np.random.default_rng([2019, 14])
     freqs = np.linspace(140e6, 160e6, 12)
-    n_ant, n_bl = layout.n_ant, layout.n_bl
+    n_ant = layout.n_ant
     gains = _random_gains(rng, freqs, n_ant)
     vis_red = rng.normal(size=(freqs.size, layout.n_group)) + 1j * rng.normal(size=(freqs.size, layout.n_group))
     vis_true = np.where(layout.bl_sign > 0, vis_red[:, layout.bl_group], np.conj(vis_red[:, layout.bl_group]))

@@ -121,9 +121,21 @@ def test_window_metrics_strict_threshold_and_empty_corner():
 
 
 def _row(**kw):
-    base = dict(array="hera", beam="airy", errors="fiducial", seed=1, cut="nocut",
-                n_window=10, f_clean_1=0.5, **{"f_clean_0.1": 0.25}, f_clean_lowk_1=0.75,
-                noise="none", field="lst10h", gains="smooth", weighting="uniform")
+    base = dict(
+        array="hera",
+        beam="airy",
+        errors="fiducial",
+        seed=1,
+        cut="nocut",
+        n_window=10,
+        f_clean_1=0.5,
+        **{"f_clean_0.1": 0.25},
+        f_clean_lowk_1=0.75,
+        noise="none",
+        field="lst10h",
+        gains="smooth",
+        weighting="uniform",
+    )
     base.update(kw)
     return base
 
@@ -139,8 +151,19 @@ def test_metrics_table_columns_and_order():
     ]
     df = metrics.metrics_table(rows)
     assert list(df.columns) == [
-        "array", "beam", "errors", "seed", "cut",
-        "n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1", "noise", "field", "gains", "weighting",
+        "array",
+        "beam",
+        "errors",
+        "seed",
+        "cut",
+        "n_window",
+        "f_clean_1",
+        "f_clean_0.1",
+        "f_clean_lowk_1",
+        "noise",
+        "field",
+        "gains",
+        "weighting",
     ]
     assert list(df["array"]) == ["half", "half", "hera", "hera", "hera", "hera"]
     assert list(df["seed"])[:2] == [2, 10]
@@ -152,8 +175,14 @@ def test_metrics_table_columns_and_order():
 
 
 def test_metrics_table_orders_weightings_and_axes():
-    rows = [_row(cut="gauss3", weighting="gaussian"), _row(cut="nocut"), _row(cut="cut3", weighting="binary"),
-            _row(cut="gauss1.5", weighting="gaussian"), _row(noise="season"), _row(field="lst4h")]
+    rows = [
+        _row(cut="gauss3", weighting="gaussian"),
+        _row(cut="nocut"),
+        _row(cut="cut3", weighting="binary"),
+        _row(cut="gauss1.5", weighting="gaussian"),
+        _row(noise="season"),
+        _row(field="lst4h"),
+    ]
     df = metrics.metrics_table(rows)
     assert list(df["cut"])[:4] == ["cut3", "gauss1.5", "gauss3", "nocut"]
     assert list(df["field"])[:4] == ["lst10h"] * 4 and list(df["noise"])[-1] == "season"

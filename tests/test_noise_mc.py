@@ -79,14 +79,13 @@ def test_noisy_calibration_reproduces_thermal_gain_error(noisy, which):
     ds, gains = noisy
     assert ds.attrs["noise_std"] == N
     # the noise really is N per component, S/N = 100
-    resid = ds["vis_obs"].values - (
-        gains[:, LAYOUT.ant1] * np.conj(gains[:, LAYOUT.ant2]) * ds["vis_true"].values
-    )
+    resid = ds["vis_obs"].values - (gains[:, LAYOUT.ant1] * np.conj(gains[:, LAYOUT.ant2]) * ds["vis_true"].values)
     assert np.std(resid.real) == pytest.approx(N, rel=0.01)
 
     cut = {"minimum": minimum_cutoff(LAYOUT), "6x": 6.0, "none": None}[which]
-    cal = calibrate(ds["vis_obs"].values, LAYOUT, cutoff=cut, gain0=gains, vis0=ds["vis_redundant"].values,
-                    gain_ref=gains)
+    cal = calibrate(
+        ds["vis_obs"].values, LAYOUT, cutoff=cut, gain0=gains, vis0=ds["vis_redundant"].values, gain_ref=gains
+    )
     assert bool(cal["converged"].all())
     err = np.log(np.abs(cal["gain"].values / gains))  # (realisation, ant)
     # the amplitude degeneracy is fixed to the truth: no mean offset

@@ -70,8 +70,14 @@ def test_default_profile_dry_run(workdir, target):
 
 
 def _rules(workdir: Path) -> set[str]:
-    proc = subprocess.run([sys.executable, "-m", "snakemake", "--list-rules"], cwd=workdir,
-                          capture_output=True, text=True, timeout=300, check=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "snakemake", "--list-rules"],
+        cwd=workdir,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
     return {line.strip() for line in proc.stdout.splitlines() if re.fullmatch(r"\s*[A-Za-z_][A-Za-z0-9_]*\s*", line)}
 
 
@@ -118,9 +124,11 @@ def _project_requirements() -> list[Requirement]:
 
 def test_lock_is_generated_with_the_documented_command():
     header = LOCK.read_text().splitlines()[:3]
-    assert any("uv pip compile pyproject.toml --extra test --extra uvdata --extra slurm "
-               "--python-version 3.11 --python-platform x86_64-unknown-linux-gnu -o requirements.lock" in h
-               for h in header)
+    assert any(
+        "uv pip compile pyproject.toml --extra test --extra uvdata --extra slurm "
+        "--python-version 3.11 --python-platform x86_64-unknown-linux-gnu -o requirements.lock" in h
+        for h in header
+    )
     makefile = (ROOT / "Makefile").read_text()
     assert "-r requirements.lock" in makefile and "--no-deps -e ." in makefile
 

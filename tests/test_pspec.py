@@ -276,9 +276,11 @@ def _toy_pspec(seed: int, kperp_max: float = 0.1) -> xr.Dataset:
     # wedge 1e12, window 10**U(0, 4)
     power = np.where(kpar[None, :] <= horizon[:, None], 1e12, 10 ** rng.uniform(0, 4, (12, 26)))
     return xr.Dataset(
-        {"power": (("kperp", "kpar"), power, {"units": "mK^2 (Mpc/h)^3"}),
-         "horizon": ("kperp", horizon, {"units": "h/Mpc"}),
-         "bl_length": ("kperp", kperp / kperp[0] * 14.6, {"units": "m"})},
+        {
+            "power": (("kperp", "kpar"), power, {"units": "mK^2 (Mpc/h)^3"}),
+            "horizon": ("kperp", horizon, {"units": "h/Mpc"}),
+            "bl_length": ("kperp", kperp / kperp[0] * 14.6, {"units": "m"}),
+        },
         coords={"kperp": kperp, "kpar": kpar},
     )
 
@@ -320,8 +322,9 @@ def test_pspec_figures_build():
     d = b.power.values - a.power.values
     np.testing.assert_array_equal(np.ma.getmaskarray(diff_mesh.get_array()).reshape(26, 12).T, ~(d > 0))
 
-    grid = {(t, lv): _toy_pspec(i) for i, (t, lv) in enumerate(
-        [(t, lv) for t in pp.ERROR_TYPES for lv in pp.ERROR_LEVELS])}
+    grid = {
+        (t, lv): _toy_pspec(i) for i, (t, lv) in enumerate([(t, lv) for t in pp.ERROR_TYPES for lv in pp.ERROR_LEVELS])
+    }
     fig = pp.fig07_error_grid(grid, signal=sig)
     assert len([ax for ax in fig.axes if ax.get_title()]) == 9
     del grid[("pointing", "high")]

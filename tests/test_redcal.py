@@ -423,11 +423,13 @@ def test_gain_error_delay_fraction_known_answers():
     df = freqs[1] - freqs[0]
     tau = 10 / (n * df)  # an exact DFT bin, ~495 ns
     g_true = np.exp(0.1 + 2j * np.pi * 1e-9 * freqs)[:, None] * np.ones((1, 3))
-    err = np.column_stack([
-        np.full(n, 1e-3),  # constant
-        1e-3 * np.exp(2j * np.pi * tau * (freqs - freqs[0])),  # pure high delay
-        1e-3 + 2e-3 * np.exp(2j * np.pi * tau * (freqs - freqs[0])),  # mix, power 1:4
-    ])
+    err = np.column_stack(
+        [
+            np.full(n, 1e-3),  # constant
+            1e-3 * np.exp(2j * np.pi * tau * (freqs - freqs[0])),  # pure high delay
+            1e-3 + 2e-3 * np.exp(2j * np.pi * tau * (freqs - freqs[0])),  # mix, power 1:4
+        ]
+    )
     g = g_true * (1 + err)
     frac = rc.gain_error_delay_fraction(g, g_true, freqs, taper=None)
     np.testing.assert_allclose(frac, [0.0, 1.0, 0.8], atol=1e-12)

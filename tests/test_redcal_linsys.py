@@ -60,8 +60,9 @@ def test_factor_normal_reports_extra_null_directions(lay33):
 def _problem(layout, seed):
     rng = np.random.default_rng(seed)
     freqs = np.linspace(140e6, 160e6, 3)
-    gt = np.exp(rng.normal(0, 0.2, layout.n_ant)[None] + 2j * np.pi * rng.normal(0, 0.5e-9, layout.n_ant)[None]
-                * freqs[:, None])
+    gt = np.exp(
+        rng.normal(0, 0.2, layout.n_ant)[None] + 2j * np.pi * rng.normal(0, 0.5e-9, layout.n_ant)[None] * freqs[:, None]
+    )
     vt = rng.normal(size=(freqs.size, layout.n_group)) + 1j * rng.normal(size=(freqs.size, layout.n_group))
     bl = dict(ant1=layout.ant1, ant2=layout.ant2, bl_group=layout.bl_group, bl_sign=layout.bl_sign)
     vo = rc.model_visibilities(gt, vt, **bl)

@@ -63,9 +63,7 @@ def test_source_at_known_direction_has_geometric_phase_and_beam_amplitude():
     np.testing.assert_allclose(v, 2.5 * beam[:, None] * np.exp(1j * expected_phase), rtol=1e-12, atol=0)
     # the phase of one eastward baseline, explicitly: -2 pi nu b_x l / c
     east = np.flatnonzero((np.abs(b[:, 1]) < 1e-9) & (np.abs(b[:, 0] - 14.6) < 1e-9))[0]
-    np.testing.assert_allclose(
-        np.angle(v[:, east] * np.exp(2j * np.pi * FREQS * 14.6 * l / C_LIGHT)), 0.0, atol=1e-12
-    )
+    np.testing.assert_allclose(np.angle(v[:, east] * np.exp(2j * np.pi * FREQS * 14.6 * l / C_LIGHT)), 0.0, atol=1e-12)
 
 
 @pytest.mark.parametrize("beam", ["airy", "gaussian"])
@@ -94,8 +92,14 @@ def test_baseline_beam_is_symmetric_and_geometric_mean():
     v21 = simulate_visibilities(pos, FREQS, lmn, flux, ant1=HEX3.ant2, ant2=HEX3.ant1, **kw)
     np.testing.assert_allclose(v21, np.conj(v12), rtol=1e-13, atol=0)
     b_ant = power_beam(
-        "airy", lmn[:, 0], lmn[:, 1], FREQS, a_x=ants.aperture_x, a_y=ants.aperture_y,
-        l_pc=ants.pointing_l, m_pc=ants.pointing_m,
+        "airy",
+        lmn[:, 0],
+        lmn[:, 1],
+        FREQS,
+        a_x=ants.aperture_x,
+        a_y=ants.aperture_y,
+        l_pc=ants.pointing_l,
+        m_pc=ants.pointing_m,
     )[:, :, 0]
     expected = np.sqrt(b_ant[:, HEX3.ant1] * b_ant[:, HEX3.ant2]) * flux
     np.testing.assert_allclose(np.abs(v12), expected, rtol=1e-12)
@@ -113,16 +117,40 @@ def test_gram_product_equals_direct_sum_with_errors():
         for b in range(layout.n_bl):
             i, j = layout.ant1[b], layout.ant2[b]
             for n in range(lmn.shape[0]):
-                bi = power_beam("airy", lmn[n, 0], lmn[n, 1], freqs[f], a_x=ants.aperture_x[i],
-                                a_y=ants.aperture_y[i], l_pc=ants.pointing_l[i], m_pc=ants.pointing_m[i])
-                bj = power_beam("airy", lmn[n, 0], lmn[n, 1], freqs[f], a_x=ants.aperture_x[j],
-                                a_y=ants.aperture_y[j], l_pc=ants.pointing_l[j], m_pc=ants.pointing_m[j])
+                bi = power_beam(
+                    "airy",
+                    lmn[n, 0],
+                    lmn[n, 1],
+                    freqs[f],
+                    a_x=ants.aperture_x[i],
+                    a_y=ants.aperture_y[i],
+                    l_pc=ants.pointing_l[i],
+                    m_pc=ants.pointing_m[i],
+                )
+                bj = power_beam(
+                    "airy",
+                    lmn[n, 0],
+                    lmn[n, 1],
+                    freqs[f],
+                    a_x=ants.aperture_x[j],
+                    a_y=ants.aperture_y[j],
+                    l_pc=ants.pointing_l[j],
+                    m_pc=ants.pointing_m[j],
+                )
                 phase = -2 * np.pi * freqs[f] * np.dot(pos[j] - pos[i], lmn[n]) / C_LIGHT
                 ref[f, b] += np.sqrt(bi * bj) * flux[f, n] * np.exp(1j * phase)
     np.testing.assert_allclose(v, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
     # and against a vectorised einsum of the same sum
-    bm = power_beam("airy", lmn[:, 0], lmn[:, 1], freqs, a_x=ants.aperture_x, a_y=ants.aperture_y,
-                    l_pc=ants.pointing_l, m_pc=ants.pointing_m)
+    bm = power_beam(
+        "airy",
+        lmn[:, 0],
+        lmn[:, 1],
+        freqs,
+        a_x=ants.aperture_x,
+        a_y=ants.aperture_y,
+        l_pc=ants.pointing_l,
+        m_pc=ants.pointing_m,
+    )
     bij = np.sqrt(bm[:, layout.ant1] * bm[:, layout.ant2])
     fr = np.exp(-2j * np.pi * freqs[:, None, None] * ((pos[layout.ant2] - pos[layout.ant1]) @ lmn.T) / C_LIGHT)
     np.testing.assert_allclose(v, np.einsum("fbn,fn->fb", bij * fr, flux), rtol=0, atol=1e-12 * np.abs(ref).max())
@@ -189,8 +217,9 @@ def test_scenario_dataset_contract():
     assert ds["vis_true"].dtype == np.complex128
     np.testing.assert_array_equal(ds["vis_obs"].values, apply_gains(ds["vis_true"].values, gains, HEX3.ant1, HEX3.ant2))
     np.testing.assert_array_equal(ds["antpos_true"].values, HEX3.antpos + ants.dpos)
-    np.testing.assert_array_equal(ds["vis_redundant"].values,
-                                  simulate_redundant(HEX3.group_vector, FREQS, lmn, flux, beam="airy"))
+    np.testing.assert_array_equal(
+        ds["vis_redundant"].values, simulate_redundant(HEX3.group_vector, FREQS, lmn, flux, beam="airy")
+    )
 
 
 def test_position_errors_change_vis_true_not_groups():
@@ -217,8 +246,13 @@ def test_negative_bl_sign_measures_conjugate():
     assert np.any(layout.bl_sign < 0)
     lmn, flux = random_sky(8, FREQS, seed=11)
     ds = simulate_scenario(
-        layout, freqs=FREQS, lmn=lmn, flux=flux, beam="airy",
-        antennas=AntennaErrors.ideal(layout.n_ant), gains=np.ones((FREQS.size, layout.n_ant), complex),
+        layout,
+        freqs=FREQS,
+        lmn=lmn,
+        flux=flux,
+        beam="airy",
+        antennas=AntennaErrors.ideal(layout.n_ant),
+        gains=np.ones((FREQS.size, layout.n_ant), complex),
     )
     red = ds["vis_redundant"].values[:, layout.bl_group]
     expected = np.where(layout.bl_sign[None, :] < 0, np.conj(red), red)
@@ -244,15 +278,26 @@ def test_bad_sky_and_options_raise():
     with pytest.raises(ValueError, match="chunk"):
         sim(HEX3, FREQS, np.array([[0.0, 0.0, 1.0]]), flux, ants, chunk=0)
     with pytest.raises(ValueError, match="antennas describe 7"):
-        simulate_scenario(HEX3, freqs=FREQS, lmn=np.array([[0.0, 0.0, 1.0]]), flux=flux, beam="airy",
-                          antennas=AntennaErrors.ideal(7), gains=np.ones((FREQS.size, 19)))
+        simulate_scenario(
+            HEX3,
+            freqs=FREQS,
+            lmn=np.array([[0.0, 0.0, 1.0]]),
+            flux=flux,
+            beam="airy",
+            antennas=AntennaErrors.ideal(7),
+            gains=np.ones((FREQS.size, 19)),
+        )
 
 
 def _scatter_dataset(layout, errors, seed=1, freqs=FREQS, sigmas=None):
     lmn, flux = random_sky(15, freqs, seed=12)
     sig = parse_errors(errors, DEFAULT_LEVELS) if sigmas is None else sigmas
     return simulate_scenario(
-        layout, freqs=freqs, lmn=lmn, flux=flux, beam="airy",
+        layout,
+        freqs=freqs,
+        lmn=lmn,
+        flux=flux,
+        beam="airy",
         antennas=draw_antennas(layout.n_ant, sigmas=sig, seed=seed),
         gains=draw_gains(freqs, layout.n_ant, seed=seed),
     )
@@ -273,8 +318,9 @@ def test_redundancy_scatter_zero_without_errors_and_linear_in_small_errors():
     members = np.flatnonzero(layout.bl_group == 0)
     v = ds["vis_true"].values[:, members]
     expected = np.sqrt(np.mean(np.abs(v - v.mean(axis=1, keepdims=True)) ** 2, axis=1))
-    np.testing.assert_allclose(redundancy_scatter(ds, 0), expected / np.abs(ds["vis_redundant"].values[:, 0]),
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        redundancy_scatter(ds, 0), expected / np.abs(ds["vis_redundant"].values[:, 0]), rtol=1e-12
+    )
     with pytest.raises(ValueError, match="group must lie"):
         redundancy_scatter(ds, layout.n_group)
 
@@ -291,8 +337,9 @@ def test_fig02_builds_three_log_panels():
         assert ax.get_yscale() == "log"
         assert len(ax.get_lines()) == 3
         np.testing.assert_allclose(ax.get_lines()[0].get_xdata(), freqs / 1e6)
-    np.testing.assert_allclose(axes[1].get_lines()[2].get_ydata(),
-                               redundancy_scatter(datasets[("beamsize", "high")], 0))
+    np.testing.assert_allclose(
+        axes[1].get_lines()[2].get_ydata(), redundancy_scatter(datasets[("beamsize", "high")], 0)
+    )
     with pytest.raises(ValueError, match="unknown"):
         fig02_redundancy_scatter({("tilt", "low"): datasets[("position", "low")]}, group=0)
 
@@ -310,8 +357,15 @@ def test_voltage_baseline_beam_keeps_the_sign_of_sidelobes():
     lmn = np.array([[s, 0.0, np.sqrt(1 - s * s)]])
     flux = np.ones((1, 1))
     antpos = np.array([[0.0, 0.0, 0.0], [14.6, 0.0, 0.0]])
-    kw = dict(beam="airy", aperture_x=np.array([6.0, 6.6]), aperture_y=np.array([6.0, 6.6]),
-              pointing_l=np.zeros(2), pointing_m=np.zeros(2), ant1=np.array([0]), ant2=np.array([1]))
+    kw = dict(
+        beam="airy",
+        aperture_x=np.array([6.0, 6.6]),
+        aperture_y=np.array([6.0, 6.6]),
+        pointing_l=np.zeros(2),
+        pointing_m=np.zeros(2),
+        ant1=np.array([0]),
+        ant2=np.array([1]),
+    )
     v_pow = simulate_visibilities(antpos, freqs, lmn, flux, **kw)
     v_volt = simulate_visibilities(antpos, freqs, lmn, flux, baseline_beam="voltage", **kw)
     a = voltage_beam("airy", lmn[:, 0], lmn[:, 1], freqs, a_x=np.array([6.0, 6.6]), a_y=np.array([6.0, 6.6]))
@@ -321,8 +375,11 @@ def test_voltage_baseline_beam_keeps_the_sign_of_sidelobes():
     np.testing.assert_allclose(voltage_beam("airy", lmn[:, 0], lmn[:, 1], freqs, a_x=6.0, a_y=6.0) ** 2, b, rtol=1e-12)
     # identical beams: both forms agree exactly
     same = dict(kw, aperture_x=np.array([6.0, 6.0]), aperture_y=np.array([6.0, 6.0]))
-    np.testing.assert_allclose(simulate_visibilities(antpos, freqs, lmn, flux, baseline_beam="voltage", **same),
-                               simulate_visibilities(antpos, freqs, lmn, flux, **same), rtol=1e-12)
+    np.testing.assert_allclose(
+        simulate_visibilities(antpos, freqs, lmn, flux, baseline_beam="voltage", **same),
+        simulate_visibilities(antpos, freqs, lmn, flux, **same),
+        rtol=1e-12,
+    )
     with pytest.raises(ValueError, match="baseline_beam"):
         simulate_visibilities(antpos, freqs, lmn, flux, baseline_beam="amplitude", **kw)
 

@@ -250,9 +250,7 @@ def test_fetch_vizier_with_mock_and_cache(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "astroquery.vizier", fake)
     cache = tmp_path / "sub" / "gleam_vizier.csv"
     cat = sky.fetch_vizier_gleam(cache, min_flux=15.0)
-    assert calls == [
-        (("GLEAM", "RAJ2000", "DEJ2000", "Fint151", "alpha"), {"Fint151": ">15.0"}, -1)
-    ]
+    assert calls == [(("GLEAM", "RAJ2000", "DEJ2000", "Fint151", "alpha"), {"Fint151": ">15.0"}, -1)]
     assert list(cat["name"].values) == ["GLEAM J095959-300000"]
     assert "VizieR" in cat.attrs["origin"]
     written = pd.read_csv(cache)

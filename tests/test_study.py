@@ -85,7 +85,9 @@ def test_plan_names_and_defaults(config):
     assert set(fields["vis_stem"]) >= {"hera_airy_fiducial_s1_lst4h", "hera_airy_fiducial_s1"}  # lst10h is the paper's
     # omitted axes take the paper's values
     levels = plan[plan["slice"] == "levels"]
-    assert set(levels["noise"]) == {"none"} and set(levels["field"]) == {"lst10h"} and set(levels["gains"]) == {"smooth"}
+    assert (
+        set(levels["noise"]) == {"none"} and set(levels["field"]) == {"lst10h"} and set(levels["gains"]) == {"smooth"}
+    )
     # nesting order: errors, noise, field, gains, seed, weighting
     first = levels.iloc[:17]
     assert list(first["weighting"][:16]) == list(STUDY["study"]["weightings"])
@@ -100,8 +102,10 @@ def test_slice_overrides_and_errors_default(config):
     assert len(plan) == 2
     assert plan["errors"].tolist() == ["fiducial", "fiducial"]
     assert plan["seed"].tolist() == [7, 7]
-    assert plan["stem"].tolist() == ["hera_airy_fiducial_s7_noise-night_gauss2",
-                                     "hera_airy_fiducial_s7_noise-night_cut4"]
+    assert plan["stem"].tolist() == [
+        "hera_airy_fiducial_s7_noise-night_gauss2",
+        "hera_airy_fiducial_s7_noise-night_cut4",
+    ]
 
 
 @pytest.mark.parametrize(
@@ -173,20 +177,31 @@ def _window(values: dict[str, list[float]], *, point=None, metric="f_clean_lowk_
     rows = []
     for w, per_seed in values.items():
         for seed, v in enumerate(per_seed, start=1):
-            row = {**point, "array": "hera", "beam": "airy", "seed": seed, "weighting": w, "n_window": 100,
-                   "f_clean_1": other, "f_clean_0.1": other, "f_clean_lowk_1": other}
+            row = {
+                **point,
+                "array": "hera",
+                "beam": "airy",
+                "seed": seed,
+                "weighting": w,
+                "n_window": 100,
+                "f_clean_1": other,
+                "f_clean_0.1": other,
+                "f_clean_lowk_1": other,
+            }
             row[metric] = v
             rows.append(row)
     return pd.DataFrame(rows)
 
 
 def test_optimum_known_best_and_within_1sd():
-    window = _window({
-        "cut3": [0.82, 0.85, 0.88],   # mean 0.85: within one sd (0.1) of the best
-        "cut6": [0.8, 0.9, 1.0],      # mean 0.90, std 0.10: the best
-        "gauss3": [0.7, 0.75, 0.8],   # mean 0.75: outside
-        "nocut": [0.1, 0.1, 0.1],
-    })
+    window = _window(
+        {
+            "cut3": [0.82, 0.85, 0.88],  # mean 0.85: within one sd (0.1) of the best
+            "cut6": [0.8, 0.9, 1.0],  # mean 0.90, std 0.10: the best
+            "gauss3": [0.7, 0.75, 0.8],  # mean 0.75: outside
+            "nocut": [0.1, 0.1, 0.1],
+        }
+    )
     opt = optimum_table(window)
     assert tuple(opt.columns) == OPTIMUM_COLUMNS
     assert len(opt) == 3  # one point x three metrics
@@ -234,12 +249,16 @@ def test_optimum_single_seed_and_nan():
 
 def test_optimum_groups_points_and_reads_metrics_style_tables():
     a = _window({"cut3": [0.9, 0.9], "cut6": [0.5, 0.5]})
-    b = _window({"cut3": [0.2, 0.2], "cut6": [0.6, 0.8]},
-                point={"slice": "noise", "errors": "fiducial", "noise": "season", "field": "lst10h", "gains": "smooth"})
+    b = _window(
+        {"cut3": [0.2, 0.2], "cut6": [0.6, 0.8]},
+        point={"slice": "noise", "errors": "fiducial", "noise": "season", "field": "lst10h", "gains": "smooth"},
+    )
     window = pd.concat([a, b], ignore_index=True)
     opt = optimum_table(window, metrics=["f_clean_lowk_1"])
-    assert opt[["slice", "noise", "best_weighting"]].values.tolist() == [["levels", "none", "cut3"],
-                                                                         ["noise", "season", "cut6"]]
+    assert opt[["slice", "noise", "best_weighting"]].values.tolist() == [
+        ["levels", "none", "cut3"],
+        ["noise", "season", "cut6"],
+    ]
     # results/metrics/window.csv style: weighting = kind, cut = name
     alt = window.rename(columns={"weighting": "cut"})
     alt["weighting"] = alt["cut"].map(lambda w: "binary")
@@ -299,9 +318,23 @@ def _study_window(config, slices=None) -> pd.DataFrame:
         length = effective_length(r.weighting)
         length = 64.0 if math.isinf(length) else length
         value = 0.9 - abs(math.log2(length / best)) / 10 + 0.01 * (r.seed - 2)
-        rows.append({"slice": r.slice, "array": r.array, "beam": r.beam, "errors": r.errors, "seed": r.seed,
-                     "weighting": r.weighting, "noise": r.noise, "field": r.field, "gains": r.gains, "n_window": 50,
-                     "f_clean_1": value, "f_clean_0.1": value - 0.2, "f_clean_lowk_1": value})
+        rows.append(
+            {
+                "slice": r.slice,
+                "array": r.array,
+                "beam": r.beam,
+                "errors": r.errors,
+                "seed": r.seed,
+                "weighting": r.weighting,
+                "noise": r.noise,
+                "field": r.field,
+                "gains": r.gains,
+                "n_window": 50,
+                "f_clean_1": value,
+                "f_clean_0.1": value - 0.2,
+                "f_clean_lowk_1": value,
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -317,8 +350,12 @@ def small_config(config):
 def test_constructed_optimum(small_config):
     opt = optimum_table(_study_window(small_config))
     lev = opt[(opt["slice"] == "levels") & (opt["metric"] == "f_clean_lowk_1")].set_index("errors")
-    assert lev["best_weighting"].to_dict() == {"fiducialx0.5": "cut12", "fiducial": "cut6", "fiducialx2": "cut3",
-                                               "position-fiducial": "cut9"}
+    assert lev["best_weighting"].to_dict() == {
+        "fiducialx0.5": "cut12",
+        "fiducial": "cut6",
+        "fiducialx2": "cut3",
+        "position-fiducial": "cut9",
+    }
     assert lev["best_std"].tolist() == pytest.approx([0.01] * 4, abs=1e-12)
     noisy = opt[(opt["slice"] == "noise") & (opt["noise"] == "season") & (opt["metric"] == "f_clean_1")]
     assert noisy["best_weighting"].tolist() == ["cut12"]

@@ -50,12 +50,32 @@ def test_paper_macros():
     from nonred.report import macro_name, paper_macros
 
     assert macro_name("fclean", "hera", "airy", "position-low", "cut12") == "FcleanHeraAiryPositionLowCutOneTwo"
-    window = pd.DataFrame([
-        {"array": "hera", "beam": "airy", "errors": "fiducial", "seed": 1, "cut": "cut6", "n_window": 10,
-         "f_clean_1": 0.456, "f_clean_0.1": 0.2, "f_clean_lowk_1": 0.9},
-        {"array": "hera", "beam": "airy", "errors": "fiducial", "seed": 2, "cut": "cut6", "n_window": 10,
-         "f_clean_1": 0.1, "f_clean_0.1": 0.0, "f_clean_lowk_1": 0.1},
-    ])
+    window = pd.DataFrame(
+        [
+            {
+                "array": "hera",
+                "beam": "airy",
+                "errors": "fiducial",
+                "seed": 1,
+                "cut": "cut6",
+                "n_window": 10,
+                "f_clean_1": 0.456,
+                "f_clean_0.1": 0.2,
+                "f_clean_lowk_1": 0.9,
+            },
+            {
+                "array": "hera",
+                "beam": "airy",
+                "errors": "fiducial",
+                "seed": 2,
+                "cut": "cut6",
+                "n_window": 10,
+                "f_clean_1": 0.1,
+                "f_clean_0.1": 0.0,
+                "f_clean_lowk_1": 0.1,
+            },
+        ]
+    )
     cutoffs = pd.DataFrame([{"cutoff": "minimum", "median_gain_error": 0.24638}])
     tex = paper_macros(window, cutoffs, seed=1, sky_origin="50% of S_151 & dN/dS ∝ S^-3.1")
     assert "\\newcommand{\\FcleanHeraAiryFiducialCutSix}{46}" in tex

@@ -34,8 +34,17 @@ def nonredundant():
 
 def _solve(ds, cut):
     cutoff, weights = solve_weights(LAYOUT, cut)
-    cal = calibrate(ds["vis_obs"].values, LAYOUT, cutoff=cutoff, weights=weights, gain0=ds["gain_true"].values,
-                    vis0=ds["vis_redundant"].values, gain_ref=ds["gain_true"].values, tol=1e-12, max_iter=200)
+    cal = calibrate(
+        ds["vis_obs"].values,
+        LAYOUT,
+        cutoff=cutoff,
+        weights=weights,
+        gain0=ds["gain_true"].values,
+        vis0=ds["vis_redundant"].values,
+        gain_ref=ds["gain_true"].values,
+        tol=1e-12,
+        max_iter=200,
+    )
     assert bool(cal["converged"].all())
     return cal["gain"].values
 

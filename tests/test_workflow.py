@@ -45,7 +45,8 @@ def _sha(path: Path) -> str:
 
 def test_outputs_exist(run):
     figs = sorted(p.name for p in (run / "results" / "figures").glob("fig0*.png")) + sorted(
-        p.name for p in (run / "results" / "figures").glob("fig1[0-2]*.png"))
+        p.name for p in (run / "results" / "figures").glob("fig1[0-2]*.png")
+    )
     assert len(figs) == 12, figs
     for png in (run / "results" / "figures").glob("*.png"):
         assert png.stat().st_size > 5000
@@ -58,7 +59,8 @@ def test_claims_table(run):
     assert list(table.columns[:7]) == ["claim", "source", "statement", "quantity", "value", "criterion", "holds"]
     assert set(table["holds"]) <= {"true", "false"}
     assert {"table2_exact", "fig2_fiducial_level", "bigger_arrays_worse", "gain_structure_grows_with_cutoff"} <= set(
-        table["claim"])
+        table["claim"]
+    )
     # the reduced core is not the paper's: Table 2 cannot match
     assert table.set_index("claim").loc["table2_exact", "holds"] == "false"
     assert (run / "results" / "claims.md").read_text().startswith("# Claims")
@@ -83,8 +85,21 @@ def test_report_holds_every_figure_and_the_claims(run):
 
 def test_reduced_study(run):
     window = pd.read_csv(run / "results" / "study" / "window.csv")
-    for column in ["slice", "array", "beam", "errors", "seed", "weighting", "noise", "field", "gains", "n_window",
-                   "f_clean_1", "f_clean_0.1", "f_clean_lowk_1"]:
+    for column in [
+        "slice",
+        "array",
+        "beam",
+        "errors",
+        "seed",
+        "weighting",
+        "noise",
+        "field",
+        "gains",
+        "n_window",
+        "f_clean_1",
+        "f_clean_0.1",
+        "f_clean_lowk_1",
+    ]:
         assert column in window.columns, column
     # config/ci.yaml: levels 2 x 2 seeds x 4, noise 2 x 2 x 4, fields 2 x 2 x 4, gains 2 x 2 x 2 weightings
     assert len(window) == 16 + 16 + 16 + 8
@@ -108,7 +123,15 @@ def test_table2_of_the_reduced_array(run):
 def test_window_metrics_rows(run):
     window = pd.read_csv(run / "results" / "metrics" / "window.csv")
     assert list(window.columns[:9]) == [
-        "array", "beam", "errors", "seed", "cut", "n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1",
+        "array",
+        "beam",
+        "errors",
+        "seed",
+        "cut",
+        "n_window",
+        "f_clean_1",
+        "f_clean_0.1",
+        "f_clean_lowk_1",
     ]
     # 9 error grid + none x 2 beams + fiducial for 3 arrays + fiducial cut3, cut6
     assert len(window) == 9 + 2 + 3 + 2
@@ -147,7 +170,10 @@ def test_config_typo_is_named(run, tmp_path):
     bad.write_text("calibration:\n  cutof: [3]\n")
     proc = subprocess.run(
         [sys.executable, "-m", "snakemake", "-n", "--configfile", "config/ci.yaml", "config/typo.yaml"],
-        cwd=run, capture_output=True, text=True, timeout=300,
+        cwd=run,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert proc.returncode != 0
     assert "cutof" in proc.stdout + proc.stderr
@@ -158,7 +184,10 @@ def test_impossible_cutoff_is_named(run):
     bad.write_text("calibration:\n  cutoffs: [1.5, 3]\n")
     proc = subprocess.run(
         [sys.executable, "-m", "snakemake", "-n", "--configfile", "config/ci.yaml", "config/lowcut.yaml"],
-        cwd=run, capture_output=True, text=True, timeout=300,
+        cwd=run,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert proc.returncode != 0
     assert "below the minimum calibratable cutoff" in proc.stdout + proc.stderr

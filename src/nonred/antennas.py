@@ -431,8 +431,7 @@ def draw_antennas(
     missing = set(ERROR_TYPES) - set(sigmas)
     if unknown or missing:
         raise ValueError(
-            f"sigmas must have exactly the keys {ERROR_TYPES}; "
-            f"unknown {sorted(unknown)}, missing {sorted(missing)}"
+            f"sigmas must have exactly the keys {ERROR_TYPES}; unknown {sorted(unknown)}, missing {sorted(missing)}"
         )
     for t in ERROR_TYPES:
         if not float(sigmas[t]) >= 0:
@@ -550,9 +549,7 @@ def gain_ripple(freqs: np.ndarray, n_ant: int, *, level: float, seed: int) -> np
     return (1.0 + scale * z[0]) + 1j * (scale * z[1])
 
 
-def cable_reflection(
-    freqs: np.ndarray, n_ant: int, *, delay_s: float, amplitude: float, seed: int
-) -> np.ndarray:
+def cable_reflection(freqs: np.ndarray, n_ant: int, *, delay_s: float, amplitude: float, seed: int) -> np.ndarray:
     """Gain factor of a cable reflection, ``1 + A exp(2 pi i nu tau + i phi_i)``.
 
     The reflected copy of the signal arrives ``tau`` later with amplitude
@@ -622,7 +619,9 @@ def add_gain_structure(
     out = np.array(gains, dtype=np.complex128)
     freqs = np.asarray(freqs, dtype=float)
     if out.ndim != 2 or freqs.shape != (out.shape[0],):
-        raise ValueError(f"gains must have shape (n_freq, n_ant) with n_freq = freqs.size; got {out.shape}, {freqs.shape}")
+        raise ValueError(
+            f"gains must have shape (n_freq, n_ant) with n_freq = freqs.size; got {out.shape}, {freqs.shape}"
+        )
     n_ant = out.shape[1]
     if ripple_level != 0:
         out *= gain_ripple(freqs, n_ant, level=ripple_level, seed=seed)

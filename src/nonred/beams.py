@@ -105,9 +105,7 @@ def _scaled_offset(
     if np.any(~np.isfinite(freqs)) or np.any(freqs <= 0):
         raise ValueError("frequencies must be finite and positive (Hz)")
     l, m = np.broadcast_arrays(np.asarray(l, dtype=float), np.asarray(m, dtype=float))
-    a_x, a_y, l_pc, m_pc = np.broadcast_arrays(
-        *(np.asarray(v, dtype=float) for v in (a_x, a_y, l_pc, m_pc))
-    )
+    a_x, a_y, l_pc, m_pc = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (a_x, a_y, l_pc, m_pc)))
     if np.any(~(a_x > 0)) or np.any(~(a_y > 0)):
         raise ValueError("aperture radii a_x, a_y must be positive (m)")
     nf, na, ns = freqs.ndim, a_x.ndim, l.ndim

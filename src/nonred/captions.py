@@ -39,8 +39,7 @@ PAPER_TEXT: dict[str, str] = {
     "errors change little, high errors contaminate most of the window.",
     "fig08_array_sizes": "Fig. 8: fiducial errors, no cutoff, for the half-, normal- and double-spaced cores; "
     "longer baselines carry more leakage into the window.",
-    "fig09_redundancy": "Fig. 9: every unique baseline of the HERA core, with the 3x to 15x cutoffs drawn as "
-    "circles.",
+    "fig09_redundancy": "Fig. 9: every unique baseline of the HERA core, with the 3x to 15x cutoffs drawn as circles.",
     "fig10_gain_errors_cutoffs": "Fig. 10: the north-west antenna's gain error for each cutoff; tighter cutoffs "
     "give smoother errors.",
     "fig11_cutoffs": "Fig. 11: fiducial errors calibrated with the 3x to 15x cutoffs and without; 3x and 6x "
@@ -65,12 +64,24 @@ class ReportTables:
     seed: int
     sky: str = ""
 
-    def clean(self, column: str = "f_clean_1", *, array: str = "hera", beam: str = "airy",
-              errors: str = "fiducial", cut: str = "nocut") -> str:
+    def clean(
+        self,
+        column: str = "f_clean_1",
+        *,
+        array: str = "hera",
+        beam: str = "airy",
+        errors: str = "fiducial",
+        cut: str = "nocut",
+    ) -> str:
         """A window metric of the figure seed as a percentage string, or ``n/a``."""
         w = self.paper_window()
-        sel = w[(w["array"] == array) & (w["beam"] == beam) & (w["errors"] == errors) & (w["cut"] == cut)
-                & (w["seed"] == self.seed)]
+        sel = w[
+            (w["array"] == array)
+            & (w["beam"] == beam)
+            & (w["errors"] == errors)
+            & (w["cut"] == cut)
+            & (w["seed"] == self.seed)
+        ]
         return f"{100 * float(sel[column].iloc[0]):.0f} %" if len(sel) else "n/a"
 
     def paper_window(self) -> pd.DataFrame:
@@ -115,13 +126,18 @@ def _run_fig02(t: ReportTables) -> str:
 
 def _run_fig03(t: ReportTables) -> str:
     parts = [f"{a} {t.gain('frac_high_delay', array=a)}" for a in ("half", "hera", "double")]
-    return ("This run, median fraction of gain-error power above 200 ns: " + ", ".join(parts)
-            + f"; rms gain error of the HERA core {t.gain('rms_gain_error')}.")
+    return (
+        "This run, median fraction of gain-error power above 200 ns: "
+        + ", ".join(parts)
+        + f"; rms gain error of the HERA core {t.gain('rms_gain_error')}."
+    )
 
 
 def _run_fig04(t: ReportTables) -> str:
-    return (f"This run, clean (foregrounds below the signal): Gaussian {_pair(t, beam='gaussian', errors='none')}; "
-            f"Airy {_pair(t, errors='none')}.")
+    return (
+        f"This run, clean (foregrounds below the signal): Gaussian {_pair(t, beam='gaussian', errors='none')}; "
+        f"Airy {_pair(t, errors='none')}."
+    )
 
 
 def _run_fig05(t: ReportTables) -> str:
@@ -133,8 +149,10 @@ def _run_fig06(t: ReportTables) -> str:
 
 
 def _run_fig07(t: ReportTables) -> str:
-    parts = [f"{e} {t.clean(errors=e)}" for e in
-             (f"{k}-{lvl}" for k in ("position", "beamsize", "pointing") for lvl in ("low", "fiducial", "high"))]
+    parts = [
+        f"{e} {t.clean(errors=e)}"
+        for e in (f"{k}-{lvl}" for k in ("position", "beamsize", "pointing") for lvl in ("low", "fiducial", "high"))
+    ]
     return "This run, clean fraction of the window: " + ", ".join(parts) + "."
 
 
@@ -157,8 +175,10 @@ def _run_fig11(t: ReportTables) -> str:
 
 
 def _run_fig12(t: ReportTables) -> str:
-    return (f"This run, clean: no errors {_pair(t, errors='none')}; fiducial, no cutoff {_pair(t)}; "
-            f"fiducial, 6x {_pair(t, cut='cut6')}.")
+    return (
+        f"This run, clean: no errors {_pair(t, errors='none')}; fiducial, no cutoff {_pair(t)}; "
+        f"fiducial, 6x {_pair(t, cut='cut6')}."
+    )
 
 
 _RUN: dict[str, Callable[[ReportTables], str]] = {
@@ -211,9 +231,11 @@ def figure_captions(tables: ReportTables) -> dict[str, str]:
 def table_caption(claims: pd.DataFrame) -> str:
     """Caption of the claims table: how many claims hold."""
     n_ok = int((claims["holds"].astype(str) == "true").sum())
-    return (f"The paper's statements tested on this run: {n_ok} of {len(claims)} hold. Each row names the "
-            "section or figure of Orosz et al. (2019), the quantity read from the results, its value and the "
-            "criterion (thresholds from the ``claims`` section of the config).\n")
+    return (
+        f"The paper's statements tested on this run: {n_ok} of {len(claims)} hold. Each row names the "
+        "section or figure of Orosz et al. (2019), the quantity read from the results, its value and the "
+        "criterion (thresholds from the ``claims`` section of the config).\n"
+    )
 
 
 def captions_from_files(paths: Mapping[str, str], *, seed: int, sky: str = "") -> ReportTables:
@@ -233,8 +255,11 @@ def _best_lines(optimum: pd.DataFrame, slice_name: str, metric: str, label: Call
     rows = optimum[(optimum["slice"] == slice_name) & (optimum["metric"] == metric)].to_dict("records")
     if not rows:
         return f"(slice '{slice_name}' not run)"
-    return "; ".join(f"{label(r)}: {r['best_weighting']} ({r['best_mean']:.3f} ± {r['best_std']:.3f}; within 1 sd: "
-                     f"{str(r['within_1sd']).replace(';', ', ')})" for r in rows)
+    return "; ".join(
+        f"{label(r)}: {r['best_weighting']} ({r['best_mean']:.3f} ± {r['best_std']:.3f}; within 1 sd: "
+        f"{str(r['within_1sd']).replace(';', ', ')})"
+        for r in rows
+    )
 
 
 def study_captions(optimum: pd.DataFrame) -> dict[str, str]:
@@ -246,17 +271,25 @@ def study_captions(optimum: pd.DataFrame) -> dict[str, str]:
             "against the weighting's effective baseline length (binary cutoff X, or Gaussian width X, in antenna "
             "separations), one curve per error level; bands are the scatter over seeds.\n\n"
             "This run, best weighting for the low-k corner (mean ± sd over seeds): "
-            + _best_lines(optimum, "levels", lowk, lambda r: str(r["errors"])) + ".\n"),
+            + _best_lines(optimum, "levels", lowk, lambda r: str(r["errors"]))
+            + ".\n"
+        ),
         "fig14_optimum_vs_level": (
             "The best weighting's effective length against the error level (fiducial set scaled by F), for the whole "
             "window and the low-k corner; with thermal noise the short weightings pay for their noisier gains "
             "(the gains come from the noisy data, the spectrum from the noise-free data calibrated with them).\n\n"
             "This run, low-k corner, with and without noise: "
-            + _best_lines(optimum, "noise", lowk, lambda r: f"noise {r['noise']}") + ". Whole window, by level: "
-            + _best_lines(optimum, "levels", whole, lambda r: str(r["errors"])) + ".\n"),
+            + _best_lines(optimum, "noise", lowk, lambda r: f"noise {r['noise']}")
+            + ". Whole window, by level: "
+            + _best_lines(optimum, "levels", whole, lambda r: str(r["errors"]))
+            + ".\n"
+        ),
         "fig15_optimum_fields_gains": (
             "How the answer depends on the field (LST of the zenith) and on spectral structure in the gains.\n\n"
-            "This run, low-k corner, by field: " + _best_lines(optimum, "fields", lowk, lambda r: str(r["field"]))
+            "This run, low-k corner, by field: "
+            + _best_lines(optimum, "fields", lowk, lambda r: str(r["field"]))
             + ". By gain structure: "
-            + _best_lines(optimum, "gains", lowk, lambda r: f"{r['errors']} errors, {r['gains']} gains") + ".\n"),
+            + _best_lines(optimum, "gains", lowk, lambda r: f"{r['errors']} errors, {r['gains']} gains")
+            + ".\n"
+        ),
     }

@@ -66,7 +66,9 @@ def _fmts(values: Sequence[float]) -> str:
     return ", ".join(_fmt(v) for v in values)
 
 
-def _guard(make: Callable[[], Claim], *, claim: str, source: str, statement: str, quantity: str, criterion: str) -> Claim:
+def _guard(
+    make: Callable[[], Claim], *, claim: str, source: str, statement: str, quantity: str, criterion: str
+) -> Claim:
     """Run ``make``; if a scenario is missing, return the claim as not run."""
     try:
         return make()
@@ -157,10 +159,15 @@ def scatter_claims(
             statement=f"{level.capitalize()} errors make nominally redundant 14.6 m visibilities scatter by about "
             f"{100 * paper:g} %, and the three error types by comparable amounts.",
             quantity="relative scatter std(V)/|V_red| per type (position, beamsize, pointing), median over frequency",
-            criterion=f"largest within {tolerance_dex:g} dex of {100 * paper:g} %; largest/smallest < {comparable_factor:g}",
+            criterion=f"largest within {tolerance_dex:g} dex of {100 * paper:g} %; "
+            f"largest/smallest < {comparable_factor:g}",
         )
-        out.append(_guard(lambda rows=rows, paper=paper, kw=kw: _scatter_claim(rows, paper, tolerance_dex,
-                                                                               comparable_factor, kw), **kw))
+        out.append(
+            _guard(
+                lambda rows=rows, paper=paper, kw=kw: _scatter_claim(rows, paper, tolerance_dex, comparable_factor, kw),
+                **kw,
+            )
+        )
     return out
 
 
@@ -189,11 +196,22 @@ class _Window:
         if "field" in window and len(window):
             # the paper's field: that of the paper's own scenarios (no noise, smooth gains)
             paper = window[(window["noise"] == "none") & (window["gains"] == "smooth")]
-            window = window[window["field"] == (paper["field"].mode().iloc[0] if len(paper) else window["field"].iloc[0])]
+            window = window[
+                window["field"] == (paper["field"].mode().iloc[0] if len(paper) else window["field"].iloc[0])
+            ]
         self.mean = window.groupby(keys)[cols].mean() if not window.empty else pd.DataFrame(columns=cols)
 
-    def get(self, column: str, *, array: str = "hera", beam: str = "airy", errors: str = "fiducial",
-            cut: str = "nocut", noise: str = "none", gains: str = "smooth") -> float:
+    def get(
+        self,
+        column: str,
+        *,
+        array: str = "hera",
+        beam: str = "airy",
+        errors: str = "fiducial",
+        cut: str = "nocut",
+        noise: str = "none",
+        gains: str = "smooth",
+    ) -> float:
         key = (array, beam, errors, cut, noise, gains)
         if key not in self.mean.index:
             raise _Missing(f"{'_'.join(key)} not in window.csv")
@@ -491,8 +509,12 @@ def evaluate_claims(
     """
     t = config["claims"]
     out = [table2_claim(cutoffs, t["table2"], decimals=int(t["gain_error_decimals"]))]
-    out += scatter_claims(scatter, levels=t["fig2_levels"], tolerance_dex=float(t["fig2_tolerance_dex"]),
-                          comparable_factor=float(t["fig2_comparable_factor"]))
+    out += scatter_claims(
+        scatter,
+        levels=t["fig2_levels"],
+        tolerance_dex=float(t["fig2_tolerance_dex"]),
+        comparable_factor=float(t["fig2_comparable_factor"]),
+    )
     out += gain_claims(gains, thresholds=t)
     out += window_claims(window, thresholds=t, cutoffs=config["calibration"]["cutoffs"])
     return out

@@ -67,7 +67,9 @@ _NAME = "[a-z][a-z0-9]*"
 CUT_PATTERN = r"nocut|cut[0-9]+(\.[0-9]+)?|gauss[0-9]+(\.[0-9]+)?"
 #: Regular expression of the ``{axes}`` wildcard: the non-default axes of a scenario.
 AXES_PATTERN = rf"(_noise-{_NAME})?(_lst[0-9]+(\.[0-9]+)?h)?(_gains-{_NAME})?"
-_AXES_RE = re.compile(rf"^(_noise-(?P<noise>{_NAME}))?(_(?P<field>lst[0-9]+(\.[0-9]+)?h))?(_gains-(?P<gains>{_NAME}))?$")
+_AXES_RE = re.compile(
+    rf"^(_noise-(?P<noise>{_NAME}))?(_(?P<field>lst[0-9]+(\.[0-9]+)?h))?(_gains-(?P<gains>{_NAME}))?$"
+)
 #: The paper's values of the new axes: no noise, smooth gains.
 NO_NOISE = "none"
 SMOOTH_GAINS = "smooth"
@@ -233,8 +235,17 @@ class Scenario:
 
     def as_dict(self) -> dict[str, Any]:
         """The scenario's axes as a plain dict (``weighting`` is the kind of ``cut``)."""
-        return {"array": self.array, "beam": self.beam, "errors": self.errors, "seed": self.seed, "cut": self.cut,
-                "noise": self.noise, "field": self.field, "gains": self.gains, "weighting": weighting_kind(self.cut)}
+        return {
+            "array": self.array,
+            "beam": self.beam,
+            "errors": self.errors,
+            "seed": self.seed,
+            "cut": self.cut,
+            "noise": self.noise,
+            "field": self.field,
+            "gains": self.gains,
+            "weighting": weighting_kind(self.cut),
+        }
 
     @property
     def vis_stem(self) -> str:
@@ -248,8 +259,16 @@ class Scenario:
 
 
 def make_scenario(
-    config: Mapping[str, Any], array: str, beam: str, errors: str, seed: int, cut: str, *,
-    noise: str = NO_NOISE, field: str | None = None, gains: str = SMOOTH_GAINS,
+    config: Mapping[str, Any],
+    array: str,
+    beam: str,
+    errors: str,
+    seed: int,
+    cut: str,
+    *,
+    noise: str = NO_NOISE,
+    field: str | None = None,
+    gains: str = SMOOTH_GAINS,
 ) -> Scenario:
     """A :class:`Scenario` with its file-name suffix worked out from the config's defaults."""
     field = default_field(config) if field is None else field

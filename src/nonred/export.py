@@ -403,4 +403,3 @@ def read_calfits(path: str | os.PathLike) -> dict[str, np.ndarray]:
         "chisq": None if tq is None else np.asarray(tq[:, 0, 0]),
         "gain_convention": uvc.gain_convention,
     }
-

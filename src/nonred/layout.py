@@ -194,8 +194,7 @@ def _group_baselines(
     spread = np.linalg.norm(oriented - gvec[inverse], axis=1).max()
     if spread > sep * GROUP_TOL:
         raise ValueError(
-            f"baselines of one group differ by {spread:.3g} m, more than the "
-            f"grouping tolerance {sep * GROUP_TOL:.3g} m"
+            f"baselines of one group differ by {spread:.3g} m, more than the grouping tolerance {sep * GROUP_TOL:.3g} m"
         )
     # Order groups by length, then by angle, so index 0 is the shortest.
     length = np.linalg.norm(gvec, axis=1)
@@ -206,9 +205,7 @@ def _group_baselines(
     return ant1, ant2, rank[inverse], sign, gvec[order], count[order]
 
 
-def build_layout(
-    hex_num: int, sep: float, *, split: bool = True, antpos: np.ndarray | None = None
-) -> Layout:
+def build_layout(hex_num: int, sep: float, *, split: bool = True, antpos: np.ndarray | None = None) -> Layout:
     """Build a layout and its redundant groups.
 
     Parameters
@@ -269,7 +266,11 @@ def layout_to_dataset(layout: Layout, *, sector: np.ndarray | None = None) -> xr
         attrs={"sep": layout.sep, "sep_units": "m"},
     )
     if sector is not None:
-        ds["sector"] = ("ant", np.asarray(sector, np.int64), {"units": "1", "long_name": "0 unshifted, 1 east, 2 north-west"})
+        ds["sector"] = (
+            "ant",
+            np.asarray(sector, np.int64),
+            {"units": "1", "long_name": "0 unshifted, 1 east, 2 north-west"},
+        )
     return ds
 
 

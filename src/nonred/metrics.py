@@ -264,8 +264,9 @@ def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
         df[c] = df[c].astype(str)
     sort_key = df["cut"].map(_cut_key)
     df = df.assign(_cutnum=sort_key.map(lambda t: t[0]))
-    df = df.sort_values(["array", "beam", "errors", "seed", "noise", "field", "gains", "_cutnum", "cut"],
-                        kind="mergesort")
+    df = df.sort_values(
+        ["array", "beam", "errors", "seed", "noise", "field", "gains", "_cutnum", "cut"], kind="mergesort"
+    )
     dup = df.duplicated(list(SCENARIO_COLUMNS))
     if dup.any():
         raise ValueError(f"metrics rows repeat a scenario ({', '.join(SCENARIO_COLUMNS)})")
@@ -333,8 +334,16 @@ def scatter_table(datasets, *, group: int = 0, group_length: float = math.nan) -
         errors = str(ds.attrs["errors"])
         kind, _, level = errors.partition("-")
         scatter = float(np.median(redundancy_scatter(ds, group)))
-        rows.append({"errors": errors, "type": kind, "level": level, "group": group, "group_length": float(group_length),
-                     "scatter": scatter})
+        rows.append(
+            {
+                "errors": errors,
+                "type": kind,
+                "level": level,
+                "group": group,
+                "group_length": float(group_length),
+                "scatter": scatter,
+            }
+        )
     return pd.DataFrame(rows, columns=["errors", "type", "level", "group", "group_length", "scatter"])
 
 

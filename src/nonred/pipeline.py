@@ -17,8 +17,9 @@ from nonred.layout import Layout
 __all__ = ["calibrate_vis", "pspec_of"]
 
 
-def calibrate_vis(vis: xr.Dataset, layout: Layout, cut: str, *, tol: float, max_iter: int,
-                  vis_file: str | Path = "") -> xr.Dataset:
+def calibrate_vis(
+    vis: xr.Dataset, layout: Layout, cut: str, *, tol: float, max_iter: int, vis_file: str | Path = ""
+) -> xr.Dataset:
     """Redundantly calibrate one vis dataset with one weighting (paper Sec. 2.2-3.1).
 
     Lincal starts from the true gains and the error-free unique visibilities,
@@ -52,21 +53,37 @@ def calibrate_vis(vis: xr.Dataset, layout: Layout, cut: str, *, tol: float, max_
 
     noise = float(vis.attrs.get("noise_std", 0.0))
     cutoff, weights = solve_weights(layout, cut, noise_std=noise)
-    cal = calibrate(vis["vis_obs"].values, layout, cutoff=cutoff, weights=weights, gain0=vis["gain_true"].values,
-                    vis0=vis["vis_redundant"].values, gain_ref=vis["gain_true"].values, tol=tol, max_iter=max_iter)
+    cal = calibrate(
+        vis["vis_obs"].values,
+        layout,
+        cutoff=cutoff,
+        weights=weights,
+        gain0=vis["gain_true"].values,
+        vis0=vis["vis_redundant"].values,
+        gain_ref=vis["gain_true"].values,
+        tol=tol,
+        max_iter=max_iter,
+    )
     cal = cal.assign_coords(freq=vis["freq"])
-    cal["bl_weight"] = ("bl", weights, {"units": "Jy-2" if noise else "1",
-                                        "long_name": "baseline weight of the gain solve"})
+    cal["bl_weight"] = (
+        "bl",
+        weights,
+        {"units": "Jy-2" if noise else "1", "long_name": "baseline weight of the gain solve"},
+    )
     if "gain_structure" in vis and not int(vis.attrs.get("gain_structure_tracked", 0)):
         cal["gain"] = cal["gain"] / vis["gain_structure"].transpose("freq", "ant").values
         cal["gain"].attrs.update(units="1", long_name="gain solution (smooth part), degeneracies fixed to gain_ref")
-    cal.attrs.update(vis_file=Path(vis_file).name, sky_origin=vis.attrs.get("sky_origin", ""),
-                     sky_label=vis.attrs.get("sky_label", ""))
+    cal.attrs.update(
+        vis_file=Path(vis_file).name,
+        sky_origin=vis.attrs.get("sky_origin", ""),
+        sky_label=vis.attrs.get("sky_label", ""),
+    )
     return cal
 
 
-def pspec_of(vis: xr.Dataset, cal: xr.Dataset, layout: Layout, *, beam: str, aperture: float, taper: str,
-             cosmology: str) -> xr.Dataset:
+def pspec_of(
+    vis: xr.Dataset, cal: xr.Dataset, layout: Layout, *, beam: str, aperture: float, taper: str, cosmology: str
+) -> xr.Dataset:
     """The cylindrical delay power spectrum of a calibrated scenario (paper Sec. 2.4).
 
     With thermal noise, the gains come from the noisy data but the spectrum
@@ -106,8 +123,10 @@ def pspec_of(vis: xr.Dataset, cal: xr.Dataset, layout: Layout, *, beam: str, ape
     if std > 0:
         amp = np.abs(gain[:, layout.ant1] * gain[:, layout.ant2])
         std_cal = std * np.sqrt(np.mean(amp**-2.0, axis=1))
-        ps.attrs.update(noise_std=std, noise_power=noise_power(std_cal, freqs=freqs, omega_pp=opp, taper=taper,
-                                                               cosmology=cosmology),
-                        noise_power_units="mK^2 (Mpc/h)^3",
-                        noise_note="power formed from noise-free vis_obs calibrated with the noisy-data gains")
+        ps.attrs.update(
+            noise_std=std,
+            noise_power=noise_power(std_cal, freqs=freqs, omega_pp=opp, taper=taper, cosmology=cosmology),
+            noise_power_units="mK^2 (Mpc/h)^3",
+            noise_note="power formed from noise-free vis_obs calibrated with the noisy-data gains",
+        )
     return ps

@@ -542,9 +542,7 @@ def cylindrical_power(
         vt = _delay_transform_raw(vis[:, start:stop].astype(complex, copy=False), freqs, window)
         pw = vt.real**2 + vt.imag**2  # (n_freq, nb)
         nb = stop - start
-        member = sp.csr_matrix(
-            (np.ones(nb), (bin_index[start:stop], np.arange(nb))), shape=(n_bin, nb)
-        )
+        member = sp.csr_matrix((np.ones(nb), (bin_index[start:stop], np.arange(nb))), shape=(n_bin, nb))
         acc += member @ pw.T
     counts = np.bincount(bin_index, minlength=n_bin)
     mean = acc / counts[:, None] * scalar
@@ -566,8 +564,11 @@ def cylindrical_power(
 
     ds = xr.Dataset(
         data_vars={
-            "power": (("kperp", "kpar"), folded, {"units": "mK^2 (Mpc/h)^3",
-                                                   "long_name": "cylindrical delay power spectrum"}),
+            "power": (
+                ("kperp", "kpar"),
+                folded,
+                {"units": "mK^2 (Mpc/h)^3", "long_name": "cylindrical delay power spectrum"},
+            ),
             "horizon": (("kperp",), horizon, {"units": "h/Mpc", "long_name": "k_par of the horizon delay |b|/c"}),
             "n_bl": (("kperp",), counts.astype(np.int64), {"units": "1", "long_name": "baselines averaged"}),
             "bl_length": (("kperp",), bin_length, {"units": "m", "long_name": "baseline length"}),

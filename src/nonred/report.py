@@ -23,8 +23,19 @@ def macro_name(*parts: object) -> str:
 
 
 _LATEX = {
-    "\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_", "{": r"\{",
-    "}": r"\}", "~": r"\textasciitilde{}", "^": r"\^{}", "∝": r"$\propto$", ">": r"$>$", "<": r"$<$",
+    "\\": r"\textbackslash{}",
+    "&": r"\&",
+    "%": r"\%",
+    "$": r"\$",
+    "#": r"\#",
+    "_": r"\_",
+    "{": r"\{",
+    "}": r"\}",
+    "~": r"\textasciitilde{}",
+    "^": r"\^{}",
+    "∝": r"$\propto$",
+    ">": r"$>$",
+    "<": r"$<$",
 }
 
 
@@ -33,8 +44,15 @@ def _latex_escape(text: str) -> str:
     return "".join(_LATEX.get(ch, ch) for ch in text)
 
 
-def paper_macros(window: pd.DataFrame, cutoffs: pd.DataFrame, *, seed: int, sky_origin: str = "",
-                 sky_label: str = "", claims: pd.DataFrame | None = None) -> str:
+def paper_macros(
+    window: pd.DataFrame,
+    cutoffs: pd.DataFrame,
+    *,
+    seed: int,
+    sky_origin: str = "",
+    sky_label: str = "",
+    claims: pd.DataFrame | None = None,
+) -> str:
     """LaTeX macros for the clean fractions and Table 2.
 
     Parameters
@@ -70,7 +88,11 @@ def paper_macros(window: pd.DataFrame, cutoffs: pd.DataFrame, *, seed: int, sky_
     rows = window[window["seed"] == seed].to_dict("records")
     for r in rows:
         key = (r["array"], r["beam"], r["errors"], r["cut"])
-        for prefix, column in (("fclean", "f_clean_1"), ("fcleantenth", "f_clean_0.1"), ("fcleanlowk", "f_clean_lowk_1")):
+        for prefix, column in (
+            ("fclean", "f_clean_1"),
+            ("fcleantenth", "f_clean_0.1"),
+            ("fcleanlowk", "f_clean_lowk_1"),
+        ):
             lines.append(f"\\newcommand{{\\{macro_name(prefix, *key)}}}{{{100 * r[column]:.0f}}}")
     for r in cutoffs.itertuples(index=False):
         lines.append(f"\\newcommand{{\\{macro_name('gainnoise', r.cutoff)}}}{{{r.median_gain_error:.3f}}}")
@@ -79,9 +101,14 @@ def paper_macros(window: pd.DataFrame, cutoffs: pd.DataFrame, *, seed: int, sky_
 
 def claims_latex(claims: pd.DataFrame) -> str:
     """The claims table (``claims.csv``) as a LaTeX ``longtable`` body: claim, source, value, holds."""
-    lines = [r"\begin{longtable}{p{0.26\linewidth}p{0.14\linewidth}p{0.44\linewidth}l}",
-             r"\caption{The claims of Orosz et al.\ (2019) tested on this build.}\label{tab:claims}\\", r"\toprule",
-             r"claim & paper & value (this run) & holds \\", r"\midrule", r"\endhead"]
+    lines = [
+        r"\begin{longtable}{p{0.26\linewidth}p{0.14\linewidth}p{0.44\linewidth}l}",
+        r"\caption{The claims of Orosz et al.\ (2019) tested on this build.}\label{tab:claims}\\",
+        r"\toprule",
+        r"claim & paper & value (this run) & holds \\",
+        r"\midrule",
+        r"\endhead",
+    ]
     for row in claims.to_dict("records"):
         cells = [_latex_escape(str(row[c])) for c in ("claim", "source", "value")]
         verdict = "yes" if str(row["holds"]) == "true" else r"\textbf{no}"

@@ -88,9 +88,7 @@ def _box_lengths(box_length_mpc: float | Any, ndim: int) -> np.ndarray:
     if lengths.size == 1:
         lengths = np.repeat(lengths, ndim)
     if lengths.shape != (ndim,):
-        raise ValueError(
-            f"box_length_mpc must be a scalar or one length per axis ({ndim}), got shape {lengths.shape}"
-        )
+        raise ValueError(f"box_length_mpc must be a scalar or one length per axis ({ndim}), got shape {lengths.shape}")
     if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
         raise ValueError(f"box_length_mpc must be positive and finite, got {lengths.tolist()}")
     return lengths
@@ -291,8 +289,7 @@ def run_21cmfast(
     ValueError
         If a parameter is out of range.
     """
-    for name, value in (("redshift", redshift), ("box_len", box_len), ("zeta", zeta),
-                        ("r_mfp", r_mfp), ("tvir", tvir)):
+    for name, value in (("redshift", redshift), ("box_len", box_len), ("zeta", zeta), ("r_mfp", r_mfp), ("tvir", tvir)):
         if not (np.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be positive and finite, got {value!r}")
     if not (isinstance(hii_dim, (int, np.integer)) and hii_dim >= 8):
@@ -426,8 +423,7 @@ def write_signal_table(path: str | os.PathLike, table: Mapping[str, Any]) -> Non
     missing = [c for c in _REQUIRED_COLUMNS if c not in table]
     if missing:
         raise ValueError(f"signal table for {path}: missing column(s) {missing}")
-    k, delta2, n_modes = _check_columns(table["k"], table["delta2"], table.get("n_modes"),
-                                        f"signal table for {path}")
+    k, delta2, n_modes = _check_columns(table["k"], table["delta2"], table.get("n_modes"), f"signal table for {path}")
     lines = ["# nonred 21 cm signal table: spherically averaged power of a 21cmFAST brightness box"]
     for key, value in table.items():
         if key in _NOT_IN_HEADER:
@@ -584,8 +580,11 @@ def signal_dataset(
     k, d2, n_modes = _check_columns(k_h, delta2, n_modes, "signal_dataset")
     data_vars = {
         "delta2": ("k", d2, {"units": "mK^2", "long_name": "dimensionless 21 cm power Delta^2(k)"}),
-        "power": ("k", 2 * np.pi**2 * d2 / k**3,
-                  {"units": _POWER_UNITS, "long_name": "21 cm power spectrum P(k) = 2 pi^2 Delta^2 / k^3"}),
+        "power": (
+            "k",
+            2 * np.pi**2 * d2 / k**3,
+            {"units": _POWER_UNITS, "long_name": "21 cm power spectrum P(k) = 2 pi^2 Delta^2 / k^3"},
+        ),
     }
     if n_modes is not None:
         data_vars["n_modes"] = ("k", n_modes, {"units": "1", "long_name": "Fourier modes in the k shell"})

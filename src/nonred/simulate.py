@@ -444,9 +444,7 @@ def simulate_scenario(
     return ds
 
 
-def _check_noise(
-    freqs: np.ndarray, noise_std: float, rng, sefd: float, integration: float
-) -> dict[str, float]:
+def _check_noise(freqs: np.ndarray, noise_std: float, rng, sefd: float, integration: float) -> dict[str, float]:
     """Validate the noise options of :func:`simulate_scenario`; return its attributes."""
     vals = {"noise_std": noise_std, "noise_sefd_jy": sefd, "noise_integration_s": integration}
     out = {}

@@ -85,8 +85,14 @@ PLAN_COLUMNS = ("slice", "array", "beam", "errors", "seed", "noise", "field", "g
 GROUP_COLUMNS = ("slice", "errors", "noise", "field", "gains")
 #: Columns of :func:`optimum_table`.
 OPTIMUM_COLUMNS = GROUP_COLUMNS + (
-    "metric", "best_weighting", "best_mean", "best_std", "n_seeds",
-    "within_1sd", "within_1sd_min_len", "within_1sd_max_len",
+    "metric",
+    "best_weighting",
+    "best_mean",
+    "best_std",
+    "n_seeds",
+    "within_1sd",
+    "within_1sd_min_len",
+    "within_1sd_max_len",
 )
 #: The clean fractions of window.csv the study ranks weightings by.
 METRICS = ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1")
@@ -296,9 +302,21 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
             axes["errors"], axes["noise"], axes["fields"], axes["gains"], s_seeds, s_weightings
         ):
             sc = make_scenario(config, array, beam, errors, seed, weighting, noise=noise, field=field, gains=gains)
-            rows.append({"slice": name, "array": array, "beam": beam, "errors": errors, "seed": seed,
-                         "noise": noise, "field": field, "gains": gains, "weighting": weighting,
-                         "vis_stem": sc.vis_stem, "stem": sc.stem})
+            rows.append(
+                {
+                    "slice": name,
+                    "array": array,
+                    "beam": beam,
+                    "errors": errors,
+                    "seed": seed,
+                    "noise": noise,
+                    "field": field,
+                    "gains": gains,
+                    "weighting": weighting,
+                    "vis_stem": sc.vis_stem,
+                    "stem": sc.stem,
+                }
+            )
     plan = pd.DataFrame(rows, columns=list(PLAN_COLUMNS))
     return plan.astype({"seed": int})
 
@@ -390,18 +408,23 @@ def seed_statistics(window: pd.DataFrame, *, metrics: Iterable[str] = METRICS) -
     """
     metrics = list(metrics)
     df = _check_window(window, metrics)
-    long = df.melt(id_vars=list(GROUP_COLUMNS) + ["seed", "weighting"], value_vars=metrics,
-                   var_name="metric", value_name="value")
+    long = df.melt(
+        id_vars=list(GROUP_COLUMNS) + ["seed", "weighting"], value_vars=metrics, var_name="metric", value_name="value"
+    )
     long["value"] = long["value"].astype(float)
     keys = list(GROUP_COLUMNS) + ["metric", "weighting"]
     grouped = long.groupby(keys, sort=False)["value"]
-    stats = pd.DataFrame({
-        "mean": grouped.mean(),
-        "std": grouped.std(ddof=1),
-        "n_seeds": grouped.count(),
-    }).reset_index()
+    stats = pd.DataFrame(
+        {
+            "mean": grouped.mean(),
+            "std": grouped.std(ddof=1),
+            "n_seeds": grouped.count(),
+        }
+    ).reset_index()
     stats["length"] = stats["weighting"].map(effective_length)
-    point_order = {k: i for i, k in enumerate(dict.fromkeys(df[list(GROUP_COLUMNS)].itertuples(index=False, name=None)))}
+    point_order = {
+        k: i for i, k in enumerate(dict.fromkeys(df[list(GROUP_COLUMNS)].itertuples(index=False, name=None)))
+    }
     stats["_point"] = [point_order[k] for k in stats[list(GROUP_COLUMNS)].itertuples(index=False, name=None)]
     stats["_metric"] = stats["metric"].map({m: i for i, m in enumerate(metrics)})
     stats["_w"] = stats["weighting"].map(weighting_order)
@@ -414,8 +437,15 @@ def _best(group: pd.DataFrame) -> dict[str, Any]:
     """The best weighting of one point and metric (rows in weighting order)."""
     finite = group[np.isfinite(group["mean"].to_numpy(dtype=float))]
     if finite.empty:
-        return {"best_weighting": "", "best_mean": math.nan, "best_std": math.nan, "n_seeds": 0,
-                "within_1sd": "", "within_1sd_min_len": math.nan, "within_1sd_max_len": math.nan}
+        return {
+            "best_weighting": "",
+            "best_mean": math.nan,
+            "best_std": math.nan,
+            "n_seeds": 0,
+            "within_1sd": "",
+            "within_1sd_min_len": math.nan,
+            "within_1sd_max_len": math.nan,
+        }
     top = finite["mean"].max()
     # the rows are in weighting order, so the first of the tied is the shortest
     best = finite[finite["mean"] >= top - TIE_TOLERANCE].iloc[0]
@@ -508,9 +538,11 @@ def optimum_markdown(optimum: pd.DataFrame) -> str:
     lines = [
         "# Best calibration weighting per study point",
         "",
-        ("Mean ± standard deviation over seeds of the clean fraction; \"within 1 sd\" lists the weightings whose "
-         "mean is within one standard deviation (of the best) of the best; lengths in antenna separations "
-         "(cutoff X or Gaussian width X; none = no cutoff)."),
+        (
+            'Mean ± standard deviation over seeds of the clean fraction; "within 1 sd" lists the weightings whose '
+            "mean is within one standard deviation (of the best) of the best; lengths in antenna separations "
+            "(cutoff X or Gaussian width X; none = no cutoff)."
+        ),
     ]
     if optimum.empty:
         return "\n".join(lines + ["", "No study results."]) + "\n"
@@ -524,6 +556,8 @@ def optimum_markdown(optimum: pd.DataFrame) -> str:
             lo, hi = _fmt_len(r.within_1sd_min_len), _fmt_len(r.within_1sd_max_len)
             span = "" if not r.within_1sd else lo if lo == hi else f"{lo}–{hi}"
             within = r.within_1sd.replace(";", ", ")
-            lines.append(f"| {r.errors} | {r.noise} | {r.field} | {r.gains} | {r.metric} | "
-                         f"{r.best_weighting or 'n/a'} | {mean} | {r.n_seeds} | {within} | {span} |")
+            lines.append(
+                f"| {r.errors} | {r.noise} | {r.field} | {r.gains} | {r.metric} | "
+                f"{r.best_weighting or 'n/a'} | {mean} | {r.n_seeds} | {within} | {span} |"
+            )
     return "\n".join(lines) + "\n"

@@ -76,7 +76,8 @@ def cutoff_table_latex(table: pd.DataFrame) -> str:
     lines = [
         r"\begin{tabular}{cccc}",
         r"\hline",
-        r"Cutoff ($\times$ shortest separation) & Baselines (\%) & Unique baselines (\%) & Median thermal gain error (N/S) \\",
+        r"Cutoff ($\times$ shortest separation) & Baselines (\%) & Unique baselines (\%) & "
+        r"Median thermal gain error (N/S) \\",
         r"\hline",
     ]
     for row in table.itertuples(index=False):

@@ -66,11 +66,15 @@ def scenario_attrs(wildcards: Any, axes: dict[str, Any]) -> dict[str, Any]:
     """
     from nonred.config import weighting_kind
 
-    out: dict[str, Any] = {"array": wildcards.array, "beam": wildcards.beam, "errors": wildcards.errors,
-                           "seed": int(wildcards.seed),
-                           "noise": axes["noise"]["name"] if axes.get("noise") else "none",
-                           "field": axes["field"],
-                           "gains": axes["gains"]["name"] if axes.get("gains") else "smooth"}
+    out: dict[str, Any] = {
+        "array": wildcards.array,
+        "beam": wildcards.beam,
+        "errors": wildcards.errors,
+        "seed": int(wildcards.seed),
+        "noise": axes["noise"]["name"] if axes.get("noise") else "none",
+        "field": axes["field"],
+        "gains": axes["gains"]["name"] if axes.get("gains") else "smooth",
+    }
     if "cut" in wildcards.keys():
         out.update(cut=wildcards.cut, weighting=weighting_kind(wildcards.cut))
     return out

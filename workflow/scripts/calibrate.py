@@ -9,10 +9,21 @@ log, config_hash = start(snakemake)
 p, wc = snakemake.params, snakemake.wildcards
 layout = layout_from_dataset(read_dataset(snakemake.input.layout))
 vis = read_dataset(snakemake.input.vis)
-cal = calibrate_vis(vis, layout, wc.cut, tol=float(p.calibration["tol"]), max_iter=int(p.calibration["max_iter"]),
-                    vis_file=snakemake.input.vis)
+cal = calibrate_vis(
+    vis,
+    layout,
+    wc.cut,
+    tol=float(p.calibration["tol"]),
+    max_iter=int(p.calibration["max_iter"]),
+    vis_file=snakemake.input.vis,
+)
 cal.attrs.update(**scenario_attrs(wc, p.axes))
-log.info("%d baselines / %d groups used; iterations max %d; converged %d of %d channels",
-         cal.attrs["n_bl_used"], cal.attrs["n_group_used"], int(cal["n_iter"].max()),
-         int(cal["converged"].sum()), cal.sizes["freq"])
+log.info(
+    "%d baselines / %d groups used; iterations max %d; converged %d of %d channels",
+    cal.attrs["n_bl_used"],
+    cal.attrs["n_group_used"],
+    int(cal["n_iter"].max()),
+    int(cal["converged"].sum()),
+    cal.sizes["freq"],
+)
 write_dataset(cal, snakemake.output[0], config_hash=config_hash)

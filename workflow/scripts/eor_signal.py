@@ -12,7 +12,8 @@ else:
     keys = ("redshift", "box_len", "hii_dim", "seed", "zeta", "r_mfp", "tvir")
     run = run_21cmfast(**{k: s[k] for k in keys if k in s})
     skip = ("k", "delta2", "n_modes", "runtime_s", "box")
-    ds = signal_dataset(run["k"], run["delta2"], attrs={k: v for k, v in run.items() if k not in skip},
-                        n_modes=run["n_modes"])
+    ds = signal_dataset(
+        run["k"], run["delta2"], attrs={k: v for k, v in run.items() if k not in skip}, n_modes=run["n_modes"]
+    )
 log.info("%d k values, %s", ds.sizes["k"], ds.attrs)
 write_dataset(ds, snakemake.output[0], config_hash=config_hash)

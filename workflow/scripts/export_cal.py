@@ -10,9 +10,15 @@ context = export_context(ra0_deg=float(field["ra0_deg"]), lat_deg=float(field["l
 antpos = read_dataset(snakemake.input.layout)["antpos"].values
 cal = read_dataset(snakemake.input.cal)
 attrs = {**cal.attrs, "export_config_sha256": config_hash}
-log.info("JD %.8f, %d antennas, %d channels, cut %s", context.jd, cal.sizes["ant"], cal.sizes["freq"], cal.attrs.get("cut"))
+log.info(
+    "JD %.8f, %d antennas, %d channels, cut %s", context.jd, cal.sizes["ant"], cal.sizes["freq"], cal.attrs.get("cut")
+)
 uvc = gain_to_uvcal(
-    cal["gain"].values, cal["freq"].values, antpos, context, chisq=cal["chisq"].values,
+    cal["gain"].values,
+    cal["freq"].values,
+    antpos,
+    context,
+    chisq=cal["chisq"].values,
     history=provenance_history(f"redundant-calibration gains, cut {cal.attrs.get('cut')}", attrs),
 )
 write_calfits(uvc, snakemake.output[0])

@@ -43,14 +43,19 @@ def _cutoff(path: Path) -> float | None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Read an export with hera_cal and hera_pspec and compare their model with the exported solution."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("uvh5", type=Path)
     p.add_argument("solution", type=Path, help="{stem}_{cut}.calfits")
     p.add_argument("--true", type=Path, help="true gains (default: {stem}_true.calfits beside the uvh5)")
     p.add_argument("--maxiter", type=int, default=5000)
     p.add_argument("--conv-crit", type=float, default=1e-12)
-    p.add_argument("--lincal-iter", type=int, default=10,
-                   help="linsolve lincal iterations after omnical (0: none; slow for the full HERA core)")
+    p.add_argument(
+        "--lincal-iter",
+        type=int,
+        default=10,
+        help="linsolve lincal iterations after omnical (0: none; slow for the full HERA core)",
+    )
     args = p.parse_args(argv)
 
     import hera_cal
@@ -62,9 +67,11 @@ def main(argv: list[str] | None = None) -> int:
     data, flags, nsamples = hd.read()
     g_true = io.HERACal(str(true_path)).read()[0]
     g_sol = io.HERACal(str(args.solution)).read()[0]
-    print(f"hera_cal {hera_cal.__version__}: read {len(data)} baselines x {data[next(iter(data))].shape} "
-          f"(times, freqs), pols {data.pols()}, {len(g_true)} true gains, {len(g_sol)} solved gains "
-          f"in {time.perf_counter() - t0:.1f} s")
+    print(
+        f"hera_cal {hera_cal.__version__}: read {len(data)} baselines x {data[next(iter(data))].shape} "
+        f"(times, freqs), pols {data.pols()}, {len(g_true)} true gains, {len(g_sol)} solved gains "
+        f"in {time.perf_counter() - t0:.1f} s"
+    )
 
     antpos = hd.antpos
     pol = sorted(data.pols())[0]
@@ -75,21 +82,27 @@ def main(argv: list[str] | None = None) -> int:
     if cut is not None:
         reds = redcal.filter_reds(reds, antpos=antpos, max_bl_cut=cut * sep * (1 + 1e-6))
     n_bl = sum(len(r) for r in reds)
-    print(f"get_reds: {len(lengths)} groups; cutoff {cut if cut is not None else 'none'} x {sep:.3f} m keeps "
-          f"{len(reds)} groups, {n_bl} baselines")
+    print(
+        f"get_reds: {len(lengths)} groups; cutoff {cut if cut is not None else 'none'} x {sep:.3f} m keeps "
+        f"{len(reds)} groups, {n_bl} baselines"
+    )
 
     sol0 = redcal.RedSol(reds, gains={k: v.copy() for k, v in g_true.items()})
     sol0.update_vis_from_data(data)
     rc = redcal.RedundantCalibrator(reds)
     t0 = time.perf_counter()
     meta, sol = rc.omnical(data, sol0, conv_crit=args.conv_crit, maxiter=args.maxiter)
-    print(f"omnical: {time.perf_counter() - t0:.1f} s, iterations median {np.median(meta['iter']):.0f} "
-          f"max {np.max(meta['iter'])}, final conv_crit max {np.max(meta['conv_crit']):.2e}")
+    print(
+        f"omnical: {time.perf_counter() - t0:.1f} s, iterations median {np.median(meta['iter']):.0f} "
+        f"max {np.max(meta['iter'])}, final conv_crit max {np.max(meta['conv_crit']):.2e}"
+    )
     if args.lincal_iter > 0:
         t0 = time.perf_counter()
         meta, sol = rc.lincal(data, sol, conv_crit=1e-10, maxiter=args.lincal_iter)
-        print(f"lincal: {time.perf_counter() - t0:.1f} s, iterations {meta['iter']}, "
-              f"final conv_crit {np.max(meta['conv_crit']):.2e}")
+        print(
+            f"lincal: {time.perf_counter() - t0:.1f} s, iterations {meta['iter']}, "
+            f"final conv_crit {np.max(meta['conv_crit']):.2e}"
+        )
     sol.remove_degen(degen_sol=g_true)
 
     ants = sorted(g_sol)

@@ -8,8 +8,9 @@ from nonred.workflow import start
 
 log, config_hash = start(snakemake)
 rows = []
-for scenario, vis_path, cal_path in zip(snakemake.params.scenarios, snakemake.input.vis, snakemake.input.cal,
-                                        strict=True):
+for scenario, vis_path, cal_path in zip(
+    snakemake.params.scenarios, snakemake.input.vis, snakemake.input.cal, strict=True
+):
     values = gain_metrics(read_dataset(cal_path), read_dataset(vis_path), delay_min=float(snakemake.params.delay_min))
     rows.append({**scenario, **values})
 table = pd.DataFrame(rows)

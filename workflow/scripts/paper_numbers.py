@@ -13,8 +13,9 @@ cutoffs = pd.read_csv(inp.cutoffs, dtype={"cutoff": str})
 claims = pd.read_csv(inp.claims, keep_default_na=False, dtype={"holds": str})
 origin = str(read_dataset(inp.catalog).attrs.get("origin", ""))
 label = str(read_dataset(inp.vis[0]).attrs.get("sky_label", ""))
-text = paper_macros(window, cutoffs, seed=int(snakemake.params.seed), sky_origin=origin, sky_label=label,
-                    claims=claims)
+text = paper_macros(window, cutoffs, seed=int(snakemake.params.seed), sky_origin=origin, sky_label=label, claims=claims)
 write_text(f"% config_sha256 {config_hash}\n" + text, snakemake.output.numbers)
-write_text(f"% generated from results/claims.csv (config_sha256 {config_hash}); do not edit\n"
-           + claims_latex(claims), snakemake.output.claims)
+write_text(
+    f"% generated from results/claims.csv (config_sha256 {config_hash}); do not edit\n" + claims_latex(claims),
+    snakemake.output.claims,
+)

@@ -10,8 +10,9 @@ p, wc = snakemake.params, snakemake.wildcards
 layout = layout_from_dataset(read_dataset(snakemake.input.layout))
 vis = read_dataset(snakemake.input.vis)
 cal = read_dataset(snakemake.input.cal)
-ps = pspec_of(vis, cal, layout, beam=wc.beam, aperture=float(p.aperture), taper=p.pspec["taper"],
-              cosmology=p.pspec["cosmology"])
+ps = pspec_of(
+    vis, cal, layout, beam=wc.beam, aperture=float(p.aperture), taper=p.pspec["taper"], cosmology=p.pspec["cosmology"]
+)
 ps.attrs.update(**scenario_attrs(wc, p.axes))
 log.info("%d k_perp bins x %d k_par bins; Omega_pp %.4g sr", ps.sizes["kperp"], ps.sizes["kpar"], ps.attrs["Omega_pp"])
 write_dataset(ps, snakemake.output[0], config_hash=config_hash)

@@ -28,23 +28,47 @@ antennas = draw_antennas(
 )
 smooth = draw_gains(freqs, layout.n_ant, seed=seed, amp_sigma=p.gains["amp_sigma"], delay_sigma=p.gains["delay_sigma"])
 structure = p.axes["gains"] or {}
-gains = add_gain_structure(smooth, freqs, seed=seed, ripple_level=float(structure.get("ripple", 0.0)),
-                           reflection_delay_s=float(structure.get("reflection_delay_s", 0.0)),
-                           reflection_amplitude=float(structure.get("reflection_amplitude", 0.0)))
+gains = add_gain_structure(
+    smooth,
+    freqs,
+    seed=seed,
+    ripple_level=float(structure.get("ripple", 0.0)),
+    reflection_delay_s=float(structure.get("reflection_delay_s", 0.0)),
+    reflection_amplitude=float(structure.get("reflection_amplitude", 0.0)),
+)
 noise = {}
 if p.axes["noise"]:
     n = p.axes["noise"]
     std = noise_std(sefd_jy=n["sefd_jy"], channel_width_hz=float(freqs[1] - freqs[0]), integration_s=n["integration_s"])
-    noise = {"noise_std": std, "rng": noise_rng(seed), "noise_sefd_jy": n["sefd_jy"],
-             "noise_integration_s": n["integration_s"]}
+    noise = {
+        "noise_std": std,
+        "rng": noise_rng(seed),
+        "noise_sefd_jy": n["sefd_jy"],
+        "noise_integration_s": n["integration_s"],
+    }
     log.info("thermal noise: %.4g Jy per real component (SEFD %g Jy, %g s)", std, n["sefd_jy"], n["integration_s"])
-ds = simulate_scenario(layout, freqs=freqs, lmn=lmn, flux=flux, beam=wc.beam, antennas=antennas, gains=gains,
-                       nominal_aperture=float(p.beam["aperture"]), baseline_beam=p.beam.get("baseline", "sqrt_power"),
-                       **noise)
+ds = simulate_scenario(
+    layout,
+    freqs=freqs,
+    lmn=lmn,
+    flux=flux,
+    beam=wc.beam,
+    antennas=antennas,
+    gains=gains,
+    nominal_aperture=float(p.beam["aperture"]),
+    baseline_beam=p.beam.get("baseline", "sqrt_power"),
+    **noise,
+)
 if structure:
-    ds["gain_structure"] = (("freq", "ant"), gains / smooth,
-                            {"units": "1", "long_name": "spectral structure multiplied into gain_true"})
+    ds["gain_structure"] = (
+        ("freq", "ant"),
+        gains / smooth,
+        {"units": "1", "long_name": "spectral structure multiplied into gain_true"},
+    )
     ds.attrs.update(gain_structure_tracked=int(bool(structure.get("tracked", False))))
-ds.attrs.update(**scenario_attrs(wc, p.axes), sky_origin=str(catalog.attrs.get("origin", "")),
-                sky_label=sky_label(catalog, n_above=lmn.shape[0]))
+ds.attrs.update(
+    **scenario_attrs(wc, p.axes),
+    sky_origin=str(catalog.attrs.get("origin", "")),
+    sky_label=sky_label(catalog, n_above=lmn.shape[0]),
+)
 write_dataset(ds, snakemake.output[0], config_hash=config_hash)

@@ -16,15 +16,35 @@ vis = read_dataset(snakemake.input.vis)
 signal = read_dataset(snakemake.input.signal)
 rows = []
 for weighting in p.weightings:
-    cal = calibrate_vis(vis, layout, weighting, tol=float(p.calibration["tol"]),
-                        max_iter=int(p.calibration["max_iter"]), vis_file=snakemake.input.vis)
-    ps = pspec_of(vis, cal, layout, beam=wc.beam, aperture=float(p.aperture), taper=p.pspec["taper"],
-                  cosmology=p.pspec["cosmology"])
+    cal = calibrate_vis(
+        vis,
+        layout,
+        weighting,
+        tol=float(p.calibration["tol"]),
+        max_iter=int(p.calibration["max_iter"]),
+        vis_file=snakemake.input.vis,
+    )
+    ps = pspec_of(
+        vis,
+        cal,
+        layout,
+        beam=wc.beam,
+        aperture=float(p.aperture),
+        taper=p.pspec["taper"],
+        cosmology=p.pspec["cosmology"],
+    )
     values = window_metrics(ps, signal, lowk_kperp=p.metrics["lowk_kperp"], lowk_kpar=p.metrics["lowk_kpar"])
-    rows.append({**scenario_attrs(wc, p.axes), "weighting": weighting, "weighting_kind": weighting_kind(weighting),
-                 **values,
-                 "n_iter_max": int(cal["n_iter"].max()), "converged": int(cal["converged"].all()),
-                 "noise_power": float(ps.attrs.get("noise_power", 0.0))})
+    rows.append(
+        {
+            **scenario_attrs(wc, p.axes),
+            "weighting": weighting,
+            "weighting_kind": weighting_kind(weighting),
+            **values,
+            "n_iter_max": int(cal["n_iter"].max()),
+            "converged": int(cal["converged"].all()),
+            "noise_power": float(ps.attrs.get("noise_power", 0.0)),
+        }
+    )
     log.info("%s: %s", weighting, values)
 table = pd.DataFrame(rows)
 table["config_sha256"] = config_hash

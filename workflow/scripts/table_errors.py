@@ -5,5 +5,7 @@ from nonred.tables import errors_table_latex
 from nonred.workflow import start
 
 log, config_hash = start(snakemake)
-write_text(f"% nonred Table 1; config_sha256 {config_hash}\n" + errors_table_latex(snakemake.params.levels),
-           snakemake.output.tex)
+write_text(
+    f"% nonred Table 1; config_sha256 {config_hash}\n" + errors_table_latex(snakemake.params.levels),
+    snakemake.output.tex,
+)

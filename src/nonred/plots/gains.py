@@ -61,8 +61,14 @@ def _draw(lines: list[tuple[str, np.ndarray, object]], f_mhz: np.ndarray, title:
     ax_re.set_xlim(f_mhz.min(), f_mhz.max())
     ax_im.xaxis.set_major_locator(MaxNLocator(nbins=5, steps=[1, 2, 5, 10]))
     ax_re.legend(
-        loc="lower center", bbox_to_anchor=(0.5, 1.0), frameon=False,
-        ncol=min(3 if max(len(lab) for lab, _, _ in lines) <= 12 else 2, len(lines)), title=title, handlelength=1.2, columnspacing=0.8, handletextpad=0.4,
+        loc="lower center",
+        bbox_to_anchor=(0.5, 1.0),
+        frameon=False,
+        ncol=min(3 if max(len(lab) for lab, _, _ in lines) <= 12 else 2, len(lines)),
+        title=title,
+        handlelength=1.2,
+        columnspacing=0.8,
+        handletextpad=0.4,
     )
     return fig
 

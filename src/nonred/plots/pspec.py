@@ -237,8 +237,7 @@ def pspec_panel(
             ratio = np.where(power > 0, np.log10(power / sig), -300.0)
         for level, color in CONTOUR_STYLE:
             if ratio.min() < level < ratio.max() and kperp.size > 1 and kpar.size > 1:
-                ax.contour(kperp, kpar, ratio.T, levels=[level], colors=[color], linewidths=0.8,
-                           linestyles="solid")
+                ax.contour(kperp, kpar, ratio.T, levels=[level], colors=[color], linewidths=0.8, linestyles="solid")
     dk = 0.5 * (kperp[1] - kperp[0]) if kperp.size > 1 else 0.5 * kperp[0]
     ax.set_xlim(max(0.0, kperp[0] - dk), kperp[-1] + (0.5 * (kperp[-1] - kperp[-2]) if kperp.size > 1 else dk))
     ax.set_ylim(0.0, kpar[-1])
@@ -247,8 +246,16 @@ def pspec_panel(
     if title is not None:
         ax.set_title(title)
     if diff:
-        ax.text(0.97, 0.03, DIFF_NOTE + " > 0", transform=ax.transAxes, ha="right", va="bottom",
-                fontsize="small", bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5})
+        ax.text(
+            0.97,
+            0.03,
+            DIFF_NOTE + " > 0",
+            transform=ax.transAxes,
+            ha="right",
+            va="bottom",
+            fontsize="small",
+            bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5},
+        )
     return mesh
 
 
@@ -267,16 +274,16 @@ def _grid_figure(
     signal: xr.Dataset | None,
 ) -> Figure:
     with plt.rc_context(RC):
-        fig, axes = new_figure(width=width, height=height, nrows=nrows, ncols=ncols,
-                               sharex=True, sharey=True, squeeze=False)
+        fig, axes = new_figure(
+            width=width, height=height, nrows=nrows, ncols=ncols, sharex=True, sharey=True, squeeze=False
+        )
         mesh = None
         flat = list(axes.ravel())
         for ax, (ds, title, diff) in zip(flat, panels):
             # difference panels get no signal contours (the sign of a difference
             # of two noise floors flips cell to cell, so they would be clutter)
-            mesh = pspec_panel(ax, ds, signal=None if diff else signal, vmin=vmin, vmax=vmax, diff=diff,
-                               title=title)
-        for ax in flat[len(panels):]:
+            mesh = pspec_panel(ax, ds, signal=None if diff else signal, vmin=vmin, vmax=vmax, diff=diff, title=title)
+        for ax in flat[len(panels) :]:
             ax.set_visible(False)
         for i, ax in enumerate(flat[: len(panels)]):
             r, c = divmod(i, ncols)
@@ -305,8 +312,16 @@ def fig04_beams(gaussian: xr.Dataset, airy: xr.Dataset, *, signal: xr.Dataset | 
     _check(gaussian, "gaussian")
     _check(airy, "airy")
     vmin, vmax = full_range(gaussian, airy)
-    return _grid_figure([(gaussian, "Gaussian beam", False), (airy, "Airy beam", False)],
-                        nrows=1, ncols=2, width=3.5, height=2.2, vmin=vmin, vmax=vmax, signal=signal)
+    return _grid_figure(
+        [(gaussian, "Gaussian beam", False), (airy, "Airy beam", False)],
+        nrows=1,
+        ncols=2,
+        width=3.5,
+        height=2.2,
+        vmin=vmin,
+        vmax=vmax,
+        signal=signal,
+    )
 
 
 def fig06_fiducial(no_errors: xr.Dataset, fiducial: xr.Dataset, *, signal: xr.Dataset | None) -> Figure:
@@ -321,8 +336,11 @@ def fig06_fiducial(no_errors: xr.Dataset, fiducial: xr.Dataset, *, signal: xr.Da
     """
     diff = power_difference(fiducial, no_errors)
     vmin, vmax = compressed_range(no_errors, signal)
-    panels = [(no_errors, "no errors", False), (fiducial, "fiducial errors", False),
-              (diff, "fiducial $-$ no errors", True)]
+    panels = [
+        (no_errors, "no errors", False),
+        (fiducial, "fiducial errors", False),
+        (diff, "fiducial $-$ no errors", True),
+    ]
     return _grid_figure(panels, nrows=1, ncols=3, width=7.0, height=2.5, vmin=vmin, vmax=vmax, signal=signal)
 
 
@@ -350,8 +368,7 @@ def _sep(ds: xr.Dataset) -> float | None:
     return None
 
 
-def fig08_array_sizes(half: xr.Dataset, hera: xr.Dataset, double: xr.Dataset, *,
-                      signal: xr.Dataset | None) -> Figure:
+def fig08_array_sizes(half: xr.Dataset, hera: xr.Dataset, double: xr.Dataset, *, signal: xr.Dataset | None) -> Figure:
     """Fig. 8: fiducial errors on the half-size, HERA and double-size cores.
 
     The panels share their axes, so the ``k_perp`` reach of each array can
@@ -405,14 +422,17 @@ def fig11_cutoffs(by_cut: Mapping[str, xr.Dataset], *, signal: xr.Dataset | None
     ncols = min(3, len(panels))
     nrows = math.ceil(len(panels) / ncols)
     vmin, vmax = compressed_range(by_cut[keys[0]], signal)
-    return _grid_figure(panels, nrows=nrows, ncols=ncols, width=7.0, height=0.6 + 2.1 * nrows,
-                        vmin=vmin, vmax=vmax, signal=signal)
+    return _grid_figure(
+        panels, nrows=nrows, ncols=ncols, width=7.0, height=0.6 + 2.1 * nrows, vmin=vmin, vmax=vmax, signal=signal
+    )
 
 
-def fig12_cutoff_comparison(no_errors: xr.Dataset, fiducial_nocut: xr.Dataset, fiducial_cut6: xr.Dataset, *,
-                            signal: xr.Dataset | None) -> Figure:
-    """Fig. 12: no errors, fiducial without cutoff, fiducial with a 6x cutoff,
-    and the difference (no cutoff - 6x cutoff).
+def fig12_cutoff_comparison(
+    no_errors: xr.Dataset, fiducial_nocut: xr.Dataset, fiducial_cut6: xr.Dataset, *, signal: xr.Dataset | None
+) -> Figure:
+    """Fig. 12: no errors, fiducial without and with a 6x cutoff, and a difference.
+
+    The difference panel is no cutoff minus 6x cutoff.
 
     Parameters
     ----------
@@ -421,7 +441,10 @@ def fig12_cutoff_comparison(no_errors: xr.Dataset, fiducial_nocut: xr.Dataset, f
     """
     diff = power_difference(fiducial_nocut, fiducial_cut6)
     vmin, vmax = compressed_range(no_errors, signal)
-    panels = [(no_errors, "no errors", False), (fiducial_nocut, "fiducial, no cutoff", False),
-              (fiducial_cut6, r"fiducial, 6$\times$ cutoff", False),
-              (diff, r"no cutoff $-$ 6$\times$ cutoff", True)]
+    panels = [
+        (no_errors, "no errors", False),
+        (fiducial_nocut, "fiducial, no cutoff", False),
+        (fiducial_cut6, r"fiducial, 6$\times$ cutoff", False),
+        (diff, r"no cutoff $-$ 6$\times$ cutoff", True),
+    ]
     return _grid_figure(panels, nrows=1, ncols=4, width=7.0, height=2.3, vmin=vmin, vmax=vmax, signal=signal)

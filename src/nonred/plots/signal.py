@@ -70,8 +70,9 @@ def fig05_signal(
     power[nonzero] = signal_power_at(signal, kk[nonzero])
 
     fig, (ax, ax_d) = new_figure(width=width, height=height, ncols=2, gridspec_kw={"width_ratios": [1.6, 1.0]})
-    norm = LogNorm(vmin=vmin if vmin is not None else np.nanmin(power),
-                   vmax=vmax if vmax is not None else np.nanmax(power))
+    norm = LogNorm(
+        vmin=vmin if vmin is not None else np.nanmin(power), vmax=vmax if vmax is not None else np.nanmax(power)
+    )
     mesh = ax.pcolormesh(kperp, kpar, power, shading="nearest", norm=norm, cmap="viridis", rasterized=True)
     cbar = fig.colorbar(mesh, ax=ax)
     cbar.set_label(r"$P_{21}(k)$ [mK$^2$ ($h^{-1}$Mpc)$^3$]")

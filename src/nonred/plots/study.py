@@ -83,9 +83,18 @@ def _styled(func: Callable[..., Figure]) -> Callable[..., Figure]:
 
 def _not_run(ax: Axes, name: str, *, top: bool = False) -> None:
     """Say in the panel that a slice is absent (at the top if the panel shows something else)."""
-    ax.text(0.5, 0.96 if top else 0.5, f"slice '{name}' not run", transform=ax.transAxes, ha="center",
-            va="top" if top else "center", color="0.4", fontsize=9, zorder=5,
-            bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5})
+    ax.text(
+        0.5,
+        0.96 if top else 0.5,
+        f"slice '{name}' not run",
+        transform=ax.transAxes,
+        ha="center",
+        va="top" if top else "center",
+        color="0.4",
+        fontsize=9,
+        zorder=5,
+        bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1.5},
+    )
 
 
 def _slice(table: pd.DataFrame, name: str) -> pd.DataFrame:
@@ -212,11 +221,28 @@ def fig13_weighting_curves(
                 x = np.where(np.isfinite(part["length"]), part["length"], none_at)
                 y, s = part["mean"].to_numpy(float), part["std"].to_numpy(float)
                 if kind == "uniform":
-                    ax.errorbar(x, y, yerr=np.where(np.isfinite(s), s, 0.0), color=colour, marker=marker,
-                                ls="none", ms=4.5, capsize=2, lw=0.8)
+                    ax.errorbar(
+                        x,
+                        y,
+                        yerr=np.where(np.isfinite(s), s, 0.0),
+                        color=colour,
+                        marker=marker,
+                        ls="none",
+                        ms=4.5,
+                        capsize=2,
+                        lw=0.8,
+                    )
                     continue
-                ax.plot(x, y, ls=ls, marker=marker, color=colour, ms=3.5, lw=1.1,
-                        mfc=colour if kind == "binary" else "white")
+                ax.plot(
+                    x,
+                    y,
+                    ls=ls,
+                    marker=marker,
+                    color=colour,
+                    ms=3.5,
+                    lw=1.1,
+                    mfc=colour if kind == "binary" else "white",
+                )
                 if np.isfinite(s).any():
                     ax.fill_between(x, y - np.nan_to_num(s), y + np.nan_to_num(s), color=colour, alpha=0.12, lw=0)
         ax.set_xscale("log")
@@ -236,12 +262,26 @@ def fig13_weighting_curves(
     for kind in ("binary", "gaussian", "uniform"):
         if kind in kinds_seen:
             ls, marker = _KIND_STYLE[kind]
-            handles.append(Line2D([], [], color="0.3", ls=ls, marker=marker, mfc="white" if kind == "gaussian" else "0.3",
-                                  label=names[kind]))
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    color="0.3",
+                    ls=ls,
+                    marker=marker,
+                    mfc="white" if kind == "gaussian" else "0.3",
+                    label=names[kind],
+                )
+            )
     n_seeds = int(stats["n_seeds"].max())
-    fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 4), frameon=False,
-               title=f"slice '{slice_name}': mean ± std over {n_seeds} seed{'s' if n_seeds != 1 else ''}",
-               title_fontsize=8)
+    fig.legend(
+        handles=handles,
+        loc="outside lower center",
+        ncols=min(len(handles), 4),
+        frameon=False,
+        title=f"slice '{slice_name}': mean ± std over {n_seeds} seed{'s' if n_seeds != 1 else ''}",
+        title_fontsize=8,
+    )
     return fig
 
 
@@ -350,19 +390,51 @@ def fig14_optimum_vs_level(
                 ls, text = "none", f"all types, {label}"
                 n_noisy += 1
             else:
-                colour, marker, ls, text = _SINGLE_COLOURS.get(label, "tab:gray"), _SINGLE_MARKERS.get(label, "P"), "none", f"{label} only"
+                colour, marker, ls, text = (
+                    _SINGLE_COLOURS.get(label, "tab:gray"),
+                    _SINGLE_MARKERS.get(label, "P"),
+                    "none",
+                    f"{label} only",
+                )
             y = length_y(part["length"].to_numpy(float))
             ylo = length_y(part["within_1sd_min_len"].to_numpy(float))
             yhi = length_y(part["within_1sd_max_len"].to_numpy(float))
-            ax_len.errorbar(x, y, yerr=[np.maximum(y - ylo, 0), np.maximum(yhi - y, 0)], color=colour, marker=marker,
-                            ls=ls, ms=5, capsize=2.5, lw=1.0)
-            ax_f.errorbar(x, part["best_mean"], yerr=np.nan_to_num(part["best_std"].to_numpy(float)), color=colour,
-                          marker=marker, ls=ls, ms=5, capsize=2.5, lw=1.0)
+            ax_len.errorbar(
+                x,
+                y,
+                yerr=[np.maximum(y - ylo, 0), np.maximum(yhi - y, 0)],
+                color=colour,
+                marker=marker,
+                ls=ls,
+                ms=5,
+                capsize=2.5,
+                lw=1.0,
+            )
+            ax_f.errorbar(
+                x,
+                part["best_mean"],
+                yerr=np.nan_to_num(part["best_std"].to_numpy(float)),
+                color=colour,
+                marker=marker,
+                ls=ls,
+                ms=5,
+                capsize=2.5,
+                lw=1.0,
+            )
             ref = nocut.merge(part[list(GROUP_COLUMNS) + ["scale"]], on=list(GROUP_COLUMNS)).sort_values("scale")
             if not ref.empty:
-                ax_f.errorbar(ref["scale"].to_numpy(float) * shift, ref["mean"],
-                              yerr=np.nan_to_num(ref["std"].to_numpy(float)), color=colour, marker=marker, mfc="white",
-                              ls=":" if ls != "none" else "none", ms=5, capsize=2.5, lw=0.9)
+                ax_f.errorbar(
+                    ref["scale"].to_numpy(float) * shift,
+                    ref["mean"],
+                    yerr=np.nan_to_num(ref["std"].to_numpy(float)),
+                    color=colour,
+                    marker=marker,
+                    mfc="white",
+                    ls=":" if ls != "none" else "none",
+                    ms=5,
+                    capsize=2.5,
+                    lw=0.9,
+                )
             legend.setdefault(text, Line2D([], [], color=colour, marker=marker, ls=ls, label=text))
         ax_len.set_yscale("log")
         ax_len.set_ylim(lo / 1.3, none_at * 1.3)
@@ -382,8 +454,10 @@ def fig14_optimum_vs_level(
         axes[1][0].set_xticklabels([f"{t:g}" for t in ticks])
     handles = list(legend.values())
     if handles:
-        handles += [Line2D([], [], color="0.3", marker="o", ls="none", label="best weighting"),
-                    Line2D([], [], color="0.3", marker="o", mfc="white", ls="none", label="no cutoff")]
+        handles += [
+            Line2D([], [], color="0.3", marker="o", ls="none", label="best weighting"),
+            Line2D([], [], color="0.3", marker="o", mfc="white", ls="none", label="no cutoff"),
+        ]
         fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 4), frameon=False)
     return fig
 
@@ -391,8 +465,15 @@ def fig14_optimum_vs_level(
 # --------------------------------------------------------------------------
 # Fig. 15
 # --------------------------------------------------------------------------
-def _bars(ax: Axes, stats: pd.DataFrame, best: pd.DataFrame, series: list[tuple], labels: dict, styles: dict,
-          weightings: list[str]) -> None:
+def _bars(
+    ax: Axes,
+    stats: pd.DataFrame,
+    best: pd.DataFrame,
+    series: list[tuple],
+    labels: dict,
+    styles: dict,
+    weightings: list[str],
+) -> None:
     n = len(series)
     width = 0.8 / max(n, 1)
     x0 = np.arange(len(weightings), dtype=float)
@@ -401,9 +482,18 @@ def _bars(ax: Axes, stats: pd.DataFrame, best: pd.DataFrame, series: list[tuple]
         rows = rows.reindex(weightings)
         x = x0 - 0.4 + width * (i + 0.5)
         face, hatch = styles[point]
-        ax.bar(x, rows["mean"].fillna(0.0), width=width * 0.92, yerr=np.nan_to_num(rows["std"].to_numpy(float)),
-               color=face if hatch is None else "white", edgecolor=face, hatch=hatch, lw=0.6,
-               error_kw={"lw": 0.6, "capsize": 1.2}, label=labels[point])
+        ax.bar(
+            x,
+            rows["mean"].fillna(0.0),
+            width=width * 0.92,
+            yerr=np.nan_to_num(rows["std"].to_numpy(float)),
+            color=face if hatch is None else "white",
+            edgecolor=face,
+            hatch=hatch,
+            lw=0.6,
+            error_kw={"lw": 0.6, "capsize": 1.2},
+            label=labels[point],
+        )
         b = best[best[list(GROUP_COLUMNS)].apply(tuple, axis=1) == point]
         if not b.empty and b["best_weighting"].iloc[0] in weightings:
             j = weightings.index(b["best_weighting"].iloc[0])
@@ -469,9 +559,14 @@ def fig15_optimum_fields_gains(
             stats = seed_statistics(sub, metrics=[metric])
             best = _slice(optimum, name)
             best = best[best["metric"] == metric]
-            weightings = sorted(stats["weighting"].unique(), key=lambda w: (parse_weighting(w)[0] != "binary",
-                                                                            parse_weighting(w)[0] == "uniform",
-                                                                            weighting_order(w)))
+            weightings = sorted(
+                stats["weighting"].unique(),
+                key=lambda w: (
+                    parse_weighting(w)[0] != "binary",
+                    parse_weighting(w)[0] == "uniform",
+                    weighting_order(w),
+                ),
+            )
             series = list(dict.fromkeys(stats[list(GROUP_COLUMNS)].itertuples(index=False, name=None)))
             cols = dict(zip(GROUP_COLUMNS, range(len(GROUP_COLUMNS))))
             if row == 0:
@@ -485,14 +580,24 @@ def fig15_optimum_fields_gains(
                 gains = list(dict.fromkeys(p[cols["gains"]] for p in series))
                 series.sort(key=lambda p: (p[cols["errors"]] == "none", gains.index(p[cols["gains"]]), p))
                 palette = mpl.colormaps["Dark2"]
-                styles = {p: (palette(gains.index(p[cols["gains"]]) % 8), "////" if p[cols["errors"]] == "none" else None)
-                          for p in series}
+                styles = {
+                    p: (palette(gains.index(p[cols["gains"]]) % 8), "////" if p[cols["errors"]] == "none" else None)
+                    for p in series
+                }
                 labels = {p: f"{p[cols['gains']]}, errors {p[cols['errors']]}" for p in series}
             _bars(ax, stats, best, series, labels, styles, weightings)
             if col == len(metrics) - 1:
-                handles = [Patch(facecolor=styles[p][0] if styles[p][1] is None else "white", edgecolor=styles[p][0],
-                                 hatch=styles[p][1], label=labels[p]) for p in series]
-                handles.append(Line2D([], [], marker="*", color="0.5", mec="k", mew=0.4, ls="none", ms=7,
-                                      label="best weighting"))
+                handles = [
+                    Patch(
+                        facecolor=styles[p][0] if styles[p][1] is None else "white",
+                        edgecolor=styles[p][0],
+                        hatch=styles[p][1],
+                        label=labels[p],
+                    )
+                    for p in series
+                ]
+                handles.append(
+                    Line2D([], [], marker="*", color="0.5", mec="k", mew=0.4, ls="none", ms=7, label="best weighting")
+                )
                 ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=7)
     return fig

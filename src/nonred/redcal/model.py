@@ -50,9 +50,7 @@ def calibrated_visibilities(vis_obs, gain, ant1, ant2) -> np.ndarray:
     a1 = np.asarray(ant1, dtype=np.int64)
     a2 = np.asarray(ant2, dtype=np.int64)
     if v.shape[0] != g.shape[0] or v.shape[1] != a1.size or a1.shape != a2.shape:
-        raise ValueError(
-            f"inconsistent shapes: vis_obs {v.shape}, gain {g.shape}, ant1 {a1.shape}, ant2 {a2.shape}"
-        )
+        raise ValueError(f"inconsistent shapes: vis_obs {v.shape}, gain {g.shape}, ant1 {a1.shape}, ant2 {a2.shape}")
     if np.any(g[:, np.unique(np.concatenate([a1, a2]))] == 0):
         raise ValueError("a gain is zero; cannot calibrate")
     inv = 1.0 / np.where(g == 0, 1.0, g)  # per antenna: two gathers and products instead of a division
