@@ -46,8 +46,8 @@ include: "workflow/rules/signal.smk"
 include: "workflow/rules/metrics.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/claims.smk"
-include: "workflow/rules/paper.smk"
 include: "workflow/rules/study.smk"
+include: "workflow/rules/paper.smk"
 include: "workflow/rules/export.smk"
 
 

@@ -6,6 +6,8 @@ rule paper:
         tex="paper/ms.tex",
         macros="results/paper/numbers.tex",
         claims="results/paper/claims.tex",
+        study="results/paper/study.tex",
+        study_figures=[f"results/figures/{name}.pdf" for name in STUDY_FIGURES],
         tables=rules.tables.input,
         figures=rules.figures.input,
     output:
@@ -31,9 +33,12 @@ rule paper_numbers:
         catalog="results/sky/catalog.nc",
         claims="results/claims.csv",
         vis=_files("vis", FIGS["fig06"][:1]),
+        optimum="results/study/optimum.csv",
     output:
         numbers="results/paper/numbers.tex",
         claims="results/paper/claims.tex",
+        study="results/paper/study.tex",
+        study_table="results/paper/study_table.tex",
     params:
         seed=config["figure_seed"],
     log:

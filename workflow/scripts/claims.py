@@ -18,5 +18,5 @@ claims = evaluate_claims(
 table = claims_table(claims)
 table["config_sha256"] = config_hash
 log.info("\n%s", table.to_string())
-write_csv(table, snakemake.output.csv)
+write_csv(table, snakemake.output.csv, config_hash=config_hash)
 write_text(claims_markdown(table) + f"\nconfig_sha256 {config_hash}\n", snakemake.output.md)

@@ -16,4 +16,4 @@ for scenario, vis_path, cal_path in zip(
 table = pd.DataFrame(rows)
 table["config_sha256"] = config_hash
 log.info("\n%s", table.to_string())
-write_csv(table, snakemake.output[0], float_format="%.6g")
+write_csv(table, snakemake.output[0], float_format="%.6g", config_hash=config_hash)

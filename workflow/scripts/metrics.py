@@ -14,4 +14,4 @@ for scenario, path in zip(snakemake.params.scenarios, snakemake.input.pspec, str
 table = metrics_table(rows)
 table["config_sha256"] = config_hash
 log.info("\n%s", table.to_string())
-write_csv(table, snakemake.output[0], float_format="%.6g")
+write_csv(table, snakemake.output[0], float_format="%.6g", config_hash=config_hash)

@@ -3,7 +3,7 @@
 import pandas as pd
 
 from nonred.io import read_dataset, write_text
-from nonred.report import claims_latex, paper_macros
+from nonred.report import claims_latex, paper_macros, study_latex
 from nonred.workflow import start
 
 log, config_hash = start(snakemake)
@@ -19,3 +19,6 @@ write_text(
     f"% generated from results/claims.csv (config_sha256 {config_hash}); do not edit\n" + claims_latex(claims),
     snakemake.output.claims,
 )
+macros, table = study_latex(pd.read_csv(inp.optimum, keep_default_na=False))
+write_text(f"% config_sha256 {config_hash}\n" + macros, snakemake.output.study)
+write_text(f"% config_sha256 {config_hash}\n" + table, snakemake.output.study_table)

@@ -11,4 +11,4 @@ table = scatter_table(
 )
 table["config_sha256"] = config_hash
 log.info("\n%s", table.to_string())
-write_csv(table, snakemake.output[0], float_format="%.6g")
+write_csv(table, snakemake.output[0], float_format="%.6g", config_hash=config_hash)

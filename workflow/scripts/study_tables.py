@@ -38,6 +38,6 @@ window["config_sha256"] = config_hash
 optimum = optimum_table(window)
 optimum["config_sha256"] = config_hash
 log.info("%d study rows, %d optimum rows", len(window), len(optimum))
-write_csv(window, snakemake.output.window, float_format="%.6g")
-write_csv(optimum, snakemake.output.optimum, float_format="%.6g")
+write_csv(window, snakemake.output.window, float_format="%.6g", config_hash=config_hash)
+write_csv(optimum, snakemake.output.optimum, float_format="%.6g", config_hash=config_hash)
 write_text(optimum_markdown(optimum) + f"\nconfig_sha256 {config_hash}\n", snakemake.output.markdown)

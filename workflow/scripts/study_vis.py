@@ -48,4 +48,4 @@ for weighting in p.weightings:
     log.info("%s: %s", weighting, values)
 table = pd.DataFrame(rows)
 table["config_sha256"] = config_hash
-write_csv(table, snakemake.output[0], float_format="%.6g")
+write_csv(table, snakemake.output[0], float_format="%.6g", config_hash=config_hash)

@@ -10,5 +10,5 @@ layout = layout_from_dataset(read_dataset(snakemake.input.layout))
 table = cutoff_table(layout, snakemake.params.cutoffs)
 log.info("\n%s", table.to_string())
 table["config_sha256"] = config_hash
-write_csv(table, snakemake.output.csv, float_format="%.6g")
+write_csv(table, snakemake.output.csv, float_format="%.6g", config_hash=config_hash)
 write_text(f"% nonred Table 2; config_sha256 {config_hash}\n" + cutoff_table_latex(table), snakemake.output.tex)
