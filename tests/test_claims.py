@@ -223,9 +223,10 @@ def test_claims_rule_on_constructed_inputs(tmp_path, holds):
     (tmp_path / "overlay.yaml").write_text(yaml.safe_dump(overlay))
     tables = {
         "results/tables/cutoffs.csv": _cutoffs(),
+        # config/ci.yaml runs the cutoffs 3 and 6 only: a no-cutoff calibration cleaner than 6x breaks the trend
         "results/metrics/window.csv": _window()
         if holds
-        else _window({("hera", "airy", "fiducial", "cut9"): (0.95, 0.9)}),
+        else _window({("hera", "airy", "fiducial", "nocut"): (0.95, 0.9)}),
         "results/metrics/redundancy.csv": _scatter(),
         "results/metrics/gains.csv": _gains(),
     }
