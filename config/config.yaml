@@ -122,7 +122,7 @@ study:             # `snakemake -c2 study` (not in the default target): which we
   beam: airy
   seeds: [1, 2, 3, 4, 5]
   # binary cutoffs from just above the minimum (2.309 sep) to none, and Gaussian widths (Ewall-Wice et al. 2017)
-  weightings: [cut2.31, cut2.5, cut3, cut4, cut5, cut6, cut7.5, cut9, cut12, cut15, nocut, gauss1.5, gauss2, gauss3, gauss5, gauss8]
+  weightings: [cut2.31, cut3, cut4, cut5, cut6, cut7.5, cut9, cut12, cut15, nocut, gauss1.5, gauss3, gauss6]
   slices:          # name -> the axes varied together (omitted: the paper's value); a slice may set weightings, seeds
     levels: {errors: [fiducialx0.25, fiducialx0.5, fiducial, fiducialx2, fiducialx4, position-fiducial, beamsize-fiducial, pointing-fiducial]}
     noise:  {errors: [fiducial], noise: [none, season, stable]}
