@@ -35,7 +35,7 @@ def run(tmp_path_factory):
         elif src.exists():
             shutil.copy2(src, work / item)
     _snakemake(work)
-    _snakemake(work, "study")
+    _snakemake(work, "--", "study")
     return work
 
 
