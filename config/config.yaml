@@ -125,6 +125,10 @@ study:             # `snakemake -c2 study` (not in the default target): which we
   weightings: [cut2.31, cut3, cut4, cut5, cut6, cut7.5, cut9, cut12, cut15, nocut, gauss1.5, gauss3, gauss6]
   slices:          # name -> the axes varied together (omitted: the paper's value); a slice may set weightings, seeds
     levels: {errors: [fiducialx0.25, fiducialx0.5, fiducial, fiducialx2, fiducialx4, position-fiducial, beamsize-fiducial, pointing-fiducial]}
-    noise:  {errors: [fiducial], noise: [none, season, stable]}
-    fields: {errors: [fiducial], fields: [lst4h, lst10h, lst16h]}
-    gains:  {errors: [none, fiducial], gains: [smooth, ripple4, ripple3], weightings: [cut3, cut6, nocut, gauss3]}
+    # the other slices: three seeds and seven weightings (the study's cost is dominated by long-baseline solves)
+    noise:  {errors: [fiducial], noise: [none, season, stable], seeds: [1, 2, 3],
+             weightings: [cut2.31, cut3, cut4, cut6, cut9, nocut, gauss3]}
+    fields: {errors: [fiducial], fields: [lst4h, lst10h, lst16h], seeds: [1, 2, 3],
+             weightings: [cut2.31, cut3, cut4, cut6, cut9, nocut, gauss3]}
+    gains:  {errors: [none, fiducial], gains: [smooth, ripple4, ripple3], seeds: [1, 2, 3],
+             weightings: [cut3, cut6, nocut, gauss3]}
