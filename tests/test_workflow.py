@@ -133,8 +133,10 @@ def test_window_metrics_rows(run):
         "f_clean_0.1",
         "f_clean_lowk_1",
     ]
-    # 9 error grid + none x 2 beams + fiducial for 3 arrays + fiducial cut3, cut6
-    assert len(window) == 9 + 2 + 3 + 2
+    # 9 error grid + none x 2 beams + fiducial for 3 arrays + fiducial cut3, cut6 + the ripple claim's scenario
+    assert len(window) == 9 + 2 + 3 + 2 + 1
+    assert list(window.columns[9:13]) == ["noise", "field", "gains", "weighting"]
+    assert (window["gains"] == "ripple3").sum() == 1
     assert window[["f_clean_1", "f_clean_0.1"]].apply(lambda c: c.between(0, 1)).all().all()
     assert (window["f_clean_0.1"] <= window["f_clean_1"]).all()
 

@@ -78,3 +78,8 @@ def axis_params(wildcards):
     if axes["gains"] != "smooth":
         structure = {"name": axes["gains"], **config["gain_structures"][axes["gains"]]}
     return {"noise": noise, "field": axes["field"], "gains": structure}
+
+
+def export_field(wildcards):
+    """The scenario's field: zenith RA from its ``{axes}`` (the paper's by default) and the latitude."""
+    return {"ra0_deg": parse_field(axis_params(wildcards)["field"]), "lat_deg": config["sky"]["lat_deg"]}

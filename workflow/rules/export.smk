@@ -6,10 +6,6 @@ EXPORT_VIS = sorted({sc.vis_stem for sc in SCENARIOS})
 EXPORT_CAL = sorted({sc.stem for sc in SCENARIOS})
 
 
-def export_field(wildcards):
-    """The scenario's field: zenith RA from its ``{axes}`` (the paper's by default) and the latitude."""
-    return {"ra0_deg": parse_field(axis_params(wildcards)["field"]), "lat_deg": config["sky"]["lat_deg"]}
-
 
 rule export:
     input:

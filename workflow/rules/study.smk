@@ -60,30 +60,36 @@ rule study_tables:
         "../scripts/study_tables.py"
 
 
-rule study_figure:
-    input:
-        code=code("study.py", "plots/__init__.py", "plots/style.py", "plots/study.py"),
-        window="results/study/window.csv",
-        optimum="results/study/optimum.csv",
-    output:
-        pdf="results/figures/{study_fig}.pdf",
-        png=report("results/figures/{study_fig}.png", caption="../../results/report/captions/{study_fig}.rst",
-                   category="Beyond the paper: the study"),
-    params:
-        sep=config["arrays"][config["study"]["array"]]["sep"],
-    wildcard_constraints:
-        study_fig="|".join(STUDY_FIGURES),
-    log:
-        "results/logs/figures/{study_fig}.log",
-    benchmark:
-        "results/benchmarks/figures/{study_fig}.tsv"
-    resources:
-        mem_mb=1000,
-        runtime=5,
-    conda:
-        "../envs/nonred.yaml"
-    script:
-        "../scripts/study_figure.py"
+for _name in STUDY_FIGURES:
+
+    rule:
+        name:
+            _name
+        input:
+            code=code("study.py", "plots/__init__.py", "plots/style.py", "plots/study.py"),
+            window="results/study/window.csv",
+            optimum="results/study/optimum.csv",
+        output:
+            pdf=f"results/figures/{_name}.pdf",
+            png=report(
+                f"results/figures/{_name}.png",
+                caption=f"../../results/report/captions/{_name}.rst",
+                category="Beyond the paper: the study",
+            ),
+        params:
+            figure=_name,
+            sep=config["arrays"][config["study"]["array"]]["sep"],
+        log:
+            f"results/logs/figures/{_name}.log",
+        benchmark:
+            f"results/benchmarks/figures/{_name}.tsv"
+        resources:
+            mem_mb=1000,
+            runtime=5,
+        conda:
+            "../envs/nonred.yaml"
+        script:
+            "../scripts/study_figure.py"
 
 
 rule study_captions:

@@ -7,7 +7,7 @@ from nonred.plots.style import save_figure
 from nonred.workflow import start
 
 log, config_hash = start(snakemake)
-name = snakemake.wildcards.study_fig
+name = snakemake.params.figure
 window = pd.read_csv(snakemake.input.window)
 optimum = pd.read_csv(snakemake.input.optimum, keep_default_na=False)
 draw = {

@@ -104,7 +104,9 @@ groups:
   - redundancy_metrics=summary
   - gain_metrics=summary
   - study_tables=summary
-  - study_figure=summary
+  - fig13_weighting_curves=summary
+  - fig14_optimum_vs_level=summary
+  - fig15_optimum_fields_gains=summary
   - study_captions=summary
 group-components:
   - setup=10
