@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from nonred.metrics import paper_field_rows
+
 __all__ = ["ReportTables", "PAPER_TEXT", "figure_captions", "table_caption", "captions_from_files", "study_captions"]
 
 #: What the paper shows in each figure (our words; figure numbers as in the paper).
@@ -86,12 +88,10 @@ class ReportTables:
 
     def paper_window(self) -> pd.DataFrame:
         """The rows of the paper's axes: no noise, smooth gains, the paper's field."""
-        w = self.window
+        w = paper_field_rows(self.window)
         for column, value in (("noise", "none"), ("gains", "smooth")):
             if column in w:
                 w = w[w[column] == value]
-        if "field" in w and len(w):
-            w = w[w["field"] == w["field"].mode().iloc[0]]
         return w
 
     def gain(self, column: str, *, array: str = "hera", cut: str = "nocut") -> str:

@@ -23,6 +23,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from nonred.metrics import paper_field_rows
+
 __all__ = [
     "CLAIM_COLUMNS",
     "Claim",
@@ -193,12 +195,7 @@ class _Window:
         keys = ["array", "beam", "errors", "cut", "noise", "gains"]
         cols = ["f_clean_1", "f_clean_0.1", "f_clean_lowk_1"]
         window = window.assign(**{k: v for k, v in (("noise", "none"), ("gains", "smooth")) if k not in window})
-        if "field" in window and len(window):
-            # the paper's field: that of the paper's own scenarios (no noise, smooth gains)
-            paper = window[(window["noise"] == "none") & (window["gains"] == "smooth")]
-            window = window[
-                window["field"] == (paper["field"].mode().iloc[0] if len(paper) else window["field"].iloc[0])
-            ]
+        window = paper_field_rows(window)
         self.mean = window.groupby(keys)[cols].mean() if not window.empty else pd.DataFrame(columns=cols)
 
     def get(

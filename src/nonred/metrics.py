@@ -28,6 +28,7 @@ __all__ = [
     "redundancy_scatter",
     "scatter_table",
     "gain_metrics",
+    "paper_field_rows",
 ]
 
 #: Columns of results/metrics/window.csv, in order.
@@ -374,3 +375,20 @@ def gain_metrics(cal: xr.Dataset, vis: xr.Dataset, *, delay_min: float = 200e-9)
     err = relative_gain_error(gain, truth)
     frac = gain_error_delay_fraction(gain, truth, vis["freq"].values, delay_min=delay_min)
     return {"rms_gain_error": float(np.sqrt(np.mean(np.abs(err) ** 2))), "frac_high_delay": float(np.nanmedian(frac))}
+
+
+def paper_field_rows(window: pd.DataFrame) -> pd.DataFrame:
+    """The rows of a window table in the paper's field (the field of its no-noise, smooth-gain rows).
+
+    Rows with noise or gain structure stay (they are told apart by their own
+    columns); rows of other fields are dropped. A table without a ``field``
+    column is returned unchanged.
+    """
+    if "field" not in window or window.empty:
+        return window
+    paper = window
+    for column, value in (("noise", "none"), ("gains", "smooth")):
+        if column in paper:
+            paper = paper[paper[column] == value]
+    field = (paper if len(paper) else window)["field"].mode().iloc[0]
+    return window[window["field"] == field]

@@ -11,6 +11,8 @@ import re
 
 import pandas as pd
 
+from nonred.metrics import paper_field_rows
+
 __all__ = ["macro_name", "paper_macros", "claims_latex", "study_latex"]
 
 
@@ -81,10 +83,9 @@ def paper_macros(
         lines.append(f"\\newcommand{{\\claimsheld}}{{{int((claims['holds'].astype(str) == 'true').sum())}}}")
         lines.append(f"\\newcommand{{\\claimstotal}}{{{len(claims)}}}")
     if {"noise", "gains", "field"} <= set(window.columns):
-        # the paper's axes only: no noise, smooth gains, the field of most rows (the paper's)
+        # the paper's axes only: no noise, smooth gains, the paper's field
+        window = paper_field_rows(window)
         window = window[(window["noise"] == "none") & (window["gains"] == "smooth")]
-        if len(window):
-            window = window[window["field"] == window["field"].mode().iloc[0]]
     rows = window[window["seed"] == seed].to_dict("records")
     for r in rows:
         key = (r["array"], r["beam"], r["errors"], r["cut"])

@@ -46,7 +46,7 @@ rule gain_metrics:
 
 rule claims:
     input:
-        code=code("claims.py"),
+        code=code("claims.py", "metrics.py"),
         cutoffs="results/tables/cutoffs.csv",
         window="results/metrics/window.csv",
         scatter="results/metrics/redundancy.csv",
@@ -72,7 +72,7 @@ rule claims:
 
 rule captions:
     input:
-        code=code("captions.py"),
+        code=code("captions.py", "metrics.py"),
         window="results/metrics/window.csv",
         cutoffs="results/tables/cutoffs.csv",
         scatter="results/metrics/redundancy.csv",
