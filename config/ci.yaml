@@ -12,8 +12,8 @@ tables:
 study:             # a handful of scenarios: two error levels, noise, a second field, a ripple
   seeds: [1, 2]
   weightings: [cut3, cut6, nocut, gauss2]
-  slices:
-    levels: {errors: [fiducialx0.5, fiducial]}
-    noise:  {errors: [fiducial], noise: [none, season]}
-    fields: {errors: [fiducial], fields: [lst4h, lst10h]}
-    gains:  {errors: [none], gains: [smooth, ripple3], weightings: [cut3, nocut]}
+  slices:          # dicts merge with config.yaml's: every slice sets its seeds and weightings
+    levels: {errors: [fiducialx0.5, fiducial], seeds: [1, 2], weightings: [cut3, cut6, nocut, gauss2]}
+    noise:  {errors: [fiducial], noise: [none, season], seeds: [1, 2], weightings: [cut3, cut6, nocut, gauss2]}
+    fields: {errors: [fiducial], fields: [lst4h, lst10h], seeds: [1, 2], weightings: [cut3, cut6, nocut, gauss2]}
+    gains:  {errors: [none], gains: [smooth, ripple3], seeds: [1, 2], weightings: [cut3, nocut]}
