@@ -10,7 +10,7 @@ import pytest
 import yaml
 from matplotlib.figure import Figure
 
-from nonred.config import ConfigError, deep_merge, make_scenario
+from nonred.config import ConfigError, make_scenario
 from nonred.plots.study import (
     fig13_weighting_curves,
     fig14_optimum_vs_level,
@@ -50,7 +50,8 @@ study:
 @pytest.fixture()
 def config():
     base = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
-    return deep_merge(base, STUDY)
+    # the example replaces the configured study whole (a deep merge would keep its slices' seeds and weightings)
+    return {**base, "study": copy.deepcopy(STUDY["study"])}
 
 
 # --------------------------------------------------------------------------
