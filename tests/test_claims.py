@@ -136,6 +136,9 @@ def test_every_claim_holds_on_paper_like_results():
     assert len(rows) >= 17
     failing = [k for k, r in rows.items() if r["holds"] != "true"]
     assert failing == []
+    # no commas inside fields: the CSV splits correctly even with a naive comma split (awk -F,)
+    assert not any("," in str(v) for r in rows.values() for v in r.values())
+    assert "51040 baselines in 1501 groups" in rows["table2_exact"]["statement"]
 
 
 def test_table2_off_by_one_fails_and_names_the_row():
@@ -178,7 +181,7 @@ def test_lowk_corner_that_stays_clean_fails_the_fiducial_claim():
 def test_ripple_claim():
     assert _evaluate()["gain_ripple3_collapses_lowk"]["holds"] == "true"
     row = _evaluate(window=_window({"ripple3": (0.91, 0.7)}))["gain_ripple3_collapses_lowk"]
-    assert row["holds"] == "false" and row["value"] == "0.760, 0.700"
+    assert row["holds"] == "false" and row["value"] == "0.760; 0.700"
 
 
 def test_gain_structure_claims():
