@@ -437,3 +437,36 @@ def test_figures_are_reproducible(small_config, tmp_path):
         save_figure(fig14_optimum_vs_level(opt, window), tmp_path / f"f{i}.png")
     assert (tmp_path / "f0.png").read_bytes() == (tmp_path / "f1.png").read_bytes()
     assert np.isfinite(opt["best_mean"]).all()
+
+
+def test_study_window_joins_plan_and_rows(small_config):
+    from nonred.study import WINDOW_COLUMNS, study_window
+
+    plan = study_plan(small_config)
+    rows = {
+        stem: pd.DataFrame(
+            {
+                "weighting": ws,
+                "n_window": 10,
+                "f_clean_1": 0.5,
+                "f_clean_0.1": 0.2,
+                "f_clean_lowk_1": 0.4,
+                "array": "hera",
+                "beam": "airy",
+                "errors": "x",
+                "seed": 1,
+                "noise": "none",
+                "field": "lst10h",
+                "gains": "smooth",
+                "config_sha256": "0" * 64,
+            }
+        )
+        for stem, ws in study_vis_weightings(plan).items()
+    }
+    window = study_window(plan, rows)
+    assert tuple(window.columns[: len(WINDOW_COLUMNS)]) == WINDOW_COLUMNS
+    assert len(window) == len(plan) and "config_sha256" not in window
+    first = next(iter(rows))
+    del rows[first]
+    with pytest.raises(ValueError, match="study rows missing"):
+        study_window(plan, rows)

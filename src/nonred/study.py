@@ -76,6 +76,8 @@ __all__ = [
     "seed_statistics",
     "study_plan",
     "study_vis_weightings",
+    "study_window",
+    "WINDOW_COLUMNS",
     "weighting_order",
 ]
 
@@ -94,6 +96,11 @@ OPTIMUM_COLUMNS = GROUP_COLUMNS + (
     "within_1sd_min_len",
     "within_1sd_max_len",
 )
+#: The leading columns of results/study/window.csv (one row per scenario and slice).
+WINDOW_COLUMNS = (
+    "slice", "array", "beam", "errors", "seed", "weighting", "noise", "field", "gains",
+    "n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1",
+)  # fmt: skip
 #: The clean fractions of window.csv the study ranks weightings by.
 METRICS = ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1")
 #: Keys a slice may give: the axes it varies and the lists it overrides.
@@ -346,6 +353,39 @@ def study_vis_weightings(plan: pd.DataFrame) -> dict[str, list[str]]:
 # --------------------------------------------------------------------------
 # The optimum
 # --------------------------------------------------------------------------
+def study_window(plan: pd.DataFrame, rows: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
+    """The study's window table: the plan joined with the metrics computed per vis file.
+
+    Parameters
+    ----------
+    plan : pandas.DataFrame
+        :func:`study_plan` (its ``slice, vis_stem, weighting, stem`` columns are used).
+    rows : mapping
+        vis_stem -> the rows one ``study_vis`` job wrote (one per weighting; other columns kept).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per planned (slice, scenario), :data:`WINDOW_COLUMNS` first; a scenario shared by several
+        slices appears once per slice.
+
+    Raises
+    ------
+    ValueError
+        If a planned scenario has no computed row.
+    """
+    computed = pd.concat([frame.assign(vis_stem=stem) for stem, frame in rows.items()], ignore_index=True)
+    computed = computed.drop(columns=["config_sha256"], errors="ignore")
+    keys = plan[["slice", "vis_stem", "weighting", "stem"]]
+    window = keys.merge(computed, on=["vis_stem", "weighting"], how="left", validate="m:1")
+    missing = window["f_clean_1"].isna() & window["n_window"].isna()
+    if missing.any():
+        raise ValueError(
+            f"study rows missing for {missing.sum()} planned scenarios, e.g. {window.loc[missing, 'stem'].iloc[0]}"
+        )
+    return window[list(WINDOW_COLUMNS) + [c for c in window.columns if c not in WINDOW_COLUMNS]]
+
+
 def _weighting_names(window: pd.DataFrame) -> pd.Series:
     """The weighting name of each row.
 

@@ -1,39 +1,16 @@
 """Rule `study_tables`: results/study/window.csv (one row per scenario and slice) and optimum.csv/.md."""
 
+from pathlib import Path
+
 import pandas as pd
 
 from nonred.io import write_csv, write_text
-from nonred.study import optimum_markdown, optimum_table
+from nonred.study import optimum_markdown, optimum_table, study_window
 from nonred.workflow import start
 
 log, config_hash = start(snakemake)
-rows = pd.concat([pd.read_csv(path) for path in snakemake.input.rows], ignore_index=True)
-rows["vis_stem"] = [
-    path.rsplit("/", 1)[-1].removesuffix(".csv") for path in snakemake.input.rows for _ in range(len(pd.read_csv(path)))
-]
-plan = pd.DataFrame(snakemake.params.plan)[["slice", "vis_stem", "weighting", "stem"]]
-window = plan.merge(rows.drop(columns=["config_sha256"]), on=["vis_stem", "weighting"], how="left", validate="m:1")
-missing = window["f_clean_1"].isna() & window["n_window"].isna()
-if missing.any():
-    raise ValueError(
-        f"study rows missing for {missing.sum()} planned scenarios, e.g. {window.loc[missing, 'stem'].iloc[0]}"
-    )
-first = [
-    "slice",
-    "array",
-    "beam",
-    "errors",
-    "seed",
-    "weighting",
-    "noise",
-    "field",
-    "gains",
-    "n_window",
-    "f_clean_1",
-    "f_clean_0.1",
-    "f_clean_lowk_1",
-]
-window = window[first + [c for c in window.columns if c not in first]]
+rows = {Path(path).name.removesuffix(".csv"): pd.read_csv(path) for path in snakemake.input.rows}
+window = study_window(pd.DataFrame(snakemake.params.plan), rows)
 window["config_sha256"] = config_hash
 optimum = optimum_table(window)
 optimum["config_sha256"] = config_hash
