@@ -11,7 +11,9 @@ Run with ``.venv/bin/python benchmarks/bench_redcal.py``. It
    bandwidth) and times :func:`nonred.redcal.lincal` from the true start
    (true gains and error-free unique visibilities) to ``tol = 1e-10`` on
    all 51,040 baselines, the 6x-cutoff subset and the minimum cutoff,
-   printing wall and CPU time, the load average, iterations,
+   printing wall and CPU time (the first timing includes loading the
+   compiled kernels of :mod:`nonred.redcal._kernels` from numba's cache,
+   or compiling them on a fresh checkout), the load average, iterations,
    factorisations, converged fraction, peak memory (``ru_maxrss``; a
    high-water mark of the whole process, simulation included), the floor
    estimate of :func:`floor_estimate` and the issue's targets;
@@ -157,9 +159,10 @@ def floor_estimate(layout, w, n_iter, n_factor, rates) -> tuple[float, str]:
     ``2 sum_g A_g^2`` multiply-adds each (``A_g`` antennas on group ``g``'s
     baselines: the sparse Gram product ``B D^-1 B^T``) plus two Cholesky
     factorisations of ``n_ant^3 / 3``, at the dgemm and potrf rates; every
-    iteration must stream the data, weights and residual (complex, real,
-    complex: 40 bytes per baseline and channel) at least once at the copy
-    bandwidth. Returns the seconds and a one-line description.
+    iteration must stream the data and weights (complex and real: 24 bytes
+    per baseline and channel; the model and residual can be formed from the
+    gains on the fly, as :mod:`nonred.redcal._kernels` does) at least once
+    at the copy bandwidth. Returns the seconds and a one-line description.
     """
     used = np.ones(layout.n_bl, bool) if w is None else w > 0
     a = np.concatenate([layout.ant1[used], layout.ant2[used]])
@@ -169,7 +172,7 @@ def floor_estimate(layout, w, n_iter, n_factor, rates) -> tuple[float, str]:
     n_ant, n_bl = layout.n_ant, int(used.sum())
     flops_fact = 2 * (2.0 * np.sum(a_g.astype(float) ** 2)) + 2 * n_ant**3 / 3.0
     t_fact = 2 * (2.0 * np.sum(a_g.astype(float) ** 2)) / rates["gemm"] + 2 * n_ant**3 / 3.0 / rates["chol"]
-    bytes_iter = 40.0 * n_bl
+    bytes_iter = 24.0 * n_bl
     total = float(np.sum(n_factor) * t_fact + np.sum(n_iter) * bytes_iter / rates["bw"])
     text = (
         f"floor {total:5.2f} s = {np.sum(n_factor)} factorisations x ({flops_fact / 1e6:.0f} Mflop) + "

@@ -17,7 +17,8 @@ def lay33():
 
 
 def _plan(layout, mask=None):
-    keep = np.ones(layout.n_bl, bool) if mask is None else mask
+    keep = np.flatnonzero(np.ones(layout.n_bl, bool) if mask is None else mask)
+    keep = keep[np.argsort(layout.bl_group[keep], kind="stable")]  # plans need group-ordered baselines
     used, grp = np.unique(layout.bl_group[keep], return_inverse=True)
     a, b = layout.ant1[keep], layout.ant2[keep]
     return linsys.BaselinePlan.build(a, b, grp.ravel(), layout.n_ant, used.size), used
@@ -30,9 +31,9 @@ def test_factor_normal_solves_the_dense_schur_complements(lay33, monkeypatch, sp
     mask = cutoff_group_mask(lay33, 3.0)[lay33.bl_group]
     plan, _ = _plan(lay33, mask)
     if sparse_cost == 0.0:  # every group scattered pair by pair
-        assert plan.n_dense == 0 and plan.pair_i.size > 0
+        assert plan.n_dense == 0 and plan.n_pairs > 0
     if sparse_cost == 1.0e9:  # every group in the BLAS Gram product
-        assert plan.n_dense == plan.n_grp and plan.pair_i.size == 0
+        assert plan.n_dense == plan.n_grp and plan.n_pairs == 0
     rng = np.random.default_rng(3)
     q = rng.uniform(0.1, 5.0, (3, plan.a.size))
     bases = linsys.null_bases(lay33.antpos)
@@ -46,6 +47,16 @@ def test_factor_normal_solves_the_dense_schur_complements(lay33, monkeypatch, sp
         for c in range(3):
             expected = np.linalg.pinv(s[c], rcond=1e-10) @ rhs[c]
             np.testing.assert_allclose(x[c], expected, rtol=0, atol=1e-10 * np.abs(expected).max())
+
+
+def test_a_plan_needs_group_ordered_baselines(lay33):
+    keep = np.flatnonzero(cutoff_group_mask(lay33, 3.0)[lay33.bl_group])
+    used, grp = np.unique(lay33.bl_group[keep], return_inverse=True)
+    order = np.argsort(grp, kind="stable")[::-1]
+    with pytest.raises(ValueError, match="ordered by group"):
+        linsys.BaselinePlan.build(lay33.ant1[keep][order], lay33.ant2[keep][order], grp[order], lay33.n_ant, used.size)
+    with pytest.raises(ValueError, match="needs a baseline"):
+        linsys.BaselinePlan.build(lay33.ant1[keep], lay33.ant2[keep], np.sort(grp), lay33.n_ant, used.size + 1)
 
 
 def test_factor_normal_reports_extra_null_directions(lay33):

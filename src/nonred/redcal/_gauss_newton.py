@@ -15,7 +15,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from nonred.redcal.linsys import BaselinePlan, factor_normal, solve_normal, spsum
+from nonred.redcal.linsys import BaselinePlan, factor_normal, solve_normal
 
 #: Largest number of step halvings of the lincal line search.
 MAX_HALVINGS = 30
@@ -31,16 +31,18 @@ REFRESH_RATIO = 0.25
 class ChunkState:
     """Per-channel arrays of the channels of a chunk that are still iterating.
 
+    Only the data and weights are per-baseline arrays: the compiled passes
+    (:mod:`nonred.redcal._kernels`) form ``c = g_a conj(g_b)``, the model
+    and the residual per baseline from ``g`` and ``v``.
+
     Attributes
     ----------
     chan : ndarray of int
         Index of each row within the chunk.
-    d, wc : ndarray, shape (n, n_bl), complex
-        Oriented data and the weights (as complex numbers, for fast products).
+    d, w : ndarray, shape (n, n_bl)
+        Oriented data (complex) and weights (real).
     g, v : ndarray, shape (n, n_ant) and (n, n_grp)
         Current gains and group visibilities.
-    c, m, r, wr : ndarray, shape (n, n_bl)
-        ``g_i conj(g_j)``, the model, the residual and ``w r``.
     chi, floor : ndarray, shape (n,)
         ``chi^2`` and its convergence floor ``tol sum_b w_b |d_b|^2``.
     last_updates : ndarray, shape (n, 2)
@@ -57,13 +59,9 @@ class ChunkState:
 
     chan: np.ndarray
     d: np.ndarray
-    wc: np.ndarray
+    w: np.ndarray
     g: np.ndarray
     v: np.ndarray
-    c: np.ndarray
-    m: np.ndarray
-    r: np.ndarray
-    wr: np.ndarray
     chi: np.ndarray
     floor: np.ndarray
     last_updates: np.ndarray
@@ -76,24 +74,25 @@ class ChunkState:
     @classmethod
     def start(cls, d: np.ndarray, w: np.ndarray, g: np.ndarray, v: np.ndarray, plan: BaselinePlan, tol: float):
         """State at the starting point ``(g, v)`` for data ``d`` and weights ``w`` (n, n_bl)."""
+        from nonred.redcal import _kernels
+
         n, n_ant = g.shape
-        wc = w.astype(np.complex128)
-        c = np.take(g, plan.a, axis=1) * np.take(np.conj(g), plan.b, axis=1)
-        m = c * np.take(v, plan.grp, axis=1)
-        r = d - m
-        wr = wc * r
+        d = np.ascontiguousarray(d, dtype=np.complex128)
+        w = np.ascontiguousarray(w, dtype=float)
+        g = np.ascontiguousarray(g, dtype=np.complex128)
+        v = np.ascontiguousarray(v, dtype=np.complex128)
+        rows = np.arange(n)
+        chi, floor = np.empty(n), np.empty(n)
+        _kernels.residual_power(d, w, g, v, rows, plan.gstart, plan.a, plan.b, chi)
+        _kernels.residual_power(d, w, np.ones_like(g), np.zeros_like(v), rows, plan.gstart, plan.a, plan.b, floor)
         return cls(
-            chan=np.arange(n),
+            chan=rows,
             d=d,
-            wc=wc,
+            w=w,
             g=g,
             v=v,
-            c=c,
-            m=m,
-            r=r,
-            wr=wr,
-            chi=_rowdot(r, wr),
-            floor=tol * _rowdot(d, wc * d),
+            chi=chi,
+            floor=tol * floor,
             last_updates=np.full((n, 2), np.inf),
             moved=np.zeros(n),
             n_factor=np.zeros(n, dtype=np.int64),
@@ -108,22 +107,19 @@ class ChunkState:
             setattr(self, f.name, getattr(self, f.name)[rows])
 
 
-def _rowdot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``Re sum_b conj(x_cb) y_cb`` per row (one BLAS dot each, no temporaries)."""
-    return np.array([np.vdot(xr, yr).real for xr, yr in zip(x, y)])
-
-
 def refresh_factors(st: ChunkState, plan: BaselinePlan, bases: tuple[np.ndarray, np.ndarray]) -> None:
     """Rebuild and factor the two Schur complements of the rows flagged ``refresh``.
 
     The weights of the normal matrices are ``q_b = w_b |m_b|^2``.
     """
+    from nonred.redcal import _kernels
+
     rows = np.flatnonzero(st.refresh)
     if rows.size == 0:
         return
     st.n_factor[rows] += 1
-    m = st.m[rows]
-    q = (st.wc[rows] * m * np.conj(m)).real
+    q = np.empty((rows.size, plan.a.size))
+    _kernels.model_weights(st.w, st.g, st.v, rows, plan.gstart, plan.a, plan.b, q)
     if rows.size == st.chan.size:
         factor_normal(q, plan, bases, st.low_amp, st.low_ph)
     else:
@@ -135,13 +131,10 @@ def refresh_factors(st: ChunkState, plan: BaselinePlan, bases: tuple[np.ndarray,
 
 @dataclass
 class Step:
-    """A Gauss-Newton (or chord) direction and the per-baseline pieces the line search needs."""
+    """A Gauss-Newton (or chord) direction."""
 
     eps: np.ndarray  # (n, n_ant) complex relative gain step
     dv: np.ndarray  # (n, n_grp) visibility step
-    ea: np.ndarray  # eps_i per baseline
-    ebc: np.ndarray  # conj(eps_j) per baseline
-    z: np.ndarray  # ea + ebc
     size: np.ndarray  # (n,) largest relative update max(|eps_i|, |dV_g| / |V_g|)
 
 
@@ -153,34 +146,23 @@ def direction(st: ChunkState, plan: BaselinePlan, bases: tuple[np.ndarray, np.nd
     gains), the right-hand side of the antenna systems is the antenna sum of
     ``e_b = conj(V_g) (w_b r_b conj(c_b) - omega_b rho_g)`` (real part on both
     antennas for ``alpha``, imaginary part with signs ``+, -`` for ``beta``),
-    and ``dV_g = rho_g - V_g sum_g omega_b (eps_i + conj(eps_j)) / Omega_g``.
+    and ``dV_g = rho_g - V_g sum_g omega_b (eps_i + conj(eps_j)) / Omega_g``
+    (:func:`nonred.redcal._kernels.gradient`, :func:`~nonred.redcal._kernels.visibility_step`).
     """
-    omega = np.conj(st.c)
-    u = st.wr * omega
-    omega *= st.c
-    omega *= st.wc  # w |c|^2 (as complex numbers: complex x complex products are the fast ones)
-    big = spsum(omega.real, plan.to_grp)
-    inv = np.divide(1.0, big, out=np.zeros_like(big), where=big > 0)
-    rho = spsum(u, plan.to_grp_c) * inv
-    e = np.take(rho, plan.grp, axis=1)
-    e *= omega
-    np.subtract(u, e, out=e)
-    e *= np.take(np.conj(st.v), plan.grp, axis=1)
-    sums = spsum(e, plan.to_ant)
-    n = plan.n_ant
-    rhs = sums[:, :n] + np.conj(sums[:, n:])  # rhs_amp + i rhs_ph
+    from nonred.redcal import _kernels
+
+    n = st.chan.size
+    big, rho = np.empty((n, plan.n_grp)), np.empty((n, plan.n_grp), dtype=np.complex128)
+    rhs = np.empty((n, plan.n_ant), dtype=np.complex128)
+    _kernels.gradient(st.d, st.w, st.g, st.v, plan.gstart, plan.a, plan.b, big, rho, rhs)
     alpha = _minimum_norm(solve_normal(st.low_amp, np.ascontiguousarray(rhs.real)), bases[0])
     beta = _minimum_norm(solve_normal(st.low_ph, np.ascontiguousarray(rhs.imag)), bases[1])
-    eps = alpha + 1j * beta
-    ea = np.take(eps, plan.a, axis=1)
-    ebc = np.take(np.conj(eps), plan.b, axis=1)
-    z = ea + ebc
-    omega *= z
-    zbar = spsum(omega, plan.to_grp_c) * inv
-    dv = np.where(big > 0, rho - st.v * zbar, 0.0)
+    eps = np.ascontiguousarray(alpha + 1j * beta)
+    dv = np.empty_like(rho)
+    _kernels.visibility_step(st.w, st.g, st.v, big, rho, eps, plan.gstart, plan.a, plan.b, dv)
     rel_dv = np.abs(dv) / np.maximum(np.abs(st.v), np.finfo(float).tiny)
     size = np.maximum(np.max(np.abs(eps), axis=1), np.max(rel_dv, axis=1, initial=0.0))
-    return Step(eps=eps, dv=dv, ea=ea, ebc=ebc, z=z, size=size)
+    return Step(eps=eps, dv=dv, size=size)
 
 
 def _minimum_norm(x: np.ndarray, basis: np.ndarray) -> np.ndarray:
@@ -188,41 +170,27 @@ def _minimum_norm(x: np.ndarray, basis: np.ndarray) -> np.ndarray:
     return x - (x @ basis) @ basis.T
 
 
-@dataclass
-class Trial:
-    """The model change of a step scaled by ``t``: exact ``chi^2`` change and the new ``c``."""
-
-    dchi: np.ndarray  # (n,)
-    dm: np.ndarray  # (n, n_bl)
-    c_new: np.ndarray  # (n, n_bl)
-
-
-def trial(st: ChunkState, step: Step, plan: BaselinePlan, rows, t: np.ndarray) -> Trial:
-    """Evaluate the step scaled by ``t`` on ``rows`` (a slice or indices).
+def trial(st: ChunkState, step: Step, plan: BaselinePlan, rows: np.ndarray, t: np.ndarray):
+    """Evaluate the step scaled by ``t`` on ``rows`` (indices into the rows of ``st``).
 
     With ``f = t (eps_i + conj(eps_j)) + t^2 eps_i conj(eps_j)`` the new
     ``c`` is ``c (1 + f)`` and the model change is
     ``dm = m f + c (1 + f) t dV_g``, exactly; the ``chi^2`` change
     ``sum_b w_b (|dm_b|^2 - 2 Re(conj(r_b) dm_b))`` is then free of the
-    cancellation of a difference of two large sums.
+    cancellation of a difference of two large sums
+    (:func:`nonred.redcal._kernels.trial`).
+
+    Returns
+    -------
+    dchi, chi_new : ndarray, shape (rows.size,)
+        The change of ``chi^2`` and the new ``chi^2``.
     """
-    ea, ebc, c = step.ea[rows], step.ebc[rows], st.c[rows]
-    if np.all(t == 1.0):
-        f = ea * ebc
-        f += step.z[rows]
-        dvg = np.take(step.dv[rows], plan.grp, axis=1)
-    else:
-        tt = t[:, None]
-        f = tt * step.z[rows] + tt**2 * (ea * ebc)
-        dvg = np.take(tt * step.dv[rows], plan.grp, axis=1)
-    c_new = c * f
-    c_new += c
-    dm = st.m[rows] * f
-    dvg *= c_new
-    dm += dvg
-    dvg = np.multiply(st.wc[rows], dm, out=dvg)
-    dchi = _rowdot(dm, dvg) - 2.0 * _rowdot(st.wr[rows], dm)
-    return Trial(dchi=dchi, dm=dm, c_new=c_new)
+    from nonred.redcal import _kernels
+
+    dchi, chi_new = np.empty(rows.size), np.empty(rows.size)
+    t = np.ascontiguousarray(t, dtype=float)
+    _kernels.trial(st.d, st.w, st.g, st.v, step.dv, step.eps, rows, t, plan.gstart, plan.a, plan.b, dchi, chi_new)
+    return dchi, chi_new
 
 
 def line_search(st: ChunkState, step: Step, plan: BaselinePlan):
@@ -234,65 +202,32 @@ def line_search(st: ChunkState, step: Step, plan: BaselinePlan):
         Accepted step fraction per row.
     ok : ndarray of bool, shape (n,)
         Rows whose search succeeded.
-    accepted : Trial
-        The trial of the accepted rows (``ok``), in row order.
+    dchi, chi_new : ndarray, shape (n,)
+        The ``chi^2`` change and new ``chi^2`` of the accepted trials (meaningless where not ``ok``).
     """
     n = st.chan.size
     t = np.ones(n)
     ok = np.zeros(n, dtype=bool)
-    parts: dict[int, tuple[Trial, int]] = {}
+    dchi, chi_new = np.zeros(n), np.zeros(n)
     for _ in range(MAX_HALVINGS + 1):
         todo = np.flatnonzero(~ok)
         if todo.size == 0:
             break
-        rows = slice(None) if todo.size == n else todo
-        tr = trial(st, step, plan, rows, t[todo])
-        good = tr.dchi <= 0
-        for k in np.flatnonzero(good):
-            parts[int(todo[k])] = (tr, int(k))
+        dc, cn = trial(st, step, plan, todo, t[todo])
+        good = dc <= 0
+        dchi[todo[good]], chi_new[todo[good]] = dc[good], cn[good]
         ok[todo[good]] = True
         t[todo[~good]] *= 0.5
-    return t, ok, _gather_trials(parts, np.flatnonzero(ok))
+    return t, ok, dchi, chi_new
 
 
-def _gather_trials(parts: dict[int, tuple[Trial, int]], rows: np.ndarray) -> Trial:
-    """Stack the accepted trial rows (a view when one trial holds them all in order)."""
-    sources = {id(parts[int(r)][0]) for r in rows}
-    if len(sources) == 1 and rows.size:
-        tr, _ = parts[int(rows[0])]
-        local = np.array([parts[int(r)][1] for r in rows])
-        if local.size == tr.dchi.size and np.all(local == np.arange(local.size)):
-            return tr
-    picks = [parts[int(r)] for r in rows]
-    return Trial(
-        dchi=np.array([tr.dchi[k] for tr, k in picks]),
-        dm=np.array([tr.dm[k] for tr, k in picks]).reshape(rows.size, -1),
-        c_new=np.array([tr.c_new[k] for tr, k in picks]).reshape(rows.size, -1),
-    )
-
-
-def accept(st: ChunkState, step: Step, rows: np.ndarray, t: np.ndarray, tr: Trial) -> np.ndarray:
-    """Apply the accepted steps to ``rows``; return their previous ``chi^2``.
-
-    The model and residual are updated by the exact model change ``dm``
-    (in place when every row is accepted, the common case).
-    """
+def accept(st: ChunkState, step: Step, rows: np.ndarray, t: np.ndarray, chi_new: np.ndarray) -> np.ndarray:
+    """Apply the accepted steps to ``rows``: ``g *= 1 + t eps``, ``V += t dV``; return their previous ``chi^2``."""
     tk = t[rows][:, None]
     st.g[rows] = st.g[rows] * (1.0 + tk * step.eps[rows])
     st.v[rows] = st.v[rows] + tk * step.dv[rows]
     chi_old = st.chi[rows]
-    if rows.size == st.chan.size:
-        st.c = tr.c_new
-        st.m += tr.dm
-        st.r -= tr.dm
-        np.multiply(st.wc, st.r, out=st.wr)
-        st.chi = _rowdot(st.r, st.wr)
-        return chi_old
-    st.c[rows] = tr.c_new
-    st.m[rows] += tr.dm
-    st.r[rows] -= tr.dm
-    st.wr[rows] = st.wc[rows] * st.r[rows]
-    st.chi[rows] = _rowdot(st.r[rows], st.wr[rows])
+    st.chi[rows] = chi_new[rows]
     return chi_old
 
 

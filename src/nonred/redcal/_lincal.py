@@ -58,9 +58,11 @@ from nonred.redcal import _gauss_newton as gn
 from nonred.redcal._arrays import as_vis, as_weights, baseline_arrays, bincount_rows, chunks, orient, rows_of
 from nonred.redcal.linsys import BaselinePlan, null_bases
 
-#: Channels x baselines handled at once when ``chunk`` is None: small enough
-#: for the per-baseline arrays of a chunk to stay in the CPU cache.
-CHUNK_ELEMENTS = 2**16
+#: Bytes of working set (data, weights and the two Cholesky factors per
+#: channel) handled at once when ``chunk`` is None: a few channels, so that
+#: a chunk stays in the CPU cache (measured best on the HERA core: 1-2
+#: channels without a cutoff, ~4 at the 6x and minimum cutoffs).
+CHUNK_CACHE_BYTES = 8 * 2**20
 
 
 @dataclass
@@ -155,8 +157,8 @@ def lincal(
     max_iter : int
         Largest number of accepted steps per channel.
     chunk : int, optional
-        Channels solved together (default: ``CHUNK_ELEMENTS`` channels x
-        baselines, at least one channel).
+        Channels solved together (default: as many as fit in
+        ``CHUNK_CACHE_BYTES``, at least one).
 
     Returns
     -------
@@ -175,8 +177,8 @@ def lincal(
     _check_start(g0, v0, v.shape[0], n_ant, tol, max_iter)
     prob = _prepare(v, as_weights(weights, v.shape[0], a1.size), (a1, a2, grp, sgn), pos, n_ant)
     res = _empty_result(g0, v0, max_iter)
-    size = max(prob.plan.a.size, 1)
-    for sl in chunks(v.shape[0], chunk if chunk is not None else max(1, CHUNK_ELEMENTS // size), 1.0):
+    per_channel = 24 * prob.plan.a.size + 16 * n_ant**2
+    for sl in chunks(v.shape[0], chunk if chunk is not None else max(1, CHUNK_CACHE_BYTES // per_channel), 1.0):
         _solve_chunk(prob, res, sl, tol, max_iter)
     return res
 
@@ -250,7 +252,7 @@ def _solve_chunk(prob: _Problem, res: LincalResult, sl: slice, tol: float, max_i
     w = rows_of(prob.w, sl, d.shape)
     groups = prob.used_groups
     st = gn.ChunkState.start(d, w, res.gain[sl].copy(), res.vis[sl][:, groups].copy(), prob.plan, tol)
-    has_weight = gn.spsum(w, prob.plan.to_grp) > 0
+    has_weight = prob.plan.group_sums(w) > 0
     res.group_used[sl, groups] = has_weight
     chan = np.arange(sl.start, sl.stop)
     res.chisq_history[0, sl] = st.chi
@@ -269,14 +271,14 @@ def _iterate(st: gn.ChunkState, prob: _Problem, res: LincalResult, chan: np.ndar
     """One step for every row of ``st``; returns the rows that stop (converged or failed)."""
     gn.refresh_factors(st, prob.plan, prob.bases)
     step = gn.direction(st, prob.plan, prob.bases)
-    t, ok, tr = gn.line_search(st, step, prob.plan)
+    t, ok, dchi, chi_new = gn.line_search(st, step, prob.plan)
     stopped = ~ok
     res.converged[chan[st.chan[~ok]]] = step.size[~ok] < tol  # failed: converged only if resolved
     acc = np.flatnonzero(ok)
     if acc.size:
-        chi_old = gn.accept(st, step, acc, t, tr)
+        chi_old = gn.accept(st, step, acc, t, chi_new)
         update = t[acc] * step.size[acc]
-        done = gn.converged(tr.dchi, chi_old, st.floor[acc], update, tol)
+        done = gn.converged(dchi[acc], chi_old, st.floor[acc], update, tol)
         gn.plan_refresh(st, acc, update, t, tol)
         ch = chan[st.chan[acc]]
         res.n_iter[ch] += 1

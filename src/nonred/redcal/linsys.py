@@ -20,10 +20,10 @@ assembly is planned once per layout and weight pattern
 non-zeros per baseline) and a group only touches the antennas on its own
 baselines, so the groups with few baselines enter ``B D^-1 B^T`` through
 the products of their baseline pairs, scattered together with
-``P^T Q P`` by one sparse matrix-vector product, and the others through
-one BLAS ``syrk`` of the dense ``B D^-1/2`` restricted to them
-(:func:`factor_normal`). The factors stay in place, in LAPACK's layout,
-for the later chord steps (:func:`solve_normal`).
+``P^T Q P`` in one compiled pass (:func:`nonred.redcal._kernels.schur_terms`),
+and the others through one BLAS ``syrk`` of the dense ``B D^-1/2``
+restricted to them (:func:`factor_normal`). The factors stay in place, in
+LAPACK's layout, for the later chord steps (:func:`solve_normal`).
 """
 
 from __future__ import annotations
@@ -104,135 +104,79 @@ def _finish_schur(pair: np.ndarray, mh: np.ndarray, deg: np.ndarray) -> np.ndarr
 #: A group goes into the sparse part of the Gram product ``B D^-1 B^T`` when
 #: ``4 n_bl(g)^2 * SPARSE_COST < n_ant^2``: a scattered product costs about
 #: ``SPARSE_COST`` times a multiply-add inside the BLAS Gram product (syrk).
-SPARSE_COST = 50.0
+SPARSE_COST = 25.0
 
 
 @dataclass(frozen=True)
 class BaselinePlan:
-    """Index structures of a set of ``s = +1`` baselines, built once per layout and weight pattern.
-
-    Every scatter-add of lincal is a product of per-baseline values ``X``
-    (one row per channel) with one of these sparse matrices, computed as
-    ``(M @ X^T)^T`` (:func:`spsum`).
+    """Index structures of a set of ``s = +1`` baselines ordered by group, built once per layout.
 
     The Schur complements are assembled in their upper triangle (C order;
-    the lower one of the Fortran view that BLAS and LAPACK get). The groups
-    are split in two: for a group with few baselines the outer products
-    ``q_b q_b' / D_g`` of its baseline pairs ``(b, b')`` are scattered
-    directly (``pair_i``, ``pair_j``), together with the pair and degree
-    terms (``to_upper_plus``, ``to_upper_minus`` act on
-    ``[q, q_b q_b' / D_g]``); the other ("dense") groups form the dense
-    ``n_ant x n_dense`` matrix ``B D^-1/2`` (``to_b_plus``, ``to_b_minus``)
-    whose Gram product is one BLAS call.
+    the lower one of the Fortran view that BLAS and LAPACK get) by
+    :func:`nonred.redcal._kernels.schur_terms`. The groups are split in two:
+    for a group with few baselines the products ``q_b q_b' / D_g`` of its
+    baseline pairs ``(b, b')`` are scattered directly; the other ("dense")
+    groups form the dense ``n_ant x n_dense`` matrix ``B D^-1/2``, whose Gram
+    product is one BLAS call.
 
     Attributes
     ----------
     a, b, grp : ndarray of int, shape (n_bl,)
+        Antennas and group of each baseline; ``grp`` is non-decreasing.
+    gstart : ndarray of int, shape (n_grp + 1,)
+        The baselines of group ``g`` are ``gstart[g]:gstart[g + 1]``.
+    dense_col : ndarray of int, shape (n_grp,)
+        Column of a dense group in ``B D^-1/2``; -1 for a sparse group.
     n_ant, n_grp, n_dense : int
-    to_ant : scipy.sparse.csr_matrix, shape (2 n_ant, n_bl), complex
-        Rows ``i`` sum over baselines with ``a = i``, rows ``n_ant + i`` over ``b = i``.
-    to_grp, to_grp_c : scipy.sparse.csr_matrix, shape (n_grp, n_bl)
-        Group sums, real and complex (a complex product needs complex matrix data).
-    pair_i, pair_j : ndarray of int, shape (n_pair,)
-        Ordered baseline pairs of the sparse groups.
-    to_upper_plus, to_upper_minus : scipy.sparse.csr_matrix, shape (n_ant**2, n_bl + n_pair)
-    to_b_plus, to_b_minus : scipy.sparse.csr_matrix, shape (n_ant n_dense, n_bl)
+    n_pairs : int
+        Ordered baseline pairs of the sparse groups (scattered products per assembly).
     """
 
     a: np.ndarray
     b: np.ndarray
     grp: np.ndarray
+    gstart: np.ndarray
+    dense_col: np.ndarray
     n_ant: int
     n_grp: int
     n_dense: int
-    to_ant: scipy.sparse.csr_matrix
-    to_grp: scipy.sparse.csr_matrix
-    to_grp_c: scipy.sparse.csr_matrix
-    pair_i: np.ndarray
-    pair_j: np.ndarray
-    to_upper_plus: scipy.sparse.csr_matrix
-    to_upper_minus: scipy.sparse.csr_matrix
-    to_b_plus: scipy.sparse.csr_matrix
-    to_b_minus: scipy.sparse.csr_matrix
+    n_pairs: int
 
     @classmethod
     def build(cls, a: np.ndarray, b: np.ndarray, grp: np.ndarray, n_ant: int, n_grp: int) -> BaselinePlan:
-        """Precompute the sparse matrices for baselines ``(a, b, grp)``."""
-        ones = np.ones(a.size)
+        """Plan for baselines ``(a, b, grp)``, which must be ordered by group.
+
+        Raises
+        ------
+        ValueError
+            If ``grp`` decreases somewhere or leaves a group without baselines.
+        """
+        grp = np.ascontiguousarray(grp, dtype=np.int64)
+        if np.any(np.diff(grp) < 0):
+            raise ValueError("the baselines of a plan must be ordered by group")
         size = np.bincount(grp, minlength=n_grp)
+        if size.size != n_grp or np.any(size == 0):
+            raise ValueError(f"every one of the {n_grp} groups of a plan needs a baseline")
         dense = 4.0 * size.astype(float) ** 2 * SPARSE_COST >= n_ant**2
-        col = np.cumsum(dense) - 1
-        pair_i, pair_j = _group_pairs(grp, ~dense)
-        upper = [_upper_matrix(a, b, pair_i, pair_j, n_ant, sign) for sign in (1.0, -1.0)]
-        on = dense[grp]
-        ag, bg = a[on] * dense.sum() + col[grp[on]], b[on] * dense.sum() + col[grp[on]]
-        cols = np.flatnonzero(on)
-        n_b_rows = n_ant * int(dense.sum())
         return cls(
-            a=a,
-            b=b,
+            a=np.ascontiguousarray(a, dtype=np.int64),
+            b=np.ascontiguousarray(b, dtype=np.int64),
             grp=grp,
-            n_ant=n_ant,
-            n_grp=n_grp,
+            gstart=np.concatenate([[0], np.cumsum(size)]).astype(np.int64),
+            dense_col=np.where(dense, np.cumsum(dense) - 1, -1).astype(np.int64),
+            n_ant=int(n_ant),
+            n_grp=int(n_grp),
             n_dense=int(dense.sum()),
-            to_ant=_scatter_matrix([a, n_ant + b], [ones, ones], 2 * n_ant).astype(np.complex128),
-            to_grp=_scatter_matrix([grp], [ones], n_grp),
-            to_grp_c=_scatter_matrix([grp], [ones], n_grp).astype(np.complex128),
-            pair_i=pair_i,
-            pair_j=pair_j,
-            to_upper_plus=upper[0],
-            to_upper_minus=upper[1],
-            to_b_plus=_csr(np.r_[ag, bg], np.r_[cols, cols], np.ones(2 * cols.size), (n_b_rows, a.size)),
-            to_b_minus=_csr(np.r_[ag, bg], np.r_[cols, cols], np.r_[ones[on], -ones[on]], (n_b_rows, a.size)),
+            n_pairs=int(np.sum(size[~dense] ** 2)),
         )
 
+    def group_sums(self, x: np.ndarray) -> np.ndarray:
+        """Per-row sums of ``x`` (n_row, n_bl), real, over the baselines of each group: (n_row, n_grp)."""
+        from nonred.redcal import _kernels
 
-def _group_pairs(grp: np.ndarray, sparse: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """All ordered pairs ``(b, b')`` of baselines in the same group, for the groups flagged ``sparse``."""
-    members = [np.flatnonzero(grp == g) for g in np.flatnonzero(sparse)]
-    if not members:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    i = np.concatenate([np.repeat(m, m.size) for m in members])
-    j = np.concatenate([np.tile(m, m.size) for m in members])
-    return i, j
-
-
-def _upper_matrix(a, b, pair_i, pair_j, n_ant: int, sign: float) -> scipy.sparse.csr_matrix:
-    """Map ``[q, q_b q_b' / D_g]`` to the upper triangle of ``sign P^T Q P + diag(deg) - (sparse Gram)``.
-
-    Entry ``(r, c)`` goes to ``min * n + max``; for the Gram part, which
-    is symmetric and summed over ordered pairs, only entries with ``r <= c``
-    are kept (each appears once).
-    """
-    n_bl = a.size
-    bl = np.arange(n_bl)
-    rows = [np.minimum(a, b) * n_ant + np.maximum(a, b), a * (n_ant + 1), b * (n_ant + 1)]
-    cols = [bl, bl, bl]
-    vals = [np.full(n_bl, sign), np.ones(n_bl), np.ones(n_bl)]
-    pcol = n_bl + np.arange(pair_i.size)
-    for r_ant, c_ant, coef in ((a, a, 1.0), (a, b, sign), (b, a, sign), (b, b, 1.0)):
-        r, c = r_ant[pair_i], c_ant[pair_j]
-        keep = r <= c
-        rows.append(r[keep] * n_ant + c[keep])
-        cols.append(pcol[keep])
-        vals.append(np.full(int(keep.sum()), -coef))
-    shape = (n_ant * n_ant, n_bl + pair_i.size)
-    return _csr(np.concatenate(rows), np.concatenate(cols), np.concatenate(vals), shape)
-
-
-def _csr(rows, cols, vals, shape) -> scipy.sparse.csr_matrix:
-    mat = scipy.sparse.csr_matrix((vals, (rows, cols)), shape=shape)
-    mat.sum_duplicates()
-    return mat
-
-
-def _scatter_matrix(rows: list[np.ndarray], values: list[np.ndarray], n_rows: int) -> scipy.sparse.csr_matrix:
-    """CSR matrix (n_rows, n_bl) with ``values[k][b]`` at ``(rows[k][b], b)`` (duplicates summed)."""
-    n_bl = rows[0].size
-    cols = np.tile(np.arange(n_bl), len(rows))
-    mat = scipy.sparse.csr_matrix((np.concatenate(values), (np.concatenate(rows), cols)), shape=(n_rows, n_bl))
-    mat.sum_duplicates()
-    return mat
+        out = np.empty((x.shape[0], self.n_grp))
+        _kernels.group_sums(np.ascontiguousarray(x, dtype=float), self.gstart, out)
+        return out
 
 
 def spsum(x: np.ndarray, mat: scipy.sparse.csr_matrix) -> np.ndarray:
@@ -251,49 +195,39 @@ def factor_normal(q: np.ndarray, plan: BaselinePlan, bases, out_amp: np.ndarray,
     """Assemble and factor the lincal Schur complements for baseline weights ``q`` (n_row, n_bl).
 
     Per channel, ``S = +-P^T Q P + diag(deg) - B D^-1 B^T`` is built in
-    place in the upper triangle of ``out_amp[c]`` / ``out_ph[c]`` (see
-    :class:`BaselinePlan`): one sparse product gives the pair, degree and
-    sparse-group terms, one BLAS call subtracts the Gram product of the
-    dense groups. Then the multiple of the null-space projector is added
-    and LAPACK ``potrf`` factors it in place: ``out[c].T`` (Fortran order)
-    holds the lower Cholesky factor; the other triangle is not referenced.
+    place in the upper triangle of ``out_amp[c]`` / ``out_ph[c]``: one
+    compiled pass (:func:`nonred.redcal._kernels.schur_terms`) gives the
+    pair, degree and sparse-group terms and the dense ``B D^-1/2``, one BLAS
+    call subtracts the Gram product of the dense groups. Then the multiple
+    of the null-space projector is added and LAPACK ``potrf`` factors it in
+    place: ``out[c].T`` (Fortran order) holds the lower Cholesky factor; the
+    other triangle is not referenced.
     """
+    from nonred.redcal import _kernels
+
     n_row, n = q.shape[0], plan.n_ant
-    d = spsum(q, plan.to_grp)
-    inv_sqrt = np.divide(1.0, np.sqrt(d), out=np.zeros_like(d), where=d > 0)
-    qs = q * np.take(inv_sqrt, plan.grp, axis=1)
-    values = _pair_values(q, qs, plan)
-    for to_upper, to_b, out, basis, what in (
-        (plan.to_upper_plus, plan.to_b_plus, out_amp, bases[0], "lincal amplitude"),
-        (plan.to_upper_minus, plan.to_b_minus, out_ph, bases[1], "lincal phase"),
-    ):
-        for c in range(n_row):
-            out[c] = (to_upper @ values[c]).reshape(n, n)
-        mh = spsum(qs, to_b).reshape(n_row, n, plan.n_dense)
-        bad = [c for c in range(n_row) if not _subtract_and_factor(out[c], mh[c], basis)]
-        if bad:
+    q = np.ascontiguousarray(q, dtype=float)
+    mh_amp, mh_ph = np.empty((2, n, plan.n_dense))
+    bad: dict[str, list[int]] = {"lincal amplitude": [], "lincal phase": []}
+    for c in range(n_row):
+        _kernels.schur_terms(q[c], plan.gstart, plan.a, plan.b, plan.dense_col, out_amp[c], out_ph[c], mh_amp, mh_ph)
+        for out, mh, basis, what in (
+            (out_amp[c], mh_amp, bases[0], "lincal amplitude"),
+            (out_ph[c], mh_ph, bases[1], "lincal phase"),
+        ):
+            if not _subtract_and_factor(out, mh, basis):
+                bad[what].append(c)
+    for what, rows in bad.items():
+        if rows:
             raise ValueError(
                 f"the {what} normal matrix is singular beyond the redundant-calibration "
-                f"degeneracies in {len(bad)} channel(s) of this chunk (local indices {bad[:10]}): "
+                f"degeneracies in {len(rows)} channel(s) of this chunk (local indices {rows[:10]}): "
                 "too few baselines (cutoff below the minimum?) or an antenna on no weighted baseline"
             )
 
 
 #: Smallest accepted squared Cholesky pivot, relative to the mean diagonal of ``S``.
 PIVOT_TOL = 1.0e-12
-
-
-def _pair_values(q: np.ndarray, qs: np.ndarray, plan: BaselinePlan) -> np.ndarray:
-    """``[q, qs_b qs_b']`` per row: the input of the ``to_upper`` matrices."""
-    n_bl, n_pair = q.shape[1], plan.pair_i.size
-    values = np.empty((q.shape[0], n_bl + n_pair))
-    values[:, :n_bl] = q
-    if n_pair:
-        left = np.empty(n_pair)
-        for c in range(q.shape[0]):
-            np.take(qs[c], plan.pair_i, out=left)
-            np.multiply(left, np.take(qs[c], plan.pair_j), out=values[c, n_bl:])
-    return values
 
 
 def _subtract_and_factor(s: np.ndarray, mh: np.ndarray, basis: np.ndarray) -> bool:
