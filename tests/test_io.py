@@ -91,3 +91,31 @@ def test_outputs_get_the_users_umask(tmp_path, mask):
     finally:
         os.umask(old)
     assert stat.S_IMODE((tmp_path / "out.txt").stat().st_mode) == 0o666 & ~mask
+
+
+def test_read_selected_variables_keeps_coords_and_attributes(tmp_path):
+    path = tmp_path / "x.nc"
+    write_dataset(_ds(), path, config={"a": 1})
+    some = read_dataset(path, variables=("used", "not_in_the_file"))
+    assert list(some.data_vars) == ["used"] and some["used"].dtype == bool
+    assert some["freq"].attrs["units"] == "Hz" and some.attrs["config_sha256"] == config_sha256({"a": 1})
+    none = read_dataset(path, variables=())
+    assert list(none.data_vars) == [] and none.attrs["cutoff"] == "none"
+
+
+def test_read_vis_for_reads_what_each_step_uses(tmp_path):
+    from nonred.pipeline import read_vis_for
+
+    rng = np.random.default_rng(1)
+    names = ("vis_obs", "vis_true", "vis_redundant", "gain_true")
+    data = {k: (("freq", "bl"), rng.normal(size=(4, 3)) + 0j, {"units": "Jy"}) for k in names}
+    coords = {"freq": ("freq", np.linspace(1e8, 2e8, 4), {"units": "Hz"})}
+    quiet, noisy = tmp_path / "quiet.nc", tmp_path / "noisy.nc"
+    write_dataset(xr.Dataset(data, coords=coords, attrs={"noise_std": 0.0}), quiet, config={})
+    write_dataset(xr.Dataset(data, coords=coords, attrs={"noise_std": 0.5}), noisy, config={})
+    assert sorted(read_vis_for(quiet, "calibrate").data_vars) == ["gain_true", "vis_obs", "vis_redundant"]
+    assert sorted(read_vis_for(quiet, "pspec").data_vars) == ["vis_obs"]
+    both = read_vis_for(noisy, "pspec")
+    assert sorted(both.data_vars) == ["gain_true", "vis_obs", "vis_true"] and both.attrs["noise_std"] == 0.5
+    with pytest.raises(ValueError, match="unknown step"):
+        read_vis_for(quiet, "simulate")

@@ -20,7 +20,7 @@ import importlib.metadata
 import json
 import os
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -195,16 +195,28 @@ def write_dataset(
         out.to_netcdf(tmp, engine="h5netcdf")
 
 
-def read_dataset(path: str | os.PathLike) -> xr.Dataset:
-    """Read a pipeline netCDF file fully into memory (complex-aware).
+def read_dataset(path: str | os.PathLike, *, variables: Iterable[str] | None = None) -> xr.Dataset:
+    """Read a pipeline netCDF file into memory (complex-aware).
 
     Variables written as booleans (int8 with a ``flag_meaning``) come back
     as booleans.
+
+    Parameters
+    ----------
+    path : str or path
+    variables : iterable of str, optional
+        Read only these data variables (those absent from the file are
+        skipped), with the coordinates and all attributes; default every
+        variable. A rule that needs a few arrays of a large file reads only
+        those.
     """
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no such pipeline file: {path}")
     with xr.open_dataset(path, engine="netcdf4", auto_complex=True) as ds:
+        if variables is not None:
+            wanted = set(variables)
+            ds = ds.drop_vars([v for v in ds.data_vars if v not in wanted])
         ds = ds.load()
     for name, var in ds.variables.items():
         if var.attrs.get("flag_meaning") == "boolean stored as int8":

@@ -14,7 +14,32 @@ import xarray as xr
 
 from nonred.layout import Layout
 
-__all__ = ["calibrate_vis", "pspec_of"]
+__all__ = ["calibrate_vis", "pspec_of", "read_vis_for"]
+
+#: The variables of a vis file each step reads (the others, e.g. ``vis_true``
+#: for a noise-free calibration, are not needed).
+STEP_VARIABLES = {
+    "calibrate": ("vis_obs", "gain_true", "vis_redundant", "gain_structure"),
+    "pspec": ("vis_obs",),
+    "pspec_noise": ("vis_true", "gain_true"),
+}
+
+
+def read_vis_for(path: str | Path, step: str) -> xr.Dataset:
+    """Read the variables of a vis file that ``step`` (``calibrate`` or ``pspec``) uses.
+
+    With thermal noise (attribute ``noise_std > 0``) the power spectrum also
+    needs ``vis_true`` and ``gain_true`` (see :func:`pspec_of`), which are
+    then read as well.
+    """
+    from nonred.io import read_dataset
+
+    if step not in ("calibrate", "pspec"):
+        raise ValueError(f"unknown step {step!r}: expected 'calibrate' or 'pspec'")
+    vis = read_dataset(path, variables=STEP_VARIABLES[step])
+    if step == "pspec" and float(vis.attrs.get("noise_std", 0.0)) > 0:
+        vis = vis.merge(read_dataset(path, variables=STEP_VARIABLES["pspec_noise"]), combine_attrs="override")
+    return vis
 
 
 def calibrate_vis(

@@ -2,13 +2,13 @@
 
 from nonred.io import read_dataset, write_dataset
 from nonred.layout import layout_from_dataset
-from nonred.pipeline import calibrate_vis
+from nonred.pipeline import calibrate_vis, read_vis_for
 from nonred.workflow import scenario_attrs, start
 
 log, config_hash = start(snakemake)
 p, wc = snakemake.params, snakemake.wildcards
 layout = layout_from_dataset(read_dataset(snakemake.input.layout))
-vis = read_dataset(snakemake.input.vis)
+vis = read_vis_for(snakemake.input.vis, "calibrate")
 cal = calibrate_vis(
     vis,
     layout,

@@ -10,7 +10,7 @@ from nonred.workflow import start
 
 log, config_hash = start(snakemake)
 inp = snakemake.input
-vis = read_dataset(inp.vis[0])
+vis = read_dataset(inp.vis[0], variables=())  # its attributes only
 sky = str(vis.attrs.get("sky_label") or vis.attrs.get("sky_origin", ""))
 tables = captions_from_files(dict(inp), seed=snakemake.params.seed, sky=sky)
 captions = figure_captions(tables)

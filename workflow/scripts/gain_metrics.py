@@ -11,7 +11,11 @@ rows = []
 for scenario, vis_path, cal_path in zip(
     snakemake.params.scenarios, snakemake.input.vis, snakemake.input.cal, strict=True
 ):
-    values = gain_metrics(read_dataset(cal_path), read_dataset(vis_path), delay_min=float(snakemake.params.delay_min))
+    values = gain_metrics(
+        read_dataset(cal_path),
+        read_dataset(vis_path, variables=("gain_true",)),
+        delay_min=float(snakemake.params.delay_min),
+    )
     rows.append({**scenario, **values})
 table = pd.DataFrame(rows)
 table["config_sha256"] = config_hash

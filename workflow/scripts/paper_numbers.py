@@ -12,7 +12,7 @@ window = pd.read_csv(inp.window)
 cutoffs = pd.read_csv(inp.cutoffs, dtype={"cutoff": str})
 claims = pd.read_csv(inp.claims, keep_default_na=False, dtype={"holds": str})
 origin = str(read_dataset(inp.catalog).attrs.get("origin", ""))
-label = str(read_dataset(inp.vis[0]).attrs.get("sky_label", ""))
+label = str(read_dataset(inp.vis[0], variables=()).attrs.get("sky_label", ""))
 text = paper_macros(window, cutoffs, seed=int(snakemake.params.seed), sky_origin=origin, sky_label=label, claims=claims)
 write_text(f"% config_sha256 {config_hash}\n" + text, snakemake.output.numbers)
 write_text(

@@ -7,7 +7,9 @@ from nonred.workflow import start
 log, config_hash = start(snakemake)
 layout = read_dataset(snakemake.input.layout)
 table = scatter_table(
-    (read_dataset(p) for p in snakemake.input.vis), group=0, group_length=float(layout["group_length"].values[0])
+    (read_dataset(p, variables=("vis_true", "vis_redundant", "bl_group", "bl_sign")) for p in snakemake.input.vis),
+    group=0,
+    group_length=float(layout["group_length"].values[0]),
 )
 table["config_sha256"] = config_hash
 log.info("\n%s", table.to_string())

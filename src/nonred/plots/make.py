@@ -21,8 +21,13 @@ from nonred.layout import layout_from_dataset
 __all__ = ["FIGURES", "make_figure"]
 
 
-def _load(paths: Sequence[str]) -> list[xr.Dataset]:
-    return [read_dataset(p) for p in paths]
+#: Variables the figures use, per kind of input file (default: all); the
+#: figures never need a vis file's ``vis_obs``, half of its bytes.
+_VARIABLES = {"vis": ("vis_true", "vis_redundant", "gain_true", "bl_group", "bl_sign")}
+
+
+def _load(kind: str, paths: Sequence[str]) -> list[xr.Dataset]:
+    return [read_dataset(p, variables=_VARIABLES.get(kind)) for p in paths]
 
 
 def _by(datasets: Sequence[xr.Dataset], key: str) -> dict[str, xr.Dataset]:
@@ -204,7 +209,7 @@ def make_figure(
     """
     if name not in FIGURES:
         raise ValueError(f"unknown figure {name!r}; known: {', '.join(FIGURES)}")
-    loaded = {kind: _load(paths) for kind, paths in inputs.items()}
+    loaded = {kind: _load(kind, paths) for kind, paths in inputs.items()}
     fig, caption = FIGURES[name](loaded, cutoffs=[float(c) for c in cutoffs])
     origins = _sky_origins(loaded)
     _label_sky(fig, origins)

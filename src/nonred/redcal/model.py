@@ -54,7 +54,8 @@ def calibrated_visibilities(vis_obs, gain, ant1, ant2) -> np.ndarray:
     if np.any(g[:, np.unique(np.concatenate([a1, a2]))] == 0):
         raise ValueError("a gain is zero; cannot calibrate")
     inv = 1.0 / np.where(g == 0, 1.0, g)  # per antenna: two gathers and products instead of a division
-    out = np.take(inv, a1, axis=1)
-    out *= np.take(np.conj(inv), a2, axis=1)
-    out *= v
+    out = np.empty(v.shape, dtype=np.complex128)
+    for c in range(v.shape[0]):  # a channel at a time: no full-size temporaries
+        np.multiply(np.take(inv[c], a1), np.take(np.conj(inv[c]), a2), out=out[c])
+        out[c] *= v[c]
     return out
