@@ -119,3 +119,9 @@ def test_read_vis_for_reads_what_each_step_uses(tmp_path):
     assert sorted(both.data_vars) == ["gain_true", "vis_obs", "vis_true"] and both.attrs["noise_std"] == 0.5
     with pytest.raises(ValueError, match="unknown step"):
         read_vis_for(quiet, "simulate")
+
+
+def test_read_without_some_variables(tmp_path):
+    path = tmp_path / "x.nc"
+    write_dataset(_ds(), path, config={})
+    assert list(read_dataset(path, drop=("vis", "absent")).data_vars) == ["used"]

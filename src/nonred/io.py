@@ -195,7 +195,9 @@ def write_dataset(
         out.to_netcdf(tmp, engine="h5netcdf")
 
 
-def read_dataset(path: str | os.PathLike, *, variables: Iterable[str] | None = None) -> xr.Dataset:
+def read_dataset(
+    path: str | os.PathLike, *, variables: Iterable[str] | None = None, drop: Iterable[str] = ()
+) -> xr.Dataset:
     """Read a pipeline netCDF file into memory (complex-aware).
 
     Variables written as booleans (int8 with a ``flag_meaning``) come back
@@ -209,14 +211,15 @@ def read_dataset(path: str | os.PathLike, *, variables: Iterable[str] | None = N
         skipped), with the coordinates and all attributes; default every
         variable. A rule that needs a few arrays of a large file reads only
         those.
+    drop : iterable of str, optional
+        Data variables not to read (those absent from the file are ignored).
     """
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no such pipeline file: {path}")
     with xr.open_dataset(path, engine="netcdf4", auto_complex=True) as ds:
-        if variables is not None:
-            wanted = set(variables)
-            ds = ds.drop_vars([v for v in ds.data_vars if v not in wanted])
+        wanted = set(ds.data_vars) if variables is None else set(variables)
+        ds = ds.drop_vars([v for v in ds.data_vars if v not in wanted or v in set(drop)])
         ds = ds.load()
     for name, var in ds.variables.items():
         if var.attrs.get("flag_meaning") == "boolean stored as int8":

@@ -13,7 +13,7 @@ for scenario, vis_path, cal_path in zip(
 ):
     values = gain_metrics(
         read_dataset(cal_path),
-        read_dataset(vis_path, variables=("gain_true",)),
+        read_dataset(vis_path, drop=("vis_obs", "vis_true")),
         delay_min=float(snakemake.params.delay_min),
     )
     rows.append({**scenario, **values})

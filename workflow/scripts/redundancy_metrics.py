@@ -7,7 +7,7 @@ from nonred.workflow import start
 log, config_hash = start(snakemake)
 layout = read_dataset(snakemake.input.layout)
 table = scatter_table(
-    (read_dataset(p, variables=("vis_true", "vis_redundant", "bl_group", "bl_sign")) for p in snakemake.input.vis),
+    (read_dataset(p, drop=("vis_obs",)) for p in snakemake.input.vis),
     group=0,
     group_length=float(layout["group_length"].values[0]),
 )

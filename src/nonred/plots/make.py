@@ -21,13 +21,13 @@ from nonred.layout import layout_from_dataset
 __all__ = ["FIGURES", "make_figure"]
 
 
-#: Variables the figures use, per kind of input file (default: all); the
-#: figures never need a vis file's ``vis_obs``, half of its bytes.
-_VARIABLES = {"vis": ("vis_true", "vis_redundant", "gain_true", "bl_group", "bl_sign")}
+#: Variables no figure uses, per kind of input file: a vis file's
+#: ``vis_obs`` is half of its bytes.
+_UNUSED = {"vis": ("vis_obs",)}
 
 
 def _load(kind: str, paths: Sequence[str]) -> list[xr.Dataset]:
-    return [read_dataset(p, variables=_VARIABLES.get(kind)) for p in paths]
+    return [read_dataset(p, drop=_UNUSED.get(kind, ())) for p in paths]
 
 
 def _by(datasets: Sequence[xr.Dataset], key: str) -> dict[str, xr.Dataset]:
