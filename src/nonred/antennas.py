@@ -64,8 +64,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nonred.beams import fwhm_deg
-
 __all__ = [
     "ERROR_TYPES",
     "LEVELS",
@@ -446,6 +444,8 @@ def draw_antennas(
 
     dpos = np.zeros((int(n_ant), 3))
     dpos[:, :2] = float(sigmas["position"]) * z_pos
+
+    from nonred.beams import fwhm_deg  # here: the beams (scipy.special, astropy) are not needed to parse a config
 
     fwhm0 = fwhm_deg("airy", ref_freq, aperture=nominal_aperture)
     fwhm = fwhm0 + float(sigmas["beamsize"]) * z_beam

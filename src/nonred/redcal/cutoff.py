@@ -6,7 +6,7 @@ import numpy as np
 import scipy.sparse
 import xarray as xr
 
-from nonred.layout import GROUP_TOL, Layout, cutoff_group_mask, minimum_cutoff
+from nonred.layout import GROUP_TOL, Layout, cutoff_group_mask, degeneracy_rank_ok, minimum_cutoff
 from nonred.redcal._arrays import as_vis, as_weights, chunks, orient, rows_of
 from nonred.redcal._lincal import LincalResult, lincal
 from nonred.redcal.degeneracies import fix_degeneracies
@@ -134,8 +134,12 @@ def calibrate(
 
 
 def _check_cutoff(layout: Layout, cut: float | None) -> None:
-    """Refuse a cutoff below the minimum calibratable one."""
-    if cut is None:
+    """Refuse a cutoff below the minimum calibratable one.
+
+    One rank test at the cutoff decides (a longer cutoff never adds a
+    degeneracy); the minimum itself is searched only for the message.
+    """
+    if cut is None or degeneracy_rank_ok(layout, cutoff_group_mask(layout, cut)):
         return
     minimum = minimum_cutoff(layout)
     if cut < minimum - GROUP_TOL:
