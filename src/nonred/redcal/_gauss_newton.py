@@ -7,6 +7,8 @@ conj(g_j)``, model ``m_b = c_b V_g``, residual ``r_b = d_b - m_b``, weights
 
 All arrays have one row per channel still iterating; the rows of a
 :class:`ChunkState` are dropped as channels stop (:meth:`ChunkState.keep`).
+The passes over the baselines are compiled (:mod:`nonred.redcal._kernels`);
+this module holds the control flow and the small per-channel algebra.
 """
 
 from __future__ import annotations
