@@ -11,9 +11,11 @@ Run with ``.venv/bin/python benchmarks/bench_redcal.py``. It
    bandwidth) and times :func:`nonred.redcal.lincal` from the true start
    (true gains and error-free unique visibilities) to ``tol = 1e-10`` on
    all 51,040 baselines, the 6x-cutoff subset and the minimum cutoff,
-   printing wall and CPU time (the first timing includes loading the
-   compiled kernels of :mod:`nonred.redcal._kernels` from numba's cache,
-   or compiling them on a fresh checkout), the load average, iterations,
+   ``--repeat`` times each (default 3), printing the fastest wall time and
+   every run's (the first run also loads the compiled kernels of
+   :mod:`nonred.redcal._kernels` from numba's cache, or compiles them on a
+   fresh checkout; a wide spread means a busy machine), the CPU time, the
+   load average, iterations,
    factorisations, converged fraction, peak memory (``ru_maxrss``; a
    high-water mark of the whole process, simulation included), the floor
    estimate of :func:`floor_estimate` and the issue's targets;
@@ -181,28 +183,38 @@ def floor_estimate(layout, w, n_iter, n_factor, rates) -> tuple[float, str]:
     return total, text
 
 
-def time_lincal(layout, data, cutoff, label, rates, target):
+def time_lincal(layout, data, cutoff, label, rates, target, repeat=3):
+    """Time lincal ``repeat`` times on the same problem; judge the target on the fastest run.
+
+    The spread of the runs shows how busy the machine is (the first run of
+    the process also loads the compiled kernels).
+    """
     w = None if cutoff is None else cutoff_group_mask(layout, cutoff)[layout.bl_group].astype(float)
     load = os.getloadavg()[0]
-    t0, c0 = time.perf_counter(), time.process_time()
-    res = lincal(
-        data["vis_obs"],
-        ant1=layout.ant1,
-        ant2=layout.ant2,
-        bl_group=layout.bl_group,
-        bl_sign=layout.bl_sign,
-        antpos=layout.antpos,
-        gain0=data["gain_true"],
-        vis0=data["vis_redundant"],
-        weights=w,
-        tol=1e-10,
-        max_iter=100,
-    )
-    dt, dc = time.perf_counter() - t0, time.process_time() - c0
+    walls, cpus = [], []
+    for _ in range(repeat):
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = lincal(
+            data["vis_obs"],
+            ant1=layout.ant1,
+            ant2=layout.ant2,
+            bl_group=layout.bl_group,
+            bl_sign=layout.bl_sign,
+            antpos=layout.antpos,
+            gain0=data["gain_true"],
+            vis0=data["vis_redundant"],
+            weights=w,
+            tol=1e-10,
+            max_iter=100,
+        )
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    dt = min(walls)
     n_bl = layout.n_bl if w is None else int(w.sum())
     floor, text = floor_estimate(layout, w, res.n_iter, res.n_factor, rates)
     print(
-        f"lincal {label:>8s}: {n_bl:6d} baselines, wall {dt:6.2f} s (cpu {dc:6.2f} s, load {load:4.1f}; "
+        f"lincal {label:>8s}: {n_bl:6d} baselines, wall {dt:6.2f} s best of {repeat} "
+        f"({', '.join(f'{x:.2f}' for x in walls)}; cpu {min(cpus):.2f} s, load {load:4.1f}; "
         f"target < {target:g} s: {'met' if dt < target else 'MISSED'}), iterations max {res.n_iter.max()} "
         f"median {np.median(res.n_iter):.0f}, factorisations median {np.median(res.n_factor):.0f}, "
         f"converged {res.converged.mean():.2f}, peak RSS {peak_mb():.0f} MB"
@@ -247,6 +259,7 @@ def main() -> None:
     parser.add_argument("--n-real", type=int, default=30)
     parser.add_argument("--skip-arrays", action="store_true", help="skip the half/double simulations")
     parser.add_argument("--timing-only", action="store_true", help="stop after the lincal timings")
+    parser.add_argument("--repeat", type=int, default=3, help="timed runs of each lincal case (best counts)")
     args = parser.parse_args()
 
     hera = build_layout(11, 14.6)
@@ -260,10 +273,10 @@ def main() -> None:
         f"machine (1 core): dgemm {rates['gemm'] / 1e9:.1f} Gflop/s, dpotrf(320) {rates['chol'] / 1e9:.1f} Gflop/s, "
         f"copy {rates['bw'] / 1e9:.1f} GB/s; load average {os.getloadavg()[0]:.1f}"
     )
-    time_lincal(hera, data, None, "full", rates, 4.0)
-    time_lincal(hera, data, 6.0, "6x", rates, 1.5)
+    time_lincal(hera, data, None, "full", rates, 4.0, args.repeat)
+    time_lincal(hera, data, 6.0, "6x", rates, 1.5, args.repeat)
     mincut = minimum_cutoff(hera)
-    time_lincal(hera, data, mincut, f"{mincut:.3g}x", rates, 1.0)
+    time_lincal(hera, data, mincut, f"{mincut:.3g}x", rates, 1.0, args.repeat)
     if args.timing_only:
         return
 

@@ -48,7 +48,7 @@ def clone(dest: Path) -> Path:
 
 
 def snakemake(workdir: Path, *args: str) -> float:
-    """Run Snakemake in ``workdir``; return the wall time, s."""
+    """Run Snakemake in ``workdir`` (targets first: ``-q`` takes optional values); return the wall time, s."""
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
     t0 = time.perf_counter()
     subprocess.run([SNAKEMAKE, *args], cwd=workdir, check=True, env=env, stdout=subprocess.DEVNULL)
@@ -63,14 +63,14 @@ def rule_seconds(tsv: Path) -> float:
 
 def bench_calibrate(root: Path, repeat: int) -> None:
     work = clone(root / "calibrate")
-    t = snakemake(work, "-c2", "-q", "results/layout/hera.nc", f"results/vis/{STEM}.nc")
+    t = snakemake(work, "results/layout/hera.nc", f"results/vis/{STEM}.nc", "-c2", "-q")
     print(f"inputs built in {t:.0f} s (layout, sky, {STEM})")
     for cut, target in TARGETS.items():
         out = f"results/cal/{STEM}_{cut}.nc"
         times = []
         for _ in range(repeat):
             load = os.getloadavg()[0]
-            snakemake(work, "-c1", "-q", "--force", out)
+            snakemake(work, out, "-c1", "--force", "-q")
             times.append(rule_seconds(work / "results" / "benchmarks" / "cal" / f"{STEM}_{cut}.tsv"))
         best = min(times)
         print(
