@@ -7,7 +7,7 @@ reproducible) and read with the netCDF4 engine and ``auto_complex=True``,
 which is also how any user reads them. Every netCDF file carries the attributes
 ``config_sha256`` (of the resolved configuration) and ``nonred_version``,
 and every variable a ``units`` attribute; besides, the versions of the key
-packages (``numpy_version``, ``scipy_version``, ``astropy_version``,
+packages (``numpy_version``, ``scipy_version``, ``numba_version``, ``astropy_version``,
 ``xarray_version``, ``snakemake_version``). CSV files get the same
 provenance in a JSON side file ``{name}.provenance.json``.
 """
@@ -46,7 +46,7 @@ __all__ = [
 
 
 #: Packages whose versions every output records (besides ``nonred_version``).
-KEY_PACKAGES = ("numpy", "scipy", "astropy", "xarray", "snakemake")
+KEY_PACKAGES = ("numpy", "scipy", "numba", "astropy", "xarray", "snakemake")
 
 
 @functools.cache
