@@ -26,6 +26,8 @@ show-failed-logs: true
 #   fig02       34 s   1147 MB     fig01       1.8 s   163 MB
 #   table_cutoffs 1.6 s 127 MB     export_vis  19 s    685 MB
 #   export_cal  18 s    427 MB
+# (measured before lincal was compiled; since then a calibrate job takes
+# 3-8 s and ~500 MB, and the numbers below are generous bounds)
 # and (CI config; independent of the array size) sky 2.2 s 129 MB,
 # table_errors 0.6 s 98 MB, metrics 0.8 s 88 MB, other figures <=10 s 217 MB.
 # Rules not listed (eor_signal, paper_numbers, paper) keep the resources
