@@ -86,6 +86,7 @@ class ChunkState:
         rows = np.arange(n)
         chi, floor = np.empty(n), np.empty(n)
         _kernels.residual_power(d, w, g, v, rows, plan.gstart, plan.a, plan.b, chi)
+        # the data power sum_b w |d|^2: the residual of a zero model
         _kernels.residual_power(d, w, np.ones_like(g), np.zeros_like(v), rows, plan.gstart, plan.a, plan.b, floor)
         return cls(
             chan=rows,
