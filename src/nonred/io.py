@@ -218,8 +218,8 @@ def read_dataset(
     if not path.exists():
         raise FileNotFoundError(f"no such pipeline file: {path}")
     with xr.open_dataset(path, engine="netcdf4", auto_complex=True) as ds:
-        wanted = set(ds.data_vars) if variables is None else set(variables)
-        ds = ds.drop_vars([v for v in ds.data_vars if v not in wanted or v in set(drop)])
+        wanted = (set(ds.data_vars) if variables is None else set(variables)) - set(drop)
+        ds = ds.drop_vars([v for v in ds.data_vars if v not in wanted])
         ds = ds.load()
     for name, var in ds.variables.items():
         if var.attrs.get("flag_meaning") == "boolean stored as int8":

@@ -84,10 +84,9 @@ class ChunkState:
         g = np.ascontiguousarray(g, dtype=np.complex128)
         v = np.ascontiguousarray(v, dtype=np.complex128)
         rows = np.arange(n)
-        chi, floor = np.empty(n), np.empty(n)
+        chi = np.empty(n)
         _kernels.residual_power(d, w, g, v, rows, plan.gstart, plan.a, plan.b, chi)
-        # the data power sum_b w |d|^2: the residual of a zero model
-        _kernels.residual_power(d, w, np.ones_like(g), np.zeros_like(v), rows, plan.gstart, plan.a, plan.b, floor)
+        floor = np.sum(w * (d.real**2 + d.imag**2), axis=1)  # sum_b w |d|^2
         return cls(
             chan=rows,
             d=d,

@@ -223,14 +223,3 @@ def schur_terms(q, gstart, a, b, dense_col, s_amp, s_ph, mh_amp, mh_ph):  # prag
                 if b1 <= b2:
                     s_amp[b1, b2] -= p
                     s_ph[b1, b2] -= p
-
-
-@_jit
-def group_sums(x, gstart, out):  # pragma: no cover - compiled
-    """``out[r, g] = sum of x[r, gstart[g]:gstart[g + 1]]``."""
-    for r in range(x.shape[0]):
-        for g in range(gstart.size - 1):
-            acc = 0.0
-            for k in range(gstart[g], gstart[g + 1]):
-                acc += x[r, k]
-            out[r, g] = acc

@@ -171,12 +171,11 @@ class BaselinePlan:
         )
 
     def group_sums(self, x: np.ndarray) -> np.ndarray:
-        """Per-row sums of ``x`` (n_row, n_bl), real, over the baselines of each group: (n_row, n_grp)."""
-        from nonred.redcal import _kernels
+        """Per-row sums of ``x`` (n_row, n_bl) over the baselines of each group: (n_row, n_grp).
 
-        out = np.empty((x.shape[0], self.n_grp))
-        _kernels.group_sums(np.ascontiguousarray(x, dtype=float), self.gstart, out)
-        return out
+        The groups are contiguous and none is empty, so this is ``np.add.reduceat``.
+        """
+        return np.add.reduceat(x, self.gstart[:-1], axis=1)
 
 
 def spsum(x: np.ndarray, mat: scipy.sparse.csr_matrix) -> np.ndarray:
