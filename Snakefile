@@ -5,7 +5,7 @@ from pathlib import Path
 
 from snakemake.utils import min_version, validate
 
-from nonred.antennas import errors_pattern
+from nonred.names import errors_pattern
 from nonred.config import AXES_PATTERN, CUT_PATTERN, check_config, check_cutoffs
 
 min_version("9.0")

@@ -161,7 +161,7 @@ properties:
       array: {type: string}
       beam: {enum: [airy, gaussian]}
       seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
-      weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}}
+      weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(?:nocut|(?:gauss|cut)(?:[1-9][0-9]{0,5}(?:\\.[0-9]{0,5}[1-9])?|0\\.[0-9]{0,5}[1-9]))$"}}
       slices:
         type: object
         minProperties: 1
@@ -174,7 +174,7 @@ properties:
             noise: {type: array, minItems: 1, items: {type: string}}
             fields: {type: array, minItems: 1, items: {type: string, pattern: "^lst[0-9]+(\\.[0-9]+)?h$"}}
             gains: {type: array, minItems: 1, items: {type: string}}
-            weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}}
+            weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(?:nocut|(?:gauss|cut)(?:[1-9][0-9]{0,5}(?:\\.[0-9]{0,5}[1-9])?|0\\.[0-9]{0,5}[1-9]))$"}}
             seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
   claims:
     type: object
@@ -219,7 +219,7 @@ properties:
         arrays: {type: array, minItems: 1, items: {type: string}}
         beams: {type: array, minItems: 1, items: {enum: [airy, gaussian]}}
         errors: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9.-]*$"}}
-        cuts: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}}
+        cuts: {type: array, minItems: 1, items: {type: string, pattern: "^(?:nocut|(?:gauss|cut)(?:[1-9][0-9]{0,5}(?:\\.[0-9]{0,5}[1-9])?|0\\.[0-9]{0,5}[1-9]))$"}}
         seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
         noise: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}}
         fields: {type: array, minItems: 1, items: {type: string, pattern: "^lst[0-9]+(\\.[0-9]+)?h$"}}

@@ -134,7 +134,6 @@ def _row(**kw):
         noise="none",
         field="lst10h",
         gains="smooth",
-        weighting="uniform",
     )
     base.update(kw)
     return base
@@ -164,7 +163,10 @@ def test_metrics_table_columns_and_order():
         "field",
         "gains",
         "weighting",
+        "weighting_kind",
     ]
+    assert list(df["weighting"]) == list(df["cut"])  # the name, as in results/study/window.csv
+    assert list(df["weighting_kind"][2:]) == ["binary", "binary", "uniform", "binary"]
     assert list(df["array"]) == ["half", "half", "hera", "hera", "hera", "hera"]
     assert list(df["seed"])[:2] == [2, 10]
     assert list(df["cut"])[2:] == ["cut3", "cut12", "nocut", "cut6"]
@@ -176,15 +178,16 @@ def test_metrics_table_columns_and_order():
 
 def test_metrics_table_orders_weightings_and_axes():
     rows = [
-        _row(cut="gauss3", weighting="gaussian"),
+        _row(cut="gauss3"),
         _row(cut="nocut"),
-        _row(cut="cut3", weighting="binary"),
-        _row(cut="gauss1.5", weighting="gaussian"),
+        _row(cut="cut3"),
+        _row(cut="gauss1.5"),
         _row(noise="season"),
         _row(field="lst4h"),
     ]
     df = metrics.metrics_table(rows)
-    assert list(df["cut"])[:4] == ["cut3", "gauss1.5", "gauss3", "nocut"]
+    # nonred.names.weighting_order: effective length, binary before Gaussian, nocut last
+    assert list(df["cut"])[:4] == ["gauss1.5", "cut3", "gauss3", "nocut"]
     assert list(df["field"])[:4] == ["lst10h"] * 4 and list(df["noise"])[-1] == "season"
     # same scenario except one axis: not a duplicate
     assert len(metrics.metrics_table([_row(), _row(gains="ripple3")])) == 2

@@ -367,7 +367,7 @@ def test_calibrate_fills_excluded_groups(lay33, monkeypatch):
     flipped, _, flip = _flip_some(lay33, np.zeros((1, lay33.n_bl)), rng)
     # nonred.layout's rank test assumes bl_sign = +1; the flipped description
     # is the same array, so take its minimum cutoff from the original.
-    monkeypatch.setattr(rc.cutoff, "minimum_cutoff", lambda layout: minimum_cutoff(lay33))
+    monkeypatch.setattr(rc.calibration, "minimum_cutoff", lambda layout: minimum_cutoff(lay33))
     m = rc.model_visibilities(gt, vt, **_bl(flipped))
     cut = 3.0
     mask = cutoff_group_mask(flipped, cut)

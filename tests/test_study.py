@@ -11,6 +11,7 @@ import yaml
 from matplotlib.figure import Figure
 
 from nonred.config import ConfigError, make_scenario
+from nonred.names import weighting_kind
 from nonred.plots.study import (
     fig13_weighting_curves,
     fig14_optimum_vs_level,
@@ -260,9 +261,10 @@ def test_optimum_groups_points_and_reads_metrics_style_tables():
         ["levels", "none", "cut3"],
         ["noise", "season", "cut6"],
     ]
-    # results/metrics/window.csv style: weighting = kind, cut = name
-    alt = window.rename(columns={"weighting": "cut"})
-    alt["weighting"] = alt["cut"].map(lambda w: "binary")
+    # results/metrics/window.csv style: cut = weighting = the name, weighting_kind = the kind
+    alt = window.assign(cut=window["weighting"], weighting_kind=window["weighting"].map(weighting_kind))
+    pd.testing.assert_frame_equal(optimum_table(alt, metrics=["f_clean_lowk_1"]), opt)
+    alt = alt.drop(columns="weighting")  # the name in cut alone
     pd.testing.assert_frame_equal(optimum_table(alt, metrics=["f_clean_lowk_1"]), opt)
 
 

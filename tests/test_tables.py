@@ -47,7 +47,7 @@ def test_table1_latex():
 def test_paper_macros():
     import pandas as pd
 
-    from nonred.report import macro_name, paper_macros
+    from nonred.manuscript import macro_name, paper_macros
 
     assert macro_name("fclean", "hera", "airy", "position-low", "cut12") == "FcleanHeraAiryPositionLowCutOneTwo"
     window = pd.DataFrame(

@@ -51,12 +51,29 @@ def _solve(ds, cut):
 
 def test_binary_and_uniform_weights():
     cutoff, w = solve_weights(LAYOUT, "cut3")
-    assert cutoff == 3.0
-    np.testing.assert_array_equal(w, cutoff_group_mask(LAYOUT, 3.0)[LAYOUT.bl_group].astype(float))
+    assert cutoff == 3.0 and np.all(w == 1.0)  # the cutoff is applied by calibrate, once
     cutoff, w = solve_weights(LAYOUT, "nocut")
     assert cutoff is None and np.all(w == 1.0)
     _, w = solve_weights(LAYOUT, "nocut", noise_std=0.5)
     np.testing.assert_allclose(w, 4.0)  # inverse noise variance
+
+
+def test_calibrate_applies_the_cutoff_once(nonredundant):
+    ds = nonredundant
+    cutoff, weights = solve_weights(LAYOUT, "cut3", noise_std=0.5)
+    cal = calibrate(
+        ds["vis_obs"].values,
+        LAYOUT,
+        cutoff=cutoff,
+        weights=weights,
+        gain0=ds["gain_true"].values,
+        vis0=ds["vis_redundant"].values,
+        gain_ref=ds["gain_true"].values,
+        max_iter=5,
+    )
+    mask = cutoff_group_mask(LAYOUT, 3.0)[LAYOUT.bl_group]
+    np.testing.assert_array_equal(cal["bl_weight"].values, np.where(mask, 4.0, 0.0))
+    np.testing.assert_array_equal(cal["bl_used"].values, mask)
 
 
 def test_gaussian_weights_values():

@@ -15,7 +15,7 @@ per antenna and per axis (east ``x``, north ``y``), normal with mean 0:
     ``m_pc = sin(offset_y)``.
 
 Reproducibility: each error type (and the gains) has its own random
-stream, ``numpy.random.default_rng([seed, STREAM[name]])``, from which a
+stream, ``numpy.random.default_rng([seed, STREAM[name]])`` (:mod:`nonred.streams`), from which a
 fixed-shape block of standard-normal deviates is drawn whatever the
 sigma. The sigma only scales those deviates, so for one seed
 
@@ -28,27 +28,10 @@ sigma. The sigma only scales those deviates, so for one seed
 * ``fiducialx{F}`` is the ``fiducial`` scenario with every deviate scaled
   by ``F`` (``fiducialx1`` *is* ``fiducial``, bit for bit).
 
-The ``{errors}`` grammar (:func:`parse_errors`, :data:`ERRORS_PATTERN`):
-
-``none``
-    no errors;
-``fiducial``
-    all three types at their fiducial level;
-``{type}-{level}``
-    one type at a Table 1 level, the others 0;
-``fiducialx{F}``
-    all three types at ``F`` times their fiducial level;
-``{type}-fiducialx{F}``
-    one type at ``F`` times its fiducial level, the others 0;
-``{name}``
-    a named set of explicit sigmas from the config (``sets``), e.g.
-    ``tight: {position: 0.01, pointing: 0.1}``; missing types are 0.
-
-``F`` is a positive decimal written plainly and canonically, so that each
-factor has one spelling (one file name): ``0.25``, ``0.5``, ``2``, ``10``,
-``1.5``, but not ``0``, ``2.0``, ``02``, ``.5``, ``1e-1``. A set name is
-lowercase letters and digits starting with a letter and may not be a name
-of the built-in grammar, an error type or a level.
+The ``{errors}`` names that choose the sigmas (``none``, ``fiducial``,
+``{type}-{level}``, ``fiducialx{F}``, ``{type}-fiducialx{F}``, named sets)
+are read by :func:`nonred.names.parse_errors`; the random streams are
+those of :mod:`nonred.streams`. Both are re-exported here for old imports.
 
 Gain structure (:func:`gain_ripple`, :func:`cable_reflection`,
 :func:`add_gain_structure`) multiplies the smooth gains of
@@ -58,11 +41,23 @@ stream, so the smooth gains themselves never change.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+
+from nonred.names import (
+    DEFAULT_LEVELS,
+    ERROR_TYPES,
+    ERRORS_PATTERN,
+    FACTOR_PATTERN,
+    LEVELS,
+    SET_NAME_PATTERN,
+    check_error_sets,
+    errors_pattern,
+    parse_errors,
+)
+from nonred.streams import STREAM, standard_deviates, stream_rng
 
 __all__ = [
     "ERROR_TYPES",
@@ -84,55 +79,6 @@ __all__ = [
     "cable_reflection",
     "add_gain_structure",
 ]
-
-#: Kinds of antenna-to-antenna variation.
-ERROR_TYPES: tuple[str, ...] = ("position", "beamsize", "pointing")
-
-#: Error levels of Table 1.
-LEVELS: tuple[str, ...] = ("low", "fiducial", "high")
-
-#: Table 1: standard deviation per antenna and per axis; position in m,
-#: beam size in deg of FWHM at the reference frequency, pointing in deg.
-DEFAULT_LEVELS: dict[str, dict[str, float]] = {
-    "position": {"low": 0.004, "fiducial": 0.02, "high": 0.1},
-    "beamsize": {"low": 0.02, "fiducial": 0.1, "high": 0.5},
-    "pointing": {"low": 0.04, "fiducial": 0.2, "high": 1.0},
-}
-
-#: Fixed identifiers of the random streams (second entry of the seed
-#: sequence). Every random quantity of a scenario has its own entry here,
-#: including the thermal noise of :mod:`nonred.noise`, so that no two share
-#: a stream.
-STREAM: dict[str, int] = {
-    "position": 1,
-    "beamsize": 2,
-    "pointing": 3,
-    "gain": 4,
-    "ripple": 5,
-    "reflection": 6,
-    "noise": 7,
-}
-
-#: A scale factor of the fiducial set: a positive decimal in canonical form
-#: (no leading zeros, no trailing zeros after the point, no exponent).
-FACTOR_PATTERN = r"(?:[1-9][0-9]*(?:\.[0-9]*[1-9])?|0\.[0-9]*[1-9])"
-
-#: The name of a config error set: lowercase letters and digits, starting
-#: with a letter (no ``-`` or ``_``, which separate parts of file names).
-SET_NAME_PATTERN = r"[a-z][a-z0-9]*"
-
-_TYPE_ALT = "|".join(ERROR_TYPES)
-_LEVEL_ALT = "|".join(LEVELS)
-_BUILTIN_PATTERN = (
-    rf"(?:none|fiducial|(?:{_TYPE_ALT})-(?:{_LEVEL_ALT})"
-    rf"|fiducialx{FACTOR_PATTERN}|(?:{_TYPE_ALT})-fiducialx{FACTOR_PATTERN})"
-)
-_SCALED = re.compile(rf"(?:(?P<type>{_TYPE_ALT})-)?fiducialx(?P<factor>.*)")
-
-#: Regular expression of every built-in ``{errors}`` name (no named sets),
-#: self-contained (a non-capturing group, unanchored) for a Snakemake
-#: ``wildcard_constraints`` entry; :func:`errors_pattern` adds named sets.
-ERRORS_PATTERN: str = _BUILTIN_PATTERN
 
 
 @dataclass(frozen=True)
@@ -180,208 +126,6 @@ class AntennaErrors:
             pointing_l=np.zeros(n_ant),
             pointing_m=np.zeros(n_ant),
         )
-
-
-def _check_levels(levels: Mapping[str, Mapping[str, float]]) -> None:
-    for t in ERROR_TYPES:
-        if t not in levels:
-            raise ValueError(f"error levels lack the type {t!r}; expected types {ERROR_TYPES}")
-        for lv in LEVELS:
-            if lv not in levels[t]:
-                raise ValueError(f"error levels of {t!r} lack the level {lv!r}; expected levels {LEVELS}")
-            if not float(levels[t][lv]) >= 0:
-                raise ValueError(f"sigma of {t}-{lv} must be non-negative, got {levels[t][lv]!r}")
-
-
-def _builtin(name: str) -> bool:
-    return re.fullmatch(_BUILTIN_PATTERN, name) is not None
-
-
-def check_error_sets(sets: Mapping[str, Mapping[str, float]] | None) -> dict[str, dict[str, float]]:
-    """Validate named error sets and complete them with zeros.
-
-    Parameters
-    ----------
-    sets : mapping or None
-        ``{name: {type: sigma}}``; types from :data:`ERROR_TYPES` (position
-        in m, beam size in deg of FWHM, pointing in deg), missing ones are
-        0. ``None`` means no sets.
-
-    Returns
-    -------
-    dict
-        ``{name: {type: sigma}}`` with every type present, as floats.
-
-    Raises
-    ------
-    ValueError
-        If a name is not of the form :data:`SET_NAME_PATTERN`, clashes with
-        the built-in grammar (or is an error type or a level), names an
-        unknown type, or a sigma is negative or not finite.
-    """
-    if sets is None:
-        return {}
-    if not isinstance(sets, Mapping):
-        raise ValueError(f"error sets must be a mapping name -> {{type: sigma}}, got {type(sets).__name__}")
-    out: dict[str, dict[str, float]] = {}
-    for name, sig in sets.items():
-        if isinstance(name, str) and (_builtin(name) or name in ERROR_TYPES or name in LEVELS):
-            raise ValueError(
-                f"error set name {name!r} clashes with the built-in errors grammar "
-                "('none', 'fiducial', '{type}-{level}', 'fiducialx{F}', '{type}-fiducialx{F}', "
-                "or a bare type or level); choose another name"
-            )
-        if not isinstance(name, str) or re.fullmatch(SET_NAME_PATTERN, name) is None:
-            raise ValueError(
-                f"error set name {name!r} must be lowercase letters and digits starting with a letter "
-                f"(pattern {SET_NAME_PATTERN})"
-            )
-        if not isinstance(sig, Mapping):
-            raise ValueError(f"error set {name!r} must map error types to sigmas, got {sig!r}")
-        unknown = sorted(set(sig) - set(ERROR_TYPES))
-        if unknown:
-            raise ValueError(f"error set {name!r} has unknown types {unknown}; expected some of {ERROR_TYPES}")
-        full = {}
-        for t in ERROR_TYPES:
-            val = float(sig.get(t, 0.0))
-            if not (np.isfinite(val) and val >= 0):
-                raise ValueError(f"sigma of {t} in error set {name!r} must be finite and non-negative, got {val!r}")
-            full[t] = val
-        out[name] = full
-    return out
-
-
-def errors_pattern(sets: Mapping[str, Mapping[str, float]] | None = None) -> str:
-    """Regular expression of every ``{errors}`` name, named sets included.
-
-    Parameters
-    ----------
-    sets : mapping or None
-        The config's named error sets (validated by :func:`check_error_sets`).
-
-    Returns
-    -------
-    str
-        A self-contained, unanchored non-capturing group, for a Snakemake
-        ``wildcard_constraints`` entry; :data:`ERRORS_PATTERN` without sets.
-    """
-    names = sorted(check_error_sets(sets), key=lambda n: (-len(n), n))
-    if not names:
-        return _BUILTIN_PATTERN
-    return "(?:" + _BUILTIN_PATTERN + "|" + "|".join(re.escape(n) for n in names) + ")"
-
-
-def parse_errors(
-    name: str,
-    levels: Mapping[str, Mapping[str, float]] = DEFAULT_LEVELS,
-    *,
-    sets: Mapping[str, Mapping[str, float]] | None = None,
-) -> dict[str, float]:
-    """Standard deviation of each error type for an ``{errors}`` wildcard value.
-
-    Parameters
-    ----------
-    name : str
-        ``"none"`` (no errors), ``"fiducial"`` (all three types at their
-        fiducial level), ``"{type}-{level}"`` (that type only), with type
-        in :data:`ERROR_TYPES` and level in :data:`LEVELS`;
-        ``"fiducialx{F}"`` (every type at ``F`` times its fiducial level),
-        ``"{type}-fiducialx{F}"`` (that type only), with ``F`` matching
-        :data:`FACTOR_PATTERN`; or the name of one of ``sets``.
-    levels : mapping
-        ``levels[type][level]`` = sigma (the config's ``errors`` section).
-    sets : mapping or None, optional
-        Named sets of explicit sigmas, ``{name: {type: sigma}}``; types left
-        out are 0 (see :func:`check_error_sets`).
-
-    Returns
-    -------
-    dict
-        ``{type: sigma}`` for every type in :data:`ERROR_TYPES`.
-
-    Raises
-    ------
-    ValueError
-        If ``name`` is not one of the forms above, ``levels`` lacks a
-        needed entry, or ``sets`` is invalid.
-
-    Notes
-    -----
-    A scaled sigma is ``F * fiducial`` in floating point; as
-    :func:`draw_antennas` only scales fixed deviates by it,
-    ``fiducialx1`` gives exactly the ``fiducial`` antennas.
-    """
-    _check_levels(levels)
-    named = check_error_sets(sets)
-    sigmas = {t: 0.0 for t in ERROR_TYPES}
-    if name == "none":
-        return sigmas
-    if name == "fiducial":
-        return {t: float(levels[t]["fiducial"]) for t in ERROR_TYPES}
-    if isinstance(name, str) and name in named:
-        return dict(named[name])
-    typ, sep, lev = str(name).partition("-")
-    if sep and typ in ERROR_TYPES and lev in LEVELS:
-        sigmas[typ] = float(levels[typ][lev])
-        return sigmas
-    scaled = _SCALED.fullmatch(str(name))
-    if scaled is not None:
-        text = scaled.group("factor")
-        if re.fullmatch(FACTOR_PATTERN, text) is None:
-            raise ValueError(
-                f"unknown errors value {name!r}: the fiducial scale factor {text!r} must be a positive "
-                "decimal written plainly, without leading or trailing zeros (e.g. 0.25, 0.5, 2, 1.5)"
-            )
-        factor = float(text)
-        for t in ERROR_TYPES if scaled.group("type") is None else (scaled.group("type"),):
-            sigmas[t] = factor * float(levels[t]["fiducial"])
-        return sigmas
-    allowed = ", ".join(f"{t}-{lv}" for t in ERROR_TYPES for lv in LEVELS)
-    extra = f"; or a named set: {', '.join(sorted(named))}" if named else ""
-    raise ValueError(
-        f"unknown errors value {name!r}; expected 'none', 'fiducial' or one of: {allowed}; "
-        f"or 'fiducialx{{F}}' / '{{type}}-fiducialx{{F}}' with F a positive decimal (e.g. 0.5, 2){extra}"
-    )
-
-
-def standard_deviates(seed: int, stream: str, shape: tuple[int, ...]) -> np.ndarray:
-    """Standard-normal deviates of one named random stream.
-
-    Parameters
-    ----------
-    seed : int
-        Non-negative scenario seed.
-    stream : str
-        A key of :data:`STREAM`.
-    shape : tuple of int
-
-    Returns
-    -------
-    ndarray
-        Drawn from ``numpy.random.default_rng([seed, STREAM[stream]])``.
-    """
-    return stream_rng(seed, stream).standard_normal(shape)
-
-
-def stream_rng(seed: int, stream: str) -> np.random.Generator:
-    """The generator of one named random stream, ``default_rng([seed, STREAM[stream]])``.
-
-    Parameters
-    ----------
-    seed : int
-        Non-negative scenario seed.
-    stream : str
-        A key of :data:`STREAM`.
-
-    Returns
-    -------
-    numpy.random.Generator
-    """
-    if stream not in STREAM:
-        raise ValueError(f"unknown random stream {stream!r}; expected one of {tuple(STREAM)}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    return np.random.default_rng([int(seed), STREAM[stream]])
 
 
 def draw_antennas(

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import pandas as pd
 
 from nonred.metrics import paper_field_rows
+from nonred.names import weighting_kind, weighting_order
 
 __all__ = ["ReportTables", "PAPER_TEXT", "figure_captions", "table_caption", "captions_from_files", "study_captions"]
 
@@ -108,8 +109,9 @@ def _pair(t: ReportTables, **kw: str) -> str:
 def _cuts(t: ReportTables) -> list[str]:
     """The binary cutoffs of the HERA core's fiducial run (as drawn in Figs. 10, 11), then ``nocut``."""
     w = t.paper_window()
-    w = w[(w["array"] == "hera") & (w["errors"] == "fiducial") & w["cut"].str.fullmatch(r"cut[0-9.]+")]
-    return sorted(set(w["cut"]), key=lambda c: float(c.removeprefix("cut"))) + ["nocut"]
+    w = w[(w["array"] == "hera") & (w["errors"] == "fiducial")]
+    binary = {c for c in w["cut"] if weighting_kind(c) == "binary"}
+    return sorted(binary, key=weighting_order) + ["nocut"]
 
 
 def _run_fig01(t: ReportTables) -> str:

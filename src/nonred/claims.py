@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 
 from nonred.metrics import paper_field_rows
+from nonred.names import weighting_label, weighting_length, weighting_order
 
 __all__ = [
     "CLAIM_COLUMNS",
@@ -123,10 +124,10 @@ def table2_claim(cutoffs: pd.DataFrame, expected: Sequence[Mapping[str, Any]], *
 
 
 def _cutoff_key(cutoff: Any) -> str:
+    """The ``cutoff`` label of a row of cutoffs.csv (``minimum``, ``3``, ``2.5``, ``none``)."""
     if isinstance(cutoff, str):
         return cutoff
-    value = float(cutoff)
-    return str(int(value)) if value.is_integer() else f"{value:g}"
+    return weighting_label(float(cutoff), style="scale")
 
 
 # --------------------------------------------------------------------------
@@ -216,10 +217,6 @@ class _Window:
         return float(self.mean.loc[key, column])
 
 
-def _cut_number(cut: str) -> float:
-    return math.inf if cut == "nocut" else float(cut.removeprefix("cut"))
-
-
 def window_claims(window: pd.DataFrame, *, thresholds: Mapping[str, Any], cutoffs: Sequence[float]) -> list[Claim]:
     """The power-spectrum claims of Sec. 3 and 4, from ``window.csv``.
 
@@ -304,7 +301,7 @@ def _claim_short_cutoffs_recover(w: _Window, t: Mapping[str, Any]):
 
 
 def _claim_looser_worse(w: _Window, cuts: Sequence[str]):
-    looser = [c for c in cuts if _cut_number(c) >= 6] + ["nocut"]
+    looser = [c for c in cuts if weighting_length(c) >= 6] + ["nocut"]
     kw = dict(
         claim="looser_cutoffs_progressively_worse",
         source="Sec. 3.2, Fig. 11",
@@ -447,7 +444,7 @@ def gain_claims(gains: pd.DataFrame, *, thresholds: Mapping[str, Any]) -> list[C
         vals = [get(a, "nocut", "frac_high_delay") for a in ("half", "hera", "double")]
         return Claim(value=_fmts(vals), holds=bool(vals[0] < vals[1] < vals[2]), **arrays_kw)
 
-    cuts = sorted({c for a, c in mean.index if a == "hera"}, key=_cut_number)
+    cuts = sorted({c for a, c in mean.index if a == "hera"}, key=weighting_order)
     cuts_kw = dict(
         claim="gain_structure_grows_with_cutoff",
         source="Sec. 3.2, Fig. 10",

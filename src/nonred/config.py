@@ -2,32 +2,39 @@
 
 The schema (``config/schema.yaml``) catches wrong keys, types and ranges;
 :func:`check_config` adds the checks that need more than one value at a
-time. The wildcard helpers fix how file names spell scenarios
-(``DESIGN.md``, README "Scenario names"):
-
-- ``{errors}``: ``none``, ``fiducial``, ``{type}-{level}`` (Table 1), a
-  scale of the fiducial set ``fiducialx{F}`` or ``{type}-fiducialx{F}``,
-  or a set named under ``error_sets`` (:func:`nonred.antennas.parse_errors`);
-- ``{cut}`` (the weighting): ``nocut``, ``cut{X}`` (binary cutoff at X
-  separations) or ``gauss{X}`` (Gaussian weights of width X separations);
-- the axes beyond the paper, written into a file name only where they
-  differ from the paper's default, in this order: ``_noise-{name}``
-  (thermal noise, ``noise.levels``), ``_lst{H}h`` (the field: zenith RA
-  = 15 H deg; default from ``sky.ra0_deg``), ``_gains-{name}`` (gain
-  structure, ``gain_structures``).
+time. How file names spell scenarios (``{errors}``, ``{cut}``, the
+``{axes}`` beyond the paper) is fixed in :mod:`nonred.names`; the names
+it defines are re-exported here, and this module adds what needs the
+config: the defaults of the axes (the paper's field comes from
+``sky.ra0_deg``), :class:`Scenario` and the lists of scenarios to run.
 """
 
 from __future__ import annotations
 
 import itertools
-import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from nonred.antennas import ERROR_TYPES, LEVELS, check_error_sets, parse_errors
+from nonred.names import (
+    AXES_PATTERN,
+    ERROR_TYPES,
+    LEVELS,
+    WEIGHTING_PATTERN,
+    ConfigError,
+    check_error_sets,
+    format_axes,
+    format_cut,
+    format_field,
+    parse_cut,
+    parse_errors,
+    parse_field,
+    parse_weighting,
+    weighting_kind,
+)
+from nonred.names import parse_axes as _parse_axes
 
 __all__ = [
     "ConfigError",
@@ -56,27 +63,14 @@ __all__ = [
     "deep_merge",
 ]
 
-# The {errors} grammar lives in nonred.antennas; these are its names.
+# The grammars of the names live in nonred.names; these are their names here.
 ERROR_LEVELS = LEVELS
 BEAMS = ("airy", "gaussian")
-_CUT_RE = re.compile(r"^(nocut|cut(?P<x>[0-9]+(\.[0-9]+)?))$")
-_WEIGHT_RE = re.compile(r"^(?P<kind>nocut|cut|gauss)(?P<x>[0-9]+(\.[0-9]+)?)?$")
-_FIELD_RE = re.compile(r"^lst(?P<h>[0-9]+(\.[0-9]+)?)h$")
-_NAME = "[a-z][a-z0-9]*"
 #: Regular expression of the ``{cut}`` wildcard (the weighting).
-CUT_PATTERN = r"nocut|cut[0-9]+(\.[0-9]+)?|gauss[0-9]+(\.[0-9]+)?"
-#: Regular expression of the ``{axes}`` wildcard: the non-default axes of a scenario.
-AXES_PATTERN = rf"(_noise-{_NAME})?(_lst[0-9]+(\.[0-9]+)?h)?(_gains-{_NAME})?"
-_AXES_RE = re.compile(
-    rf"^(_noise-(?P<noise>{_NAME}))?(_(?P<field>lst[0-9]+(\.[0-9]+)?h))?(_gains-(?P<gains>{_NAME}))?$"
-)
+CUT_PATTERN = WEIGHTING_PATTERN
 #: The paper's values of the new axes: no noise, smooth gains.
 NO_NOISE = "none"
 SMOOTH_GAINS = "smooth"
-
-
-class ConfigError(ValueError):
-    """The configuration is inconsistent; the message names the key."""
 
 
 def deep_merge(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
@@ -93,108 +87,27 @@ def deep_merge(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str,
     return out
 
 
-def format_cut(cutoff: float | None) -> str:
-    """The ``{cut}`` wildcard for a cutoff (``None`` -> ``nocut``; 3 -> ``cut3``; 2.5 -> ``cut2.5``)."""
-    if cutoff is None:
-        return "nocut"
-    value = float(cutoff)
-    if not value > 0:
-        raise ConfigError(f"a cutoff must be positive, got {cutoff!r}")
-    return f"cut{int(value)}" if value.is_integer() else f"cut{value:g}"
-
-
-def parse_cut(cut: str) -> float | None:
-    """Inverse of :func:`format_cut`; raises :class:`ConfigError` for a malformed name."""
-    match = _CUT_RE.match(cut)
-    if match is None:
-        raise ConfigError(f"cut wildcard {cut!r} is neither 'nocut' nor 'cut<X>' with X a positive number")
-    if match.group("x") is None:
-        return None
-    value = float(match.group("x"))
-    if value <= 0:
-        raise ConfigError(f"cut wildcard {cut!r}: the cutoff must be positive")
-    return value
-
-
-def parse_weighting(cut: str) -> tuple[str, float | None]:
-    """The kind and scale of a ``{cut}`` wildcard.
-
-    Returns
-    -------
-    kind : {"uniform", "binary", "gaussian"}
-        ``nocut`` is uniform, ``cut{X}`` a binary cutoff, ``gauss{X}`` a
-        Gaussian weighting ``w_b = exp(-|b|^2 / (2 (X sep)^2))``.
-    scale : float or None
-        X in multiples of the array's separation (None for ``nocut``).
-
-    Raises
-    ------
-    ConfigError
-        For a malformed name or a non-positive X.
-    """
-    match = _WEIGHT_RE.match(str(cut))
-    if match is None or (match.group("kind") == "nocut") != (match.group("x") is None):
-        raise ConfigError(f"weighting {cut!r} is none of 'nocut', 'cut<X>', 'gauss<X>' (X a positive number)")
-    if match.group("kind") == "nocut":
-        return "uniform", None
-    value = float(match.group("x"))
-    if value <= 0:
-        raise ConfigError(f"weighting {cut!r}: X must be positive")
-    return ("binary" if match.group("kind") == "cut" else "gaussian"), value
-
-
-def weighting_kind(cut: str) -> str:
-    """``uniform``, ``binary`` or ``gaussian`` (the ``weighting`` column of window.csv)."""
-    return parse_weighting(cut)[0]
-
-
-def format_field(ra0_deg: float) -> str:
-    """The field name of a zenith RA: ``lst{H}h`` with H = RA / 15 deg (150 deg -> ``lst10h``)."""
-    hours = round(float(ra0_deg) / 15.0, 6)
-    if not 0 <= hours < 24:
-        raise ConfigError(f"field RA {ra0_deg} deg is outside [0, 360)")
-    return f"lst{int(hours)}h" if float(hours).is_integer() else f"lst{hours:g}h"
-
-
-def parse_field(field: str) -> float:
-    """The zenith RA, deg, of a field name ``lst{H}h``."""
-    match = _FIELD_RE.match(str(field))
-    if match is None or not float(match.group("h")) < 24:
-        raise ConfigError(f"field {field!r} is not 'lst<H>h' with 0 <= H < 24 (the LST of the zenith, hours)")
-    return 15.0 * float(match.group("h"))
-
-
 def default_field(config: Mapping[str, Any]) -> str:
     """The paper's field (from ``sky.ra0_deg``), which file names leave out."""
     return format_field(float(config["sky"]["ra0_deg"]))
 
 
 def axes_suffix(*, noise: str, field: str, gains: str, config: Mapping[str, Any]) -> str:
-    """The ``{axes}`` part of a file name: each axis that differs from the paper's default."""
-    parts = []
-    if noise != NO_NOISE:
-        parts.append(f"_noise-{noise}")
-    if field != default_field(config):
-        parts.append(f"_{field}")
-    if gains != SMOOTH_GAINS:
-        parts.append(f"_gains-{gains}")
-    return "".join(parts)
+    """The ``{axes}`` part of a file name: each axis not at the paper's default (:func:`nonred.names.format_axes`)."""
+    return format_axes({"noise": noise, "field": field, "gains": gains}, defaults=_axis_defaults(config))
 
 
 def parse_axes(axes: str, config: Mapping[str, Any]) -> dict[str, str]:
     """Inverse of :func:`axes_suffix`: ``{"noise", "field", "gains"}`` with defaults filled in."""
-    match = _AXES_RE.match(axes)
-    if match is None:
-        raise ConfigError(f"scenario axes {axes!r} do not read as [_noise-<name>][_lst<H>h][_gains-<name>]")
-    return {
-        "noise": match.group("noise") or NO_NOISE,
-        "field": match.group("field") or default_field(config),
-        "gains": match.group("gains") or SMOOTH_GAINS,
-    }
+    return _parse_axes(axes, defaults=_axis_defaults(config))
+
+
+def _axis_defaults(config: Mapping[str, Any]) -> dict[str, str]:
+    return {"noise": NO_NOISE, "field": default_field(config), "gains": SMOOTH_GAINS}
 
 
 def check_errors_name(errors: str, config: Mapping[str, Any] | None = None) -> str:
-    """Validate an ``{errors}`` wildcard (by :func:`nonred.antennas.parse_errors`); returns it unchanged.
+    """Validate an ``{errors}`` wildcard (by :func:`nonred.names.parse_errors`); returns it unchanged.
 
     With ``config``, its ``errors`` levels and ``error_sets`` are used.
     """
@@ -234,7 +147,7 @@ class Scenario:
     axes: str = ""
 
     def as_dict(self) -> dict[str, Any]:
-        """The scenario's axes as a plain dict (``weighting`` is the kind of ``cut``)."""
+        """The scenario's axes as a plain dict (``weighting`` is the name, as ``cut``; ``weighting_kind`` its kind)."""
         return {
             "array": self.array,
             "beam": self.beam,
@@ -244,7 +157,8 @@ class Scenario:
             "noise": self.noise,
             "field": self.field,
             "gains": self.gains,
-            "weighting": weighting_kind(self.cut),
+            "weighting": self.cut,
+            "weighting_kind": weighting_kind(self.cut),
         }
 
     @property

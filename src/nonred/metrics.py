@@ -18,6 +18,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from nonred.names import weighting_kind, weighting_order
+
 __all__ = [
     "signal_on_grid",
     "window_mask",
@@ -46,7 +48,10 @@ METRIC_COLUMNS = (
     "field",
     "gains",
     "weighting",
+    "weighting_kind",
 )
+#: Columns :func:`metrics_table` derives from ``cut``.
+_DERIVED = ("weighting", "weighting_kind")
 #: The columns that name a scenario (its axes).
 SCENARIO_COLUMNS = ("array", "beam", "errors", "seed", "cut", "noise", "field", "gains")
 
@@ -215,63 +220,55 @@ def window_metrics(
     return out
 
 
-def _cut_key(cut: object) -> tuple[float, str]:
-    s = str(cut)
-    if s in ("nocut", "none"):
-        return (math.inf, s)
-    if s.startswith("gauss"):
-        try:
-            return (1e9 + float(s.removeprefix("gauss")), s)
-        except ValueError:
-            return (math.inf, s)
-    try:
-        return (float(s.removeprefix("cut")), s)
-    except ValueError:
-        return (math.inf, s)
-
-
 def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
     """Window metrics of many scenarios as the table of window.csv.
 
     Parameters
     ----------
     rows : iterable of mapping
-        Each with at least the keys of :data:`METRIC_COLUMNS` (the scenario's
-        axes ``array, beam, errors, seed, cut, noise, field, gains``, the
-        kind of weighting, and the output of :func:`window_metrics`); other
-        keys are ignored.
+        Each with at least the keys of :data:`METRIC_COLUMNS` but
+        ``weighting`` and ``weighting_kind`` (the scenario's axes ``array,
+        beam, errors, seed, cut, noise, field, gains`` and the output of
+        :func:`window_metrics`); other keys are ignored. ``weighting`` (the
+        name, a copy of ``cut``, as in the study's tables) and
+        ``weighting_kind`` (``uniform``, ``binary``, ``gaussian``) are
+        derived from ``cut``.
 
     Returns
     -------
     pandas.DataFrame
         Columns exactly :data:`METRIC_COLUMNS`, rows sorted by array, beam,
-        errors, seed (numerically), noise, field, gains and cut (binary
-        cutoffs numerically, then Gaussian widths, then ``nocut``), index
-        0..n-1.
+        errors, seed (numerically), noise, field, gains and weighting
+        (:func:`nonred.names.weighting_order`: effective length, binary
+        before Gaussian, ``nocut`` last), index 0..n-1.
     """
     rows = [dict(r) for r in rows]
+    given = [c for c in METRIC_COLUMNS if c not in _DERIVED]
     for i, r in enumerate(rows):
-        missing = [c for c in METRIC_COLUMNS if c not in r]
+        missing = [c for c in given if c not in r]
         if missing:
             raise ValueError(f"metrics row {i} lacks {', '.join(missing)}")
-    df = pd.DataFrame([{c: r[c] for c in METRIC_COLUMNS} for r in rows], columns=list(METRIC_COLUMNS))
+    df = pd.DataFrame([{c: r[c] for c in given} for r in rows], columns=given)
+    df["weighting"] = df["cut"].astype(str)
+    df["weighting_kind"] = df["weighting"].map(weighting_kind).astype(object)
+    df = df[list(METRIC_COLUMNS)]
     if df.empty:
         return df
     df["seed"] = df["seed"].astype(int)
     df["n_window"] = df["n_window"].astype(int)
     for c in ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1"):
         df[c] = df[c].astype(float)
-    for c in ("array", "beam", "errors", "cut", "noise", "field", "gains", "weighting"):
+    for c in ("array", "beam", "errors", "cut", "noise", "field", "gains", "weighting", "weighting_kind"):
         df[c] = df[c].astype(str)
-    sort_key = df["cut"].map(_cut_key)
-    df = df.assign(_cutnum=sort_key.map(lambda t: t[0]))
+    order = df["cut"].map(weighting_order)
+    df = df.assign(_len=order.map(lambda t: t[0]), _kind=order.map(lambda t: t[1]))
     df = df.sort_values(
-        ["array", "beam", "errors", "seed", "noise", "field", "gains", "_cutnum", "cut"], kind="mergesort"
+        ["array", "beam", "errors", "seed", "noise", "field", "gains", "_len", "_kind", "cut"], kind="mergesort"
     )
     dup = df.duplicated(list(SCENARIO_COLUMNS))
     if dup.any():
         raise ValueError(f"metrics rows repeat a scenario ({', '.join(SCENARIO_COLUMNS)})")
-    return df.drop(columns="_cutnum").reset_index(drop=True)
+    return df.drop(columns=["_len", "_kind"]).reset_index(drop=True)
 
 
 def redundancy_scatter(ds: xr.Dataset, group: int) -> np.ndarray:

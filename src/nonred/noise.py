@@ -36,7 +36,7 @@ With the config's 202 kHz channels (20 MHz in 100 channels) this gives
 ``N = 0.56 Jy``.
 
 Random numbers: :func:`noise_rng` draws from the stream ``"noise"`` of
-:data:`nonred.antennas.STREAM`, distinct from the antenna-error, gain,
+:data:`nonred.streams.STREAM`, distinct from the antenna-error, gain,
 ripple and reflection streams, so adding noise changes nothing else.
 """
 
@@ -48,7 +48,7 @@ import astropy.constants as const
 import astropy.units as u
 import numpy as np
 
-from nonred.antennas import stream_rng
+from nonred.streams import stream_rng
 
 __all__ = [
     "HERA_T_RCV_K",

@@ -50,8 +50,9 @@ def calibrate_vis(
     Lincal starts from the true gains and the error-free unique visibilities,
     and the degeneracies are fixed to the true gains (as in the paper). The
     weights come from :func:`nonred.weighting.solve_weights` (over the noise
-    variance when the data are noisy). If the true gains carry a spectral
-    structure that the calibration does not track (``gain_structure`` with
+    variance when the data are noisy); :func:`nonred.redcal.calibrate`
+    applies the cutoff to them and returns them as ``bl_weight``. If the
+    true gains carry a spectral structure that the calibration does not track (``gain_structure`` with
     ``gain_structure_tracked = 0``), only the smooth part is kept in the
     solution, so that the structure stays in the calibrated data.
 
@@ -71,7 +72,7 @@ def calibrate_vis(
     Returns
     -------
     xarray.Dataset
-        The cal dataset of :func:`nonred.redcal.calibrate` plus ``bl_weight``.
+        The cal dataset of :func:`nonred.redcal.calibrate` (``bl_weight`` in Jy-2 for noisy data).
     """
     from nonred.redcal import calibrate
     from nonred.weighting import solve_weights
@@ -90,11 +91,7 @@ def calibrate_vis(
         max_iter=max_iter,
     )
     cal = cal.assign_coords(freq=vis["freq"])
-    cal["bl_weight"] = (
-        "bl",
-        weights,
-        {"units": "Jy-2" if noise else "1", "long_name": "baseline weight of the gain solve"},
-    )
+    cal["bl_weight"].attrs["units"] = "Jy-2" if noise else "1"
     if "gain_structure" in vis and not int(vis.attrs.get("gain_structure_tracked", 0)):
         cal["gain"] = cal["gain"] / vis["gain_structure"].transpose("freq", "ant").values
         cal["gain"].attrs.update(units="1", long_name="gain solution (smooth part), degeneracies fixed to gain_ref")

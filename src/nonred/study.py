@@ -49,7 +49,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from nonred.antennas import DEFAULT_LEVELS, ERROR_TYPES, parse_errors
 from nonred.config import (
     BEAMS,
     NO_NOISE,
@@ -61,6 +60,7 @@ from nonred.config import (
     parse_field,
     parse_weighting,
 )
+from nonred.names import DEFAULT_LEVELS, ERROR_TYPES, parse_errors, weighting_label, weighting_length, weighting_order
 
 __all__ = [
     "GROUP_COLUMNS",
@@ -110,41 +110,13 @@ TIE_TOLERANCE = 1e-12
 
 _STUDY_KEYS = ("array", "beam", "seeds", "weightings", "slices")
 _SLICE_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
-_KIND_ORDER = {"binary": 0, "gaussian": 1, "uniform": 2}
 
 
 # --------------------------------------------------------------------------
 # Weightings
 # --------------------------------------------------------------------------
-def effective_length(weighting: str) -> float:
-    """The effective baseline length of a weighting, in separations.
-
-    Parameters
-    ----------
-    weighting : str
-        A ``{cut}`` wildcard: ``cut{X}``, ``gauss{X}`` or ``nocut``.
-
-    Returns
-    -------
-    float
-        ``X`` for a binary cutoff at X separations; ``X`` for a Gaussian
-        weighting of width X (the weight is ``exp(-1/2)`` there; the width,
-        not the FWHM, is chosen so that ``gauss{X}`` and ``cut{X}`` share a
-        name and a position); ``math.inf`` for ``nocut``.
-
-    Raises
-    ------
-    nonred.config.ConfigError
-        For a malformed name.
-    """
-    kind, value = parse_weighting(weighting)
-    return math.inf if kind == "uniform" else float(value)
-
-
-def weighting_order(weighting: str) -> tuple[float, int, str]:
-    """Sort key of a weighting: effective length, then binary before Gaussian, then name."""
-    kind, _ = parse_weighting(weighting)
-    return (effective_length(weighting), _KIND_ORDER[kind], str(weighting))
+#: The effective baseline length of a weighting, in separations (:func:`nonred.names.weighting_length`).
+effective_length = weighting_length
 
 
 def error_scale(
@@ -158,7 +130,7 @@ def error_scale(
     Parameters
     ----------
     errors : str
-        An ``{errors}`` wildcard (:func:`nonred.antennas.parse_errors`).
+        An ``{errors}`` wildcard (:func:`nonred.names.parse_errors`).
     levels, sets : mapping, optional
         The config's ``errors`` and ``error_sets`` (default: Table 1).
 
@@ -387,20 +359,12 @@ def study_window(plan: pd.DataFrame, rows: Mapping[str, pd.DataFrame]) -> pd.Dat
 
 
 def _weighting_names(window: pd.DataFrame) -> pd.Series:
-    """The weighting name of each row.
-
-    ``results/study/window.csv`` names it in ``weighting``; in
-    ``results/metrics/window.csv`` ``weighting`` is the kind and ``cut`` the
-    name, so ``cut`` is used when ``weighting`` does not hold names.
-    """
+    """The weighting name of each row: column ``weighting`` (or ``cut``, which holds the same names)."""
     for col in ("weighting", "cut"):
         if col in window.columns:
             names = window[col].astype(str)
-            try:
-                for w in names.unique():
-                    parse_weighting(w)
-            except ConfigError:
-                continue
+            for w in names.unique():
+                parse_weighting(w)
             return names
     raise ValueError("window has no column of weighting names ('weighting' or 'cut': nocut, cut<X>, gauss<X>)")
 
@@ -546,9 +510,7 @@ def optimum_table(window: pd.DataFrame, *, metrics: Iterable[str] = METRICS) -> 
 
 
 def _fmt_len(x: float) -> str:
-    if not np.isfinite(x):
-        return "none" if x == math.inf else ""
-    return f"{x:g}"
+    return "" if np.isnan(x) else weighting_label(x, style="scale")
 
 
 def _fmt_num(x: float) -> str:

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from nonred.layout import Layout, cutoff_group_mask, minimum_cutoff, thermal_gain_error
+from nonred.names import weighting_label
 
 __all__ = ["cutoff_table", "cutoff_table_latex", "errors_table_latex", "percent"]
 
@@ -52,7 +53,7 @@ def cutoff_table(layout: Layout, cutoffs: Sequence[float]) -> pd.DataFrame:
                 f"Table 2 cutoff {c} is below the minimum calibratable cutoff "
                 f"{minimum:.4f} x sep ({minimum * layout.sep:.3f} m)"
             )
-        entries.append((f"{float(c):g}", float(c)))
+        entries.append((weighting_label(float(c), style="scale"), float(c)))
     entries.append(("none", None))
     for label, c in entries:
         mask = cutoff_group_mask(layout, c)

@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from nonred.config import parse_weighting
-from nonred.layout import Layout, cutoff_group_mask
+from nonred.layout import Layout
+from nonred.names import parse_weighting
 
 __all__ = ["MIN_WEIGHT", "gaussian_weights", "solve_weights"]
 
@@ -48,11 +48,16 @@ def gaussian_weights(bl_length: np.ndarray, *, width_m: float) -> np.ndarray:
 def solve_weights(layout: Layout, cut: str, *, noise_std: float = 0.0) -> tuple[float | None, np.ndarray]:
     """The cutoff and per-baseline weights that calibrate a scenario with weighting ``cut``.
 
+    The cutoff is not applied here: :func:`nonred.redcal.calibrate` applies
+    it (once) to the weights returned, and records the product as the cal
+    file's ``bl_weight``.
+
     Parameters
     ----------
     layout : Layout
     cut : str
-        ``nocut``, ``cut{X}`` or ``gauss{X}`` (X in multiples of ``layout.sep``).
+        ``nocut``, ``cut{X}`` or ``gauss{X}`` (X in multiples of ``layout.sep``;
+        :func:`nonred.names.parse_weighting`).
     noise_std : float
         Noise of each real component of the data, Jy; if positive, the
         weights are divided by its square (inverse noise variance).
@@ -60,21 +65,20 @@ def solve_weights(layout: Layout, cut: str, *, noise_std: float = 0.0) -> tuple[
     Returns
     -------
     cutoff : float or None
-        The binary cutoff (``None`` for ``nocut`` and ``gauss``), for
-        :func:`nonred.redcal.calibrate`, which checks it against the
-        minimum calibratable one.
+        The binary cutoff X of ``cut{X}`` (``None`` for ``nocut`` and
+        ``gauss``), for :func:`nonred.redcal.calibrate`, which masks the
+        weights with it and checks it against the minimum calibratable one.
     weights : ndarray, shape (n_bl,)
-        The weights of the solve: the cutoff mask times the Gaussian or
-        uniform weights, over the noise variance.
+        The weights before the cutoff: the Gaussian weights or ones, over
+        the noise variance.
     """
     kind, scale = parse_weighting(cut)
-    if kind == "gaussian":
-        cutoff, weights = None, gaussian_weights(layout.bl_length, width_m=scale * layout.sep)
-    else:
-        cutoff = scale if kind == "binary" else None
-        weights = cutoff_group_mask(layout, cutoff)[layout.bl_group].astype(float)
     if noise_std < 0:
         raise ValueError(f"noise_std must be non-negative, got {noise_std}")
+    if kind == "gaussian":
+        weights = gaussian_weights(layout.bl_length, width_m=scale * layout.sep)
+    else:
+        weights = np.ones(layout.n_bl)
     if noise_std > 0:
         weights = weights / noise_std**2
-    return cutoff, weights
+    return (scale if kind == "binary" else None), weights

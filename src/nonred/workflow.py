@@ -62,9 +62,10 @@ def scenario_attrs(wildcards: Any, axes: dict[str, Any]) -> dict[str, Any]:
     -------
     dict
         ``array, beam, errors, seed, noise, field, gains`` (and ``cut``,
-        ``weighting`` when the wildcards have a cut).
+        ``weighting``, its name again, and ``weighting_kind`` when the
+        wildcards have a cut).
     """
-    from nonred.config import weighting_kind
+    from nonred.names import weighting_kind
 
     out: dict[str, Any] = {
         "array": wildcards.array,
@@ -76,5 +77,5 @@ def scenario_attrs(wildcards: Any, axes: dict[str, Any]) -> dict[str, Any]:
         "gains": axes["gains"]["name"] if axes.get("gains") else "smooth",
     }
     if "cut" in wildcards.keys():
-        out.update(cut=wildcards.cut, weighting=weighting_kind(wildcards.cut))
+        out.update(cut=wildcards.cut, weighting=wildcards.cut, weighting_kind=weighting_kind(wildcards.cut))
     return out

@@ -13,7 +13,7 @@ def code(*modules):
     if there is no such directory, the module of that name.
     """
     files = []
-    for m in ("__init__.py", "io.py", "workflow.py", *modules):
+    for m in ("__init__.py", "io.py", "workflow.py", "names.py", *modules):
         path = SRC / m
         if path.is_dir():
             files += sorted(str(f) for f in path.glob("*.py"))

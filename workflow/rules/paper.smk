@@ -27,7 +27,7 @@ rule paper:
 
 rule paper_numbers:
     input:
-        code=code("report.py", "metrics.py"),
+        code=code("manuscript.py", "metrics.py"),
         window="results/metrics/window.csv",
         cutoffs="results/tables/cutoffs.csv",
         catalog="results/sky/catalog.nc",

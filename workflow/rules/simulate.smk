@@ -3,7 +3,7 @@
 
 rule simulate:
     input:
-        code=code("sky", "layout.py", "antennas.py", "beams.py", "simulate.py", "noise.py", "config.py"),
+        code=code("sky", "layout.py", "antennas.py", "streams.py", "beams.py", "simulate.py", "noise.py", "config.py"),
         layout="results/layout/{array}.nc",
         catalog="results/sky/catalog.nc",
     output:

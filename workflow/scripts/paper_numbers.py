@@ -3,7 +3,7 @@
 import pandas as pd
 
 from nonred.io import read_dataset, write_text
-from nonred.report import claims_latex, paper_macros, study_latex
+from nonred.manuscript import claims_latex, paper_macros, study_latex
 from nonred.workflow import start
 
 log, config_hash = start(snakemake)

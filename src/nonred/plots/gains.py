@@ -18,6 +18,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from nonred.names import as_cutoff, weighting_label
 from nonred.plots.style import new_figure
 from nonred.redcal import relative_gain_error
 
@@ -116,16 +117,11 @@ def fig03_gain_errors_by_array(
 
 
 def _cut_label(key: str, cal: xr.Dataset) -> str:
-    cut = cal.attrs.get("cutoff", key)
-    if isinstance(cut, str):
-        if cut.lower() in ("none", "nocut"):
-            return "no cutoff"
-        cut = cut.lower().removeprefix("cut")
-        try:
-            cut = float(cut)
-        except ValueError:
-            return str(key)
-    return f"{float(cut):g}$\\times$"
+    try:
+        cut = as_cutoff(cal.attrs.get("cutoff", key))
+    except ValueError:
+        return str(key)
+    return "no cutoff" if cut is None else f"{weighting_label(cut, style='scale')}$\\times$"
 
 
 def fig10_gain_errors_by_cutoff(

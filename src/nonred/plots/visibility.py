@@ -13,8 +13,8 @@ import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
 
-from nonred.antennas import ERROR_TYPES, LEVELS
 from nonred.metrics import redundancy_scatter
+from nonred.names import ERROR_TYPES, LEVELS
 from nonred.plots.style import new_figure
 
 __all__ = ["redundancy_scatter", "fig02_redundancy_scatter"]
@@ -30,8 +30,8 @@ def fig02_redundancy_scatter(datasets: Mapping[tuple[str, str], xr.Dataset], *, 
     ----------
     datasets : mapping
         ``{(type, level): dataset}`` with type in
-        :data:`nonred.antennas.ERROR_TYPES` and level in
-        :data:`nonred.antennas.LEVELS` (the ``{type}-{level}`` scenarios);
+        :data:`nonred.names.ERROR_TYPES` and level in
+        :data:`nonred.names.LEVELS` (the ``{type}-{level}`` scenarios);
         missing combinations are left out of their panel.
     group : int
         Redundant group drawn (e.g. 0, a 14.6 m group of the HERA core).

@@ -44,7 +44,7 @@ from nonred.redcal._arrays import CHUNK_BYTES
 from nonred.redcal._gauss_newton import MAX_HALVINGS
 from nonred.redcal._lincal import LincalResult, lincal
 from nonred.redcal._logcal import logcal
-from nonred.redcal.cutoff import calibrate
+from nonred.redcal.calibration import calibrate
 from nonred.redcal.degeneracies import fix_degeneracies
 from nonred.redcal.diagnostics import gain_error_delay_fraction, northwest_antenna, relative_gain_error
 from nonred.redcal.model import calibrated_visibilities, model_visibilities

@@ -1,0 +1,662 @@
+"""Scenario names: the one grammar of the file-name wildcards.
+
+Every scenario the pipeline runs is spelled in its file names; this module
+is the only place that knows how. Config checks, the Snakefile's
+``wildcard_constraints``, calibration, metrics, the study, the claims, the
+figures and the captions all call it, so a name means the same thing
+everywhere. Three grammars live here:
+
+``{cut}``, the weighting of the gain solve
+    ``nocut`` (uniform weights), ``cut{X}`` (binary: weight 1 for
+    ``|b| <= X sep``, else 0) or ``gauss{X}`` (Gaussian weights of width
+    ``X sep``). ``X`` is a positive decimal in its one canonical spelling
+    (:data:`DECIMAL_PATTERN`: ``3``, ``2.5``, ``0.75``; not ``3.0``,
+    ``03``, ``.5`` or ``1e1``), so that one weighting has one file name.
+    :func:`parse_weighting` reads a name into a :class:`Weighting`
+    (kind, scale); :func:`format_weighting` / :func:`format_cut` write
+    one; :data:`WEIGHTING_PATTERN` is the wildcard's regular expression;
+    :func:`weighting_order` the one sort key (effective length, binary
+    before Gaussian, ``nocut`` last); :func:`weighting_label` the words
+    for tables and captions (``6x cutoff``).
+``{errors}``, the antenna-to-antenna variation (Table 1)
+    ``none``, ``fiducial``, ``{type}-{level}``, ``fiducialx{F}``,
+    ``{type}-fiducialx{F}`` or a set named in the config
+    (:func:`parse_errors`, :data:`ERRORS_PATTERN`, :func:`errors_pattern`).
+``{axes}``, the axes beyond the paper in a vis file's stem
+    an ordered tuple of :class:`Axis` (:data:`VIS_AXES`): each writes
+    ``_{marker}{value}`` into the name, and only when its value differs
+    from the default (``_noise-{name}``, ``_lst{H}h``, ``_gains-{name}``).
+    :func:`axes_pattern`, :func:`format_axes` and :func:`parse_axes` work
+    on any such tuple.
+
+How to add an axis
+------------------
+A new part of a file name is a new :class:`Axis` in the tuple of the
+names it belongs to, in the position where it is written:
+
+1. Define it here, e.g.
+   ``Axis("diffuse", marker="diffuse-", pattern=TOKEN_PATTERN, default="none")``,
+   and insert it into :data:`VIS_AXES` (the vis stem, after the seed); an
+   axis of the calibrated names (``_smooth-{name}`` after the ``{cut}``)
+   goes into a new tuple, e.g. ``CAL_AXES = (Axis("smoothing", ...),)``,
+   with its own wildcard (``calaxes=axes_pattern(CAL_AXES)`` in the
+   Snakefile's ``wildcard_constraints``).
+2. :func:`axes_pattern`, :func:`format_axes` and :func:`parse_axes` need
+   no change: they read the tuple. ``tests/test_names.py`` checks the
+   round trip of every tuple listed in its ``AXIS_TUPLES``: add yours.
+3. Outside this module: the axis's default and values in
+   :mod:`nonred.config` (``Scenario``, ``make_scenario``, the config
+   checks), its effect in the stage that uses it, and its column in
+   ``metrics.METRIC_COLUMNS`` / the study's tables.
+
+A new kind of weighting is a new entry of :data:`WEIGHTING_KINDS` (prefix
+-> kind) and, if it needs one, of the rank in ``_KIND_RANK``; a new error
+type or level goes into :data:`ERROR_TYPES` / :data:`LEVELS` and
+:data:`DEFAULT_LEVELS`.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = [
+    "ConfigError",
+    "DECIMAL_PATTERN",
+    "TOKEN_PATTERN",
+    "format_decimal",
+    # weighting
+    "WEIGHTING_KINDS",
+    "WEIGHTING_PATTERN",
+    "Weighting",
+    "parse_weighting",
+    "format_weighting",
+    "format_cut",
+    "parse_cut",
+    "as_cutoff",
+    "weighting_kind",
+    "weighting_length",
+    "weighting_order",
+    "weighting_label",
+    # errors
+    "ERROR_TYPES",
+    "LEVELS",
+    "DEFAULT_LEVELS",
+    "FACTOR_PATTERN",
+    "SET_NAME_PATTERN",
+    "ERRORS_PATTERN",
+    "check_error_sets",
+    "errors_pattern",
+    "parse_errors",
+    # fields and axes
+    "FIELD_PATTERN",
+    "format_field",
+    "parse_field",
+    "Axis",
+    "VIS_AXES",
+    "AXES_PATTERN",
+    "axes_pattern",
+    "format_axes",
+    "parse_axes",
+]
+
+
+class ConfigError(ValueError):
+    """The configuration is inconsistent or a scenario name is malformed; the message names it."""
+
+
+#: A positive decimal in canonical form: no sign, no leading zeros, no
+#: trailing zeros after the point, no exponent (``3``, ``2.5``, ``0.25``);
+#: at most six digits before and six after the point, so that every such
+#: name is exactly what :func:`format_decimal` writes for its value.
+DECIMAL_PATTERN = r"(?:[1-9][0-9]{0,5}(?:\.[0-9]{0,5}[1-9])?|0\.[0-9]{0,5}[1-9])"
+
+#: A free name in a file name (a config key): lowercase letters and digits,
+#: starting with a letter (no ``-`` or ``_``, which separate parts).
+TOKEN_PATTERN = r"[a-z][a-z0-9]*"
+
+
+def format_decimal(value: float) -> str:
+    """The canonical spelling of a positive number (3.0 -> ``3``; 2.5 -> ``2.5``).
+
+    The shortest decimal that reads back as the same float, written
+    without an exponent, so ``float(format_decimal(x)) == x``.
+
+    Raises
+    ------
+    ConfigError
+        If ``value`` is not a finite positive number, or needs more digits
+        than :data:`DECIMAL_PATTERN` allows (below 1e-6, from 1e6, or more
+        than six decimals).
+    """
+    x = float(value)
+    if not (math.isfinite(x) and x > 0):
+        raise ConfigError(f"expected a finite positive number, got {value!r}")
+    text = np.format_float_positional(x, trim="-")
+    if re.fullmatch(DECIMAL_PATTERN, text) is None:
+        raise ConfigError(f"{value!r} needs more than six digits before or after the point to be written in a name")
+    return text
+
+
+# --------------------------------------------------------------------------
+# {cut}: the weighting
+# --------------------------------------------------------------------------
+
+#: Prefix of a weighting name -> its kind (``nocut`` has no scale).
+WEIGHTING_KINDS: dict[str, str] = {"cut": "binary", "gauss": "gaussian"}
+_UNIFORM = "nocut"
+#: Order of kinds at equal effective length.
+_KIND_RANK = {"binary": 0, "gaussian": 1, "uniform": 2}
+_PREFIX = {kind: prefix for prefix, kind in WEIGHTING_KINDS.items()}
+
+#: Regular expression of the ``{cut}`` wildcard (self-contained, unanchored).
+WEIGHTING_PATTERN = (
+    rf"(?:{_UNIFORM}|(?:{'|'.join(sorted(WEIGHTING_KINDS, key=lambda p: (-len(p), p)))}){DECIMAL_PATTERN})"
+)
+_WEIGHTING_RE = re.compile(
+    rf"(?:(?P<uniform>{_UNIFORM})|(?P<prefix>{'|'.join(WEIGHTING_KINDS)})(?P<x>{DECIMAL_PATTERN}))"
+)
+
+
+class Weighting(NamedTuple):
+    """A parsed weighting: ``kind`` (``uniform``, ``binary``, ``gaussian``) and ``scale`` (X in sep, or None).
+
+    It unpacks as ``kind, scale = parse_weighting(name)``.
+    """
+
+    kind: str
+    scale: float | None
+
+    @property
+    def name(self) -> str:
+        """The wildcard spelling (:func:`format_weighting`)."""
+        return format_weighting(self.kind, self.scale)
+
+    @property
+    def length(self) -> float:
+        """The effective baseline length in separations (X; ``inf`` for uniform)."""
+        return math.inf if self.scale is None else float(self.scale)
+
+
+def parse_weighting(name: str) -> Weighting:
+    """Read a ``{cut}`` wildcard: ``nocut``, ``cut{X}`` or ``gauss{X}``.
+
+    Parameters
+    ----------
+    name : str
+
+    Returns
+    -------
+    Weighting
+        ``("uniform", None)``, ``("binary", X)`` or ``("gaussian", X)``, X in
+        multiples of the array's separation.
+
+    Raises
+    ------
+    ConfigError
+        If ``name`` is not one of those forms with X a canonical positive decimal.
+    """
+    match = _WEIGHTING_RE.fullmatch(str(name))
+    if match is None:
+        raise ConfigError(
+            f"weighting {name!r} is none of 'nocut', 'cut<X>', 'gauss<X>' with X a positive decimal "
+            "written plainly (e.g. 3, 2.5, 0.75; not 3.0, 03 or 1e1)"
+        )
+    if match.group("uniform"):
+        return Weighting("uniform", None)
+    return Weighting(WEIGHTING_KINDS[match.group("prefix")], float(match.group("x")))
+
+
+def format_weighting(kind: str, scale: float | None = None) -> str:
+    """The ``{cut}`` wildcard of a weighting (inverse of :func:`parse_weighting`).
+
+    Raises
+    ------
+    ConfigError
+        For an unknown kind, a scale given to ``uniform`` or missing from another kind.
+    """
+    if kind == "uniform":
+        if scale is not None:
+            raise ConfigError(f"a uniform weighting has no scale, got {scale!r}")
+        return _UNIFORM
+    if kind not in _PREFIX:
+        raise ConfigError(f"unknown weighting kind {kind!r}; expected one of {('uniform', *_PREFIX)}")
+    if scale is None:
+        raise ConfigError(f"a {kind} weighting needs a scale")
+    return f"{_PREFIX[kind]}{format_decimal(scale)}"
+
+
+def format_cut(cutoff: float | None) -> str:
+    """The ``{cut}`` wildcard of a binary cutoff (``None`` -> ``nocut``; 3 -> ``cut3``; 2.5 -> ``cut2.5``)."""
+    return format_weighting("uniform" if cutoff is None else "binary", cutoff)
+
+
+def parse_cut(name: str) -> float | None:
+    """The cutoff of ``nocut`` (None) or ``cut{X}`` (X); raises :class:`ConfigError` for anything else."""
+    kind, scale = parse_weighting(name)
+    if kind == "gaussian":
+        raise ConfigError(f"cut {name!r} is a Gaussian weighting, not 'nocut' or 'cut<X>'")
+    return scale
+
+
+def as_cutoff(cutoff: object) -> float | None:
+    """A binary cutoff given any way a user writes one, in multiples of the separation.
+
+    ``None``, ``"none"`` and ``"nocut"`` mean no cutoff; a positive number
+    or a numeric string is the cutoff; ``"cut{X}"`` is X.
+
+    Raises
+    ------
+    ConfigError
+        For anything else (a non-positive or non-finite number, a Gaussian weighting).
+    """
+    if cutoff is None:
+        return None
+    if isinstance(cutoff, str):
+        text = cutoff.strip().lower()
+        if text in ("none", _UNIFORM):
+            return None
+        if text.startswith(_PREFIX["binary"]):
+            return parse_cut(text)
+        try:
+            cutoff = float(text)
+        except ValueError:
+            raise ConfigError(f"cutoff must be a number, None, 'none' or 'cut<X>', got {cutoff!r}") from None
+    try:
+        value = float(cutoff)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ConfigError(f"cutoff must be a number, None, 'none' or 'cut<X>', got {cutoff!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise ConfigError(f"cutoff must be a positive multiple of the separation, got {cutoff!r}")
+    return value
+
+
+def weighting_kind(name: str) -> str:
+    """``uniform``, ``binary`` or ``gaussian``: the kind of a weighting name."""
+    return parse_weighting(name).kind
+
+
+def weighting_length(name: str) -> float:
+    """The effective baseline length of a weighting, in separations.
+
+    X for ``cut{X}`` (the cutoff) and for ``gauss{X}`` (the width, where the
+    weight is ``exp(-1/2)``: chosen so that ``cut{X}`` and ``gauss{X}`` sit
+    at one position on a plot); ``math.inf`` for ``nocut``.
+    """
+    return parse_weighting(name).length
+
+
+def weighting_order(name: str) -> tuple[float, int, str]:
+    """The one sort key of weightings: effective length, then binary before Gaussian, ``nocut`` last."""
+    w = parse_weighting(name)
+    return (w.length, _KIND_RANK[w.kind], str(name))
+
+
+def weighting_label(weighting: str | float | None, *, style: str = "words") -> str:
+    """A weighting for people.
+
+    Parameters
+    ----------
+    weighting : str, float or None
+        A ``{cut}`` name, or a binary cutoff as a number (None: no cutoff).
+    style : {"words", "scale"}
+        ``words``: ``6x cutoff``, ``Gaussian, width 2``, ``no cutoff``
+        (captions, the manuscript); ``scale``: ``6``, ``2``, ``none`` (the
+        ``cutoff`` column of the tables, the study's spans).
+    """
+    if weighting is None or isinstance(weighting, (int, float, np.number)):
+        w = Weighting("uniform", None) if weighting is None or weighting == math.inf else None
+        if w is None:
+            w = Weighting("binary", float(weighting))
+    else:
+        w = parse_weighting(weighting)
+    if style == "scale":
+        return "none" if w.scale is None else format_decimal(w.scale)
+    if style != "words":
+        raise ValueError(f"style must be 'words' or 'scale', got {style!r}")
+    if w.kind == "uniform":
+        return "no cutoff"
+    if w.kind == "gaussian":
+        return f"Gaussian, width {format_decimal(w.scale)}"
+    return f"{format_decimal(w.scale)}x cutoff"
+
+
+# --------------------------------------------------------------------------
+# {errors}: antenna-to-antenna variation
+# --------------------------------------------------------------------------
+
+#: Kinds of antenna-to-antenna variation.
+ERROR_TYPES: tuple[str, ...] = ("position", "beamsize", "pointing")
+
+#: Error levels of Table 1.
+LEVELS: tuple[str, ...] = ("low", "fiducial", "high")
+
+#: Table 1: standard deviation per antenna and per axis; position in m,
+#: beam size in deg of FWHM at the reference frequency, pointing in deg.
+DEFAULT_LEVELS: dict[str, dict[str, float]] = {
+    "position": {"low": 0.004, "fiducial": 0.02, "high": 0.1},
+    "beamsize": {"low": 0.02, "fiducial": 0.1, "high": 0.5},
+    "pointing": {"low": 0.04, "fiducial": 0.2, "high": 1.0},
+}
+
+#: A scale factor of the fiducial set (the canonical decimal).
+FACTOR_PATTERN = DECIMAL_PATTERN
+
+#: The name of a config error set.
+SET_NAME_PATTERN = TOKEN_PATTERN
+
+_TYPE_ALT = "|".join(ERROR_TYPES)
+_LEVEL_ALT = "|".join(LEVELS)
+_BUILTIN_PATTERN = (
+    rf"(?:none|fiducial|(?:{_TYPE_ALT})-(?:{_LEVEL_ALT})"
+    rf"|fiducialx{FACTOR_PATTERN}|(?:{_TYPE_ALT})-fiducialx{FACTOR_PATTERN})"
+)
+_SCALED = re.compile(rf"(?:(?P<type>{_TYPE_ALT})-)?fiducialx(?P<factor>.*)")
+
+#: Regular expression of every built-in ``{errors}`` name (no named sets),
+#: self-contained (a non-capturing group, unanchored) for a Snakemake
+#: ``wildcard_constraints`` entry; :func:`errors_pattern` adds named sets.
+ERRORS_PATTERN: str = _BUILTIN_PATTERN
+
+
+def _check_levels(levels: Mapping[str, Mapping[str, float]]) -> None:
+    for t in ERROR_TYPES:
+        if t not in levels:
+            raise ValueError(f"error levels lack the type {t!r}; expected types {ERROR_TYPES}")
+        for lv in LEVELS:
+            if lv not in levels[t]:
+                raise ValueError(f"error levels of {t!r} lack the level {lv!r}; expected levels {LEVELS}")
+            if not float(levels[t][lv]) >= 0:
+                raise ValueError(f"sigma of {t}-{lv} must be non-negative, got {levels[t][lv]!r}")
+
+
+def _builtin(name: str) -> bool:
+    return re.fullmatch(_BUILTIN_PATTERN, name) is not None
+
+
+def check_error_sets(sets: Mapping[str, Mapping[str, float]] | None) -> dict[str, dict[str, float]]:
+    """Validate named error sets and complete them with zeros.
+
+    Parameters
+    ----------
+    sets : mapping or None
+        ``{name: {type: sigma}}``; types from :data:`ERROR_TYPES` (position
+        in m, beam size in deg of FWHM, pointing in deg), missing ones are
+        0. ``None`` means no sets.
+
+    Returns
+    -------
+    dict
+        ``{name: {type: sigma}}`` with every type present, as floats.
+
+    Raises
+    ------
+    ValueError
+        If a name is not of the form :data:`SET_NAME_PATTERN`, clashes with
+        the built-in grammar (or is an error type or a level), names an
+        unknown type, or a sigma is negative or not finite.
+    """
+    if sets is None:
+        return {}
+    if not isinstance(sets, Mapping):
+        raise ValueError(f"error sets must be a mapping name -> {{type: sigma}}, got {type(sets).__name__}")
+    out: dict[str, dict[str, float]] = {}
+    for name, sig in sets.items():
+        if isinstance(name, str) and (_builtin(name) or name in ERROR_TYPES or name in LEVELS):
+            raise ValueError(
+                f"error set name {name!r} clashes with the built-in errors grammar "
+                "('none', 'fiducial', '{type}-{level}', 'fiducialx{F}', '{type}-fiducialx{F}', "
+                "or a bare type or level); choose another name"
+            )
+        if not isinstance(name, str) or re.fullmatch(SET_NAME_PATTERN, name) is None:
+            raise ValueError(
+                f"error set name {name!r} must be lowercase letters and digits starting with a letter "
+                f"(pattern {SET_NAME_PATTERN})"
+            )
+        if not isinstance(sig, Mapping):
+            raise ValueError(f"error set {name!r} must map error types to sigmas, got {sig!r}")
+        unknown = sorted(set(sig) - set(ERROR_TYPES))
+        if unknown:
+            raise ValueError(f"error set {name!r} has unknown types {unknown}; expected some of {ERROR_TYPES}")
+        full = {}
+        for t in ERROR_TYPES:
+            val = float(sig.get(t, 0.0))
+            if not (np.isfinite(val) and val >= 0):
+                raise ValueError(f"sigma of {t} in error set {name!r} must be finite and non-negative, got {val!r}")
+            full[t] = val
+        out[name] = full
+    return out
+
+
+def errors_pattern(sets: Mapping[str, Mapping[str, float]] | None = None) -> str:
+    """Regular expression of every ``{errors}`` name, named sets included.
+
+    Parameters
+    ----------
+    sets : mapping or None
+        The config's named error sets (validated by :func:`check_error_sets`).
+
+    Returns
+    -------
+    str
+        A self-contained, unanchored non-capturing group, for a Snakemake
+        ``wildcard_constraints`` entry; :data:`ERRORS_PATTERN` without sets.
+    """
+    names = sorted(check_error_sets(sets), key=lambda n: (-len(n), n))
+    if not names:
+        return _BUILTIN_PATTERN
+    return "(?:" + _BUILTIN_PATTERN + "|" + "|".join(re.escape(n) for n in names) + ")"
+
+
+def parse_errors(
+    name: str,
+    levels: Mapping[str, Mapping[str, float]] = DEFAULT_LEVELS,
+    *,
+    sets: Mapping[str, Mapping[str, float]] | None = None,
+) -> dict[str, float]:
+    """Standard deviation of each error type for an ``{errors}`` wildcard value.
+
+    Parameters
+    ----------
+    name : str
+        ``"none"`` (no errors), ``"fiducial"`` (all three types at their
+        fiducial level), ``"{type}-{level}"`` (that type only), with type
+        in :data:`ERROR_TYPES` and level in :data:`LEVELS`;
+        ``"fiducialx{F}"`` (every type at ``F`` times its fiducial level),
+        ``"{type}-fiducialx{F}"`` (that type only), with ``F`` matching
+        :data:`FACTOR_PATTERN`; or the name of one of ``sets``.
+    levels : mapping
+        ``levels[type][level]`` = sigma (the config's ``errors`` section).
+    sets : mapping or None, optional
+        Named sets of explicit sigmas, ``{name: {type: sigma}}``; types left
+        out are 0 (see :func:`check_error_sets`).
+
+    Returns
+    -------
+    dict
+        ``{type: sigma}`` for every type in :data:`ERROR_TYPES`.
+
+    Raises
+    ------
+    ValueError
+        If ``name`` is not one of the forms above, ``levels`` lacks a
+        needed entry, or ``sets`` is invalid.
+
+    Notes
+    -----
+    A scaled sigma is ``F * fiducial`` in floating point; as
+    :func:`nonred.antennas.draw_antennas` only scales fixed deviates by
+    it, ``fiducialx1`` gives exactly the ``fiducial`` antennas.
+    """
+    _check_levels(levels)
+    named = check_error_sets(sets)
+    sigmas = {t: 0.0 for t in ERROR_TYPES}
+    if name == "none":
+        return sigmas
+    if name == "fiducial":
+        return {t: float(levels[t]["fiducial"]) for t in ERROR_TYPES}
+    if isinstance(name, str) and name in named:
+        return dict(named[name])
+    typ, sep, lev = str(name).partition("-")
+    if sep and typ in ERROR_TYPES and lev in LEVELS:
+        sigmas[typ] = float(levels[typ][lev])
+        return sigmas
+    scaled = _SCALED.fullmatch(str(name))
+    if scaled is not None:
+        text = scaled.group("factor")
+        if re.fullmatch(FACTOR_PATTERN, text) is None:
+            raise ValueError(
+                f"unknown errors value {name!r}: the fiducial scale factor {text!r} must be a positive "
+                "decimal written plainly, without leading or trailing zeros (e.g. 0.25, 0.5, 2, 1.5)"
+            )
+        factor = float(text)
+        for t in ERROR_TYPES if scaled.group("type") is None else (scaled.group("type"),):
+            sigmas[t] = factor * float(levels[t]["fiducial"])
+        return sigmas
+    allowed = ", ".join(f"{t}-{lv}" for t in ERROR_TYPES for lv in LEVELS)
+    extra = f"; or a named set: {', '.join(sorted(named))}" if named else ""
+    raise ValueError(
+        f"unknown errors value {name!r}; expected 'none', 'fiducial' or one of: {allowed}; "
+        f"or 'fiducialx{{F}}' / '{{type}}-fiducialx{{F}}' with F a positive decimal (e.g. 0.5, 2){extra}"
+    )
+
+
+# --------------------------------------------------------------------------
+# {axes}: the axes beyond the paper
+# --------------------------------------------------------------------------
+
+#: A field: ``lst{H}h``, the LST of the zenith in hours (H a decimal, 0 <= H < 24).
+FIELD_PATTERN = r"lst(?:0|[1-9][0-9]?)(?:\.[0-9]{0,5}[1-9])?h"
+
+
+def format_field(ra0_deg: float) -> str:
+    """The field name of a zenith RA: ``lst{H}h`` with H = RA / 15 deg (150 deg -> ``lst10h``).
+
+    H is rounded to 1e-6 h.
+    """
+    hours = round(float(ra0_deg) / 15.0, 6)
+    if not 0 <= hours < 24:
+        raise ConfigError(f"field RA {ra0_deg} deg is outside [0, 360)")
+    return "lst0h" if hours == 0 else f"lst{format_decimal(hours)}h"
+
+
+def parse_field(field: str) -> float:
+    """The zenith RA, deg, of a field name ``lst{H}h``."""
+    text = str(field)
+    if re.fullmatch(FIELD_PATTERN, text) is None or not float(text[3:-1]) < 24:
+        raise ConfigError(
+            f"field {field!r} is not 'lst<H>h' with 0 <= H < 24 written plainly (the LST of the zenith, hours)"
+        )
+    return 15.0 * float(text[3:-1])
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One optional part of a file name: ``_{marker}{value}``, written only when the value is not the default.
+
+    Attributes
+    ----------
+    key : str
+        The axis's name (a config key, a table column, a :class:`nonred.config.Scenario` field).
+    marker : str
+        What precedes the value (``"noise-"``; empty when the value
+        pattern identifies itself, as ``lst{H}h`` does).
+    pattern : str
+        Regular expression of a value (no capturing groups).
+    default : str or None
+        The value left out of names; None when it comes from the config
+        (the field), and :func:`format_axes` / :func:`parse_axes` then take
+        it from their ``defaults``.
+    """
+
+    key: str
+    marker: str
+    pattern: str
+    default: str | None = None
+
+    def piece(self) -> str:
+        """The regular expression of this axis's part of a name, optional, with a named group for the value."""
+        return rf"(?:_{re.escape(self.marker)}(?P<{self.key}>{self.pattern}))?"
+
+
+#: The axes of a vis file's stem, in the order they are written (after ``_s{seed}``).
+VIS_AXES: tuple[Axis, ...] = (
+    Axis("noise", "noise-", TOKEN_PATTERN, "none"),
+    Axis("field", "", FIELD_PATTERN, None),
+    Axis("gains", "gains-", TOKEN_PATTERN, "smooth"),
+)
+
+
+def axes_pattern(axes: Sequence[Axis] = VIS_AXES) -> str:
+    """Regular expression of the ``{axes}`` wildcard of ``axes`` (unanchored, no named groups)."""
+    return "".join(rf"(?:_{re.escape(a.marker)}{a.pattern})?" for a in axes)
+
+
+#: Regular expression of the ``{axes}`` wildcard: the non-default axes of a vis stem.
+AXES_PATTERN = axes_pattern(VIS_AXES)
+
+
+def _defaults(axes: Sequence[Axis], defaults: Mapping[str, str] | None) -> dict[str, str]:
+    out = {a.key: a.default for a in axes if a.default is not None}
+    out.update(defaults or {})
+    missing = [a.key for a in axes if a.key not in out]
+    if missing:
+        raise ConfigError(f"no default value given for the axes {missing}")
+    return out  # type: ignore[return-value]
+
+
+def format_axes(
+    values: Mapping[str, str], *, axes: Sequence[Axis] = VIS_AXES, defaults: Mapping[str, str] | None = None
+) -> str:
+    """The ``{axes}`` part of a name: ``_{marker}{value}`` for each axis whose value is not its default.
+
+    Parameters
+    ----------
+    values : mapping
+        Axis key -> value; a missing key takes the default.
+    axes : sequence of Axis
+    defaults : mapping, optional
+        Defaults that override (or supply) the axes' own.
+
+    Raises
+    ------
+    ConfigError
+        If a value does not match its axis's pattern, or a key is not an axis.
+    """
+    known = {a.key for a in axes}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ConfigError(f"unknown axes {unknown}; expected some of {sorted(known)}")
+    dflt = _defaults(axes, defaults)
+    parts = []
+    for a in axes:
+        value = str(values.get(a.key, dflt[a.key]))
+        if value == dflt[a.key]:
+            continue
+        if re.fullmatch(a.pattern, value) is None:
+            raise ConfigError(f"axis {a.key}: value {value!r} does not match {a.pattern}")
+        parts.append(f"_{a.marker}{value}")
+    return "".join(parts)
+
+
+def parse_axes(
+    text: str, *, axes: Sequence[Axis] = VIS_AXES, defaults: Mapping[str, str] | None = None
+) -> dict[str, str]:
+    """Inverse of :func:`format_axes`: every axis's value, defaults filled in.
+
+    Raises
+    ------
+    ConfigError
+        If ``text`` does not read as the axes in their order.
+    """
+    dflt = _defaults(axes, defaults)
+    match = re.fullmatch("".join(a.piece() for a in axes), text)
+    if match is None:
+        form = "".join(f"[_{a.marker}<{a.key}>]" for a in axes)
+        raise ConfigError(f"scenario axes {text!r} do not read as {form}")
+    return {a.key: match.group(a.key) or dflt[a.key] for a in axes}
