@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import shutil
 import subprocess
 import sys
@@ -13,6 +14,7 @@ import yaml
 
 from nonred.claims import CLAIM_COLUMNS, claims_markdown, claims_table, evaluate_claims
 from nonred.config import deep_merge
+from nonred.io import write_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
@@ -136,9 +138,20 @@ def test_every_claim_holds_on_paper_like_results():
     assert len(rows) >= 17
     failing = [k for k, r in rows.items() if r["holds"] != "true"]
     assert failing == []
-    # no commas inside fields: the CSV splits correctly even with a naive comma split (awk -F,)
-    assert not any("," in str(v) for r in rows.values() for v in r.values())
-    assert "51040 baselines in 1501 groups" in rows["table2_exact"]["statement"]
+    # statements are sentences with their commas; CSV quoting keeps every row's fields apart
+    assert "51,040 baselines in 1,501 groups" in rows["table2_exact"]["statement"]
+    assert any("," in r["statement"] for r in rows.values())
+
+
+def test_claims_csv_round_trips_commas(tmp_path):
+    args = {"cutoffs": _cutoffs(), "window": _window(), "scatter": _scatter(), "gains": _gains()}
+    table = claims_table(evaluate_claims(config=CONFIG, **args))
+    path = tmp_path / "claims.csv"
+    write_csv(table, path)
+    back = pd.read_csv(path, keep_default_na=False, dtype=str)
+    pd.testing.assert_frame_equal(back, table.astype(str))
+    with path.open(newline="") as fh:
+        assert all(len(row) == len(CLAIM_COLUMNS) for row in csv.reader(fh))
 
 
 def test_table2_off_by_one_fails_and_names_the_row():
@@ -181,7 +194,7 @@ def test_lowk_corner_that_stays_clean_fails_the_fiducial_claim():
 def test_ripple_claim():
     assert _evaluate()["gain_ripple3_collapses_lowk"]["holds"] == "true"
     row = _evaluate(window=_window({"ripple3": (0.91, 0.7)}))["gain_ripple3_collapses_lowk"]
-    assert row["holds"] == "false" and row["value"] == "0.760; 0.700"
+    assert row["holds"] == "false" and row["value"] == "0.760, 0.700"
 
 
 def test_gain_structure_claims():

@@ -16,7 +16,6 @@ compared.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -516,17 +515,17 @@ def evaluate_claims(
 
 
 def claims_table(claims: Sequence[Claim]) -> pd.DataFrame:
-    """The claims as the table of ``claims.csv`` (``holds`` as ``true``/``false``)."""
+    """The claims as the table of ``claims.csv`` (``holds`` as ``true``/``false``).
+
+    Statements are sentences with their commas; the CSV writer quotes the
+    fields that hold one, so read the file with a CSV reader
+    (``pandas.read_csv``, :mod:`csv`), not by splitting lines at commas.
+    """
     df = pd.DataFrame([asdict(c) for c in claims], columns=list(CLAIM_COLUMNS))
     for column in CLAIM_COLUMNS[:-1]:
-        df[column] = df[column].map(_comma_free)
+        df[column] = df[column].astype(str)
     df["holds"] = df["holds"].map(lambda b: "true" if b else "false")
     return df
-
-
-def _comma_free(text: str) -> str:
-    """Text without commas (``51,040`` -> ``51040``; list separators -> ``;``), so that naive CSV splitting works."""
-    return re.sub(r"(\d),(\d{3})\b", r"\1\2", str(text)).replace(", ", "; ").replace(",", ";")
 
 
 def claims_markdown(table: pd.DataFrame, *, title: str = "Claims of Orosz et al. (2019) tested on this run") -> str:
