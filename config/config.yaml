@@ -17,6 +17,7 @@ sky:
   source: file               # file (default: the shipped GLEAM list) | synthetic (config/sky_synthetic.yaml)
   path: resources/gleam_bright.csv   # 126 GLEAM sources > 15 Jy at 151 MHz (resources/README.md); CSV or VizieR VIII/100, VIII/105
   min_flux: 15.0             # Jy at 151 MHz
+  bad_flux: error            # rows of the file with NaN or non-positive flux: error (stop, naming the row) | drop (discard them)
   synthetic_seed: 0          # seed of the synthetic GLEAM-like catalogue
   ra0_deg: 150.0             # field centre RA (= LST of the zenith), deg: RA 10 h
   lat_deg: -30.722           # HERA's latitude, deg (Dec of the zenith)

@@ -48,6 +48,7 @@ properties:
       source: {enum: [synthetic, file]}
       path: {type: string}
       min_flux: {$ref: "#/definitions/nonneg"}
+      bad_flux: {enum: [error, drop], default: error}
       synthetic_seed: {type: integer, minimum: 0, default: 0}
       ra0_deg: {type: number, minimum: 0, exclusiveMaximum: 360}
       lat_deg: {type: number, minimum: -90, maximum: 90}

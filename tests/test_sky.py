@@ -166,6 +166,36 @@ def test_bad_flux_can_be_dropped(tmp_path):
         sky.read_catalog(_write_csv(tmp_path, frame), bad_flux="ignore")
 
 
+def test_bad_flux_message_names_the_config_key(tmp_path):
+    frame = _csv_frame()
+    frame.loc[1, "flux_151mhz_jy"] = -1.0
+    with pytest.raises(ValueError, match="sky.bad_flux: drop"):
+        sky.read_catalog(_write_csv(tmp_path, frame), bad_flux="error")
+
+
+@pytest.mark.parametrize(
+    ("change", "pattern"),
+    [
+        ({"name": "GLEAM A"}, r"row 0 \(GLEAM A\) and row 1 \(GLEAM A\): same name"),
+        ({"ra_deg": 10.0 + 0.5 / 3600, "dec_deg": -30.0}, r"row 0 \(GLEAM A\) and row 1 \(GLEAM B\): within 1 arcsec"),
+    ],
+)
+def test_duplicated_source_is_refused(tmp_path, change, pattern):
+    frame = _csv_frame()
+    for column, value in change.items():
+        frame.loc[1, column] = value
+    with pytest.raises(ValueError, match=pattern):
+        sky.read_catalog(_write_csv(tmp_path, frame))
+    # 2 arcsec apart and differently named: two sources
+    frame.loc[1, ["name", "ra_deg", "dec_deg"]] = ["GLEAM B", 10.0, -30.0 + 2.0 / 3600]
+    assert sky.read_catalog(_write_csv(tmp_path, frame)).sizes["source"] == 2
+
+
+def test_shipped_catalogue_has_no_duplicates():
+    cat = sky.read_catalog(Path(__file__).resolve().parents[1] / "resources" / "gleam_bright.csv")
+    assert cat.sizes["source"] == 126
+
+
 def test_unreadable_and_empty_catalogues(tmp_path):
     with pytest.raises(ValueError, match="no such file"):
         sky.read_catalog(tmp_path / "absent.csv")

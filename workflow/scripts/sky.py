@@ -9,7 +9,7 @@ from nonred.workflow import start
 log, config_hash = start(snakemake)
 sky = snakemake.params.sky
 if sky["source"] == "file":
-    catalog = read_catalog(sky["path"], min_flux=float(sky["min_flux"]))
+    catalog = read_catalog(sky["path"], min_flux=float(sky["min_flux"]), bad_flux=sky.get("bad_flux", "error"))
 else:
     seed = int(sky.get("synthetic_seed", 0))
     catalog = synthetic_catalog(rng=np.random.default_rng(seed), min_flux=float(sky["min_flux"]), seed_label=seed)

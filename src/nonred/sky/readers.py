@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import xarray as xr
+from scipy.spatial import cKDTree
 
 from nonred.sky.catalog import catalog_dataset, describe_selection
 
@@ -261,16 +262,54 @@ def _check_positions(table: _Table, path: Path) -> None:
             )
 
 
+#: Two catalogue rows closer than this on the sky are the same source, arcsec.
+DUPLICATE_ARCSEC = 1.0
+
+
 def _bad_fluxes(table: _Table, path: Path, *, bad_flux: str) -> np.ndarray:
     """Mask of NaN or non-positive fluxes; an error naming the first one unless ``bad_flux="drop"``."""
     bad = ~np.isfinite(table.flux) | (table.flux <= 0.0)
-    if bad.any() and bad_flux == "raise":
+    if bad.any() and bad_flux != "drop":
         i = int(np.flatnonzero(bad)[0])
         raise ValueError(
             f"catalogue {path}: {_row_label(i, table.names)} has {table.columns[2]} = {float(table.flux[i])!r}; "
-            f"fluxes must be finite and positive ({int(bad.sum())} bad row(s); pass bad_flux='drop' to discard them)"
+            f"fluxes must be finite and positive ({int(bad.sum())} bad row(s); set sky.bad_flux: drop in the "
+            "config to discard them)"
         )
     return bad
+
+
+def _check_duplicates(table: _Table, keep: np.ndarray, path: Path, *, arcsec: float = DUPLICATE_ARCSEC) -> None:
+    """Refuse a source listed twice among the rows kept: the same name, or positions within ``arcsec``.
+
+    A duplicate would be summed twice, doubling that source's flux; the
+    message names the first few pairs of rows (0-based data rows of the file).
+    """
+    rows = np.flatnonzero(keep)
+    pairs: list[tuple[int, int, str]] = []
+    first: dict[str, int] = {}
+    for i in rows:
+        name = str(table.names[i]).strip()
+        if name and name in first:
+            pairs.append((first[name], int(i), "same name"))
+        elif name:
+            first[name] = int(i)
+    ra, dec = np.radians(table.ra[rows]), np.radians(table.dec[rows])
+    xyz = np.column_stack([np.cos(dec) * np.cos(ra), np.cos(dec) * np.sin(ra), np.sin(dec)])
+    chord = 2.0 * np.sin(np.radians(arcsec / 3600.0) / 2.0)
+    for a, b in sorted(cKDTree(xyz).query_pairs(chord)):
+        i, j = int(rows[a]), int(rows[b])
+        if not any({i, j} == {p, q} for p, q, _ in pairs):
+            pairs.append((i, j, f"within {arcsec:g} arcsec"))
+    if pairs:
+        shown = "; ".join(
+            f"{_row_label(i, table.names)} and {_row_label(j, table.names)}: {why}" for i, j, why in pairs[:5]
+        )
+        more = f" and {len(pairs) - 5} more" if len(pairs) > 5 else ""
+        raise ValueError(
+            f"catalogue {path} lists a source twice ({shown}{more}); its flux would be counted twice. "
+            "Remove the duplicate rows from the file"
+        )
 
 
 def _select(table: _Table, bad: np.ndarray, path: Path, *, min_flux: float) -> tuple[np.ndarray, int]:
@@ -339,11 +378,12 @@ def read_catalog(
         Keep sources with 151 MHz flux strictly above this, Jy.
     fmt : {"csv", "votable", "fits"}, optional
         File format; by default taken from the suffix, or sniffed.
-    bad_flux : {"raise", "drop"}, optional
-        Rows whose flux is NaN or not positive: ``"raise"`` (default) treats
-        them as a malformed catalogue; ``"drop"`` discards them (the full GLEAM
-        EGC has such sub-band fluxes for faint sources) and records how many
-        in the attribute ``n_bad_flux``.
+    bad_flux : {"raise", "error", "drop"}, optional
+        Rows whose flux is NaN or not positive: ``"raise"`` (default; or its
+        synonym ``"error"``, the config's spelling) treats them as a
+        malformed catalogue; ``"drop"`` discards them (the full GLEAM EGC has
+        such sub-band fluxes for faint sources) and records how many in the
+        attribute ``n_bad_flux``. The pipeline passes config ``sky.bad_flux``.
 
     Returns
     -------
@@ -358,18 +398,20 @@ def read_catalog(
     ValueError
         Unreadable, empty or header-only file (named), missing column (named,
         with the file), non-numeric column, NaN or non-positive flux, RA
-        outside [0, 360) or Dec outside [-90, 90] (the row is named), or no
-        source left after selection.
+        outside [0, 360) or Dec outside [-90, 90] (the row is named), no
+        source left after selection, or a source kept twice (the same name,
+        or two positions within :data:`DUPLICATE_ARCSEC`; both rows named).
     """
     path = Path(path)
-    if bad_flux not in ("raise", "drop"):
-        raise ValueError(f"bad_flux must be 'raise' or 'drop', got {bad_flux!r}")
+    if bad_flux not in ("raise", "error", "drop"):
+        raise ValueError(f"bad_flux must be 'error' (or 'raise') or 'drop', got {bad_flux!r}")
     if not np.isfinite(min_flux):
         raise ValueError(f"min_flux must be finite, got {min_flux!r}")
     table, file_format = _load_table(path, fmt)
     _check_positions(table, path)
     bad = _bad_fluxes(table, path, bad_flux=bad_flux)
     keep, n_no_alpha = _select(table, bad, path, min_flux=min_flux)
+    _check_duplicates(table, keep, path)
     n_bad = int(bad.sum())
     origin = _origin(
         table, path, file_format, n_keep=int(keep.sum()), n_no_alpha=n_no_alpha, n_bad=n_bad, min_flux=min_flux
