@@ -6,7 +6,7 @@ import pytest
 import xarray as xr
 
 from nonred import __version__
-from nonred.io import MissingUnitsError, config_sha256, read_dataset, write_csv, write_dataset
+from nonred.io import CorruptFileError, MissingUnitsError, config_sha256, read_dataset, write_csv, write_dataset
 
 
 def _ds():
@@ -125,3 +125,20 @@ def test_read_without_some_variables(tmp_path):
     path = tmp_path / "x.nc"
     write_dataset(_ds(), path, config={})
     assert list(read_dataset(path, drop=("vis", "absent")).data_vars) == ["used"]
+
+
+@pytest.mark.parametrize("keep", [0.5, 0.1, 0.0])
+def test_truncated_file_is_named_with_what_to_do(tmp_path, keep):
+    path = tmp_path / "vis" / "x.nc"
+    write_dataset(_ds(), path)
+    data = path.read_bytes()
+    path.write_bytes(data[: int(len(data) * keep)])
+    with pytest.raises(CorruptFileError, match=r"cannot read .*x\.nc as netCDF.*Delete it .*rerun Snakemake"):
+        read_dataset(path)
+
+
+def test_garbage_file_is_named(tmp_path):
+    path = tmp_path / "cal.nc"
+    path.write_text("not a netCDF file\n")
+    with pytest.raises(CorruptFileError, match="cal.nc"):
+        read_dataset(path)

@@ -31,6 +31,7 @@ import xarray as xr
 from nonred import __version__
 
 __all__ = [
+    "CorruptFileError",
     "config_sha256",
     "KEY_PACKAGES",
     "package_versions",
@@ -195,6 +196,10 @@ def write_dataset(
         out.to_netcdf(tmp, engine="h5netcdf")
 
 
+class CorruptFileError(OSError):
+    """A pipeline file exists but cannot be read; the message names it and says what to do."""
+
+
 def read_dataset(
     path: str | os.PathLike, *, variables: Iterable[str] | None = None, drop: Iterable[str] = ()
 ) -> xr.Dataset:
@@ -213,14 +218,32 @@ def read_dataset(
         those.
     drop : iterable of str, optional
         Data variables not to read (those absent from the file are ignored).
+
+    Raises
+    ------
+    FileNotFoundError
+        If the file does not exist.
+    CorruptFileError
+        If the file cannot be read as netCDF (truncated by a killed job, a
+        full disk, a partial copy): the message names it and says to delete
+        it and rerun Snakemake, which rebuilds it.
     """
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no such pipeline file: {path}")
-    with xr.open_dataset(path, engine="netcdf4", auto_complex=True) as ds:
-        wanted = (set(ds.data_vars) if variables is None else set(variables)) - set(drop)
-        ds = ds.drop_vars([v for v in ds.data_vars if v not in wanted])
-        ds = ds.load()
+    try:
+        with xr.open_dataset(path, engine="netcdf4", auto_complex=True) as ds:
+            wanted = (set(ds.data_vars) if variables is None else set(variables)) - set(drop)
+            ds = ds.drop_vars([v for v in ds.data_vars if v not in wanted])
+            ds = ds.load()
+    except (OSError, RuntimeError, ValueError) as err:
+        if isinstance(err, FileNotFoundError):
+            raise
+        raise CorruptFileError(
+            f"cannot read {path} as netCDF ({type(err).__name__}: {err}); the file is truncated or corrupt "
+            f"(a job killed while writing, a full disk, a partial copy). Delete it (rm {path}) and rerun "
+            "Snakemake, which rebuilds it"
+        ) from err
     for name, var in ds.variables.items():
         if var.attrs.get("flag_meaning") == "boolean stored as int8":
             attrs = {k: v for k, v in var.attrs.items() if k != "flag_meaning"}

@@ -5,7 +5,7 @@ numpy) and runs in a separate environment that has hera_cal, e.g.::
 
     python3 -m venv /work/side_pspec
     /work/side_pspec/bin/pip install hera-calibration==3.8.1 hera-pspec
-    OPENBLAS_NUM_THREADS=1 /work/side_pspec/bin/python workflow/scripts/export_check_hera.py \\
+    OPENBLAS_NUM_THREADS=1 /work/side_pspec/bin/python benchmarks/export_check_hera.py \\
         results/export/hera_airy_fiducial_s1.uvh5 results/export/hera_airy_fiducial_s1_cut6.calfits
 
 Steps: read the uvh5 with ``hera_cal.io.HERAData`` and both calfits
