@@ -211,6 +211,7 @@ def figure_scenarios(config: Mapping[str, Any], *, seed: int | None = None) -> d
         "fig02": [sc("hera", "airy", e, s, "nocut") for e in grid],
         "fig03": [sc(a, "airy", "fiducial", s, "nocut") for a in sizes],
         "fig04": [sc("hera", b, "none", s, "nocut") for b in ("gaussian", "airy")],
+        "fig05": [sc("hera", "airy", "none", s, "nocut")],
         "fig06": [sc("hera", "airy", e, s, "nocut") for e in ("none", "fiducial")],
         "fig07": [sc("hera", "airy", e, s, "nocut") for e in grid],
         "fig08": [sc(a, "airy", "fiducial", s, "nocut") for a in sizes],

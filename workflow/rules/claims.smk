@@ -78,7 +78,7 @@ rule captions:
         scatter="results/metrics/redundancy.csv",
         gains="results/metrics/gains.csv",
         claims="results/claims.csv",
-        vis=_files("vis", FIGS["fig06"][:1]),
+        vis=_files("vis", FIGS["fig05"]),  # the error-free HERA core (airy, no cutoff)
     output:
         figures=[f"results/report/captions/{name}.rst" for name in FIGURE_INPUTS],
         claims="results/report/captions/claims.rst",

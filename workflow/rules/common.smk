@@ -33,23 +33,26 @@ def signal_inputs(wildcards):
 
 
 def _files(kind, scenarios):
+    """The files of one kind of the scenarios, in order, each once (the cuts of one scenario share a vis file)."""
     if kind == "vis":
-        return [f"results/vis/{sc.vis_stem}.nc" for sc in scenarios]
-    return [f"results/{kind}/{sc.stem}.nc" for sc in scenarios]
+        return list(dict.fromkeys(f"results/vis/{sc.vis_stem}.nc" for sc in scenarios))
+    return list(dict.fromkeys(f"results/{kind}/{sc.stem}.nc" for sc in scenarios))
 
 
 SIGNAL = ["results/signal/eor21.nc"]
+#: Inputs of the paper's figure rules: figure -> kind -> files, every list
+#: named in nonred.config.figure_scenarios (no list positions).
 FIGURE_INPUTS = {
     "fig01_layout": {"layout": ["results/layout/hera.nc"]},
     "fig02_redundancy_scatter": {"vis": _files("vis", FIGS["fig02"])},
     "fig03_gain_errors_arrays": {"vis": _files("vis", FIGS["fig03"]), "cal": _files("cal", FIGS["fig03"])},
     "fig04_beams": {"pspec": _files("pspec", FIGS["fig04"]), "signal": SIGNAL},
-    "fig05_signal": {"pspec": _files("pspec", FIGS["fig04"][1:]), "signal": SIGNAL},
+    "fig05_signal": {"pspec": _files("pspec", FIGS["fig05"]), "signal": SIGNAL},
     "fig06_fiducial": {"pspec": _files("pspec", FIGS["fig06"]), "signal": SIGNAL},
     "fig07_error_grid": {"pspec": _files("pspec", FIGS["fig07"]), "signal": SIGNAL},
     "fig08_array_sizes": {"pspec": _files("pspec", FIGS["fig08"]), "signal": SIGNAL},
     "fig09_redundancy": {"layout": ["results/layout/hera.nc"]},
-    "fig10_gain_errors_cutoffs": {"vis": _files("vis", FIGS["fig10"][:1]), "cal": _files("cal", FIGS["fig10"])},
+    "fig10_gain_errors_cutoffs": {"vis": _files("vis", FIGS["fig10"]), "cal": _files("cal", FIGS["fig10"])},
     "fig11_cutoffs": {"pspec": _files("pspec", FIGS["fig11"]), "signal": SIGNAL},
     "fig12_cutoff_comparison": {"pspec": _files("pspec", FIGS["fig12"]), "signal": SIGNAL},
 }

@@ -66,7 +66,8 @@ for _name in STUDY_FIGURES:
         name:
             _name
         input:
-            code=code("study.py", "plots/__init__.py", "plots/style.py", "plots/study.py"),
+            code=code("study.py", "config.py", "plots/__init__.py", "plots/style.py", "plots/make.py",
+                      "plots/study.py"),
             window="results/study/window.csv",
             optimum="results/study/optimum.csv",
         output:
@@ -78,7 +79,9 @@ for _name in STUDY_FIGURES:
             ),
         params:
             figure=_name,
+            cutoffs=config["tables"]["cutoffs"],
             sep=config["arrays"][config["study"]["array"]]["sep"],
+            input_kinds=["window", "optimum"],
         log:
             f"results/logs/figures/{_name}.log",
         benchmark:
@@ -89,7 +92,7 @@ for _name in STUDY_FIGURES:
         conda:
             "../envs/nonred.yaml"
         script:
-            "../scripts/study_figure.py"
+            "../scripts/figure.py"
 
 
 rule study_captions:

@@ -1,4 +1,4 @@
-"""Figure rules: draw one figure of the paper from its input files."""
+"""Figure rules: draw one figure (the paper's 1-12, the study's 13-15) from its input files."""
 
 from nonred.plots.make import make_figure
 from nonred.plots.style import save_figure
@@ -6,6 +6,8 @@ from nonred.workflow import start
 
 log, config_hash = start(snakemake)
 inputs = {kind: list(snakemake.input[kind]) for kind in snakemake.params.input_kinds}
-fig, caption = make_figure(snakemake.params.figure, inputs, cutoffs=snakemake.params.cutoffs)
+fig, caption = make_figure(
+    snakemake.params.figure, inputs, cutoffs=snakemake.params.cutoffs, sep=snakemake.params.get("sep")
+)
 log.info("%s: %s", snakemake.params.figure, caption)
 save_figure(fig, snakemake.output.pdf, snakemake.output.png, caption=f"{caption} [config_sha256 {config_hash}]")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 
+import pandas as pd
 import xarray as xr
 from matplotlib.figure import Figure
 
@@ -26,7 +27,13 @@ __all__ = ["FIGURES", "make_figure"]
 _UNUSED = {"vis": ("vis_obs",)}
 
 
-def _load(kind: str, paths: Sequence[str]) -> list[xr.Dataset]:
+#: Input kinds that are CSV tables (read with pandas) rather than netCDF files.
+_TABLES = {"window": {}, "optimum": {"keep_default_na": False}}
+
+
+def _load(kind: str, paths: Sequence[str]) -> list[xr.Dataset] | list[pd.DataFrame]:
+    if kind in _TABLES:
+        return [pd.read_csv(p, **_TABLES[kind]) for p in paths]
     return [read_dataset(p, drop=_UNUSED.get(kind, ())) for p in paths]
 
 
@@ -42,6 +49,8 @@ def _sky_origins(inp: Mapping[str, list[xr.Dataset]]) -> list[str]:
     labels = set()
     for group in inp.values():
         for ds in group:
+            if not isinstance(ds, xr.Dataset):
+                continue
             label = str(ds.attrs.get("sky_label", "")) or str(ds.attrs.get("sky_origin", "")).split(":")[0]
             labels.add(label)
     return sorted(labels - {""})
@@ -171,7 +180,28 @@ def _fig12(inp, **_) -> tuple[Figure, str]:
     return fig, "No errors; fiducial errors without a cutoff; with a 6x cutoff; and the difference of the last two."
 
 
-#: Figure name (as in ``results/figures/{name}.pdf``) -> builder.
+def _fig13(inp, *, sep, **_) -> tuple[Figure, str]:
+    from nonred.plots.study import fig13_weighting_curves
+
+    return fig13_weighting_curves(inp["window"][0], sep=sep), "fig13_weighting_curves"
+
+
+def _fig14(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.study import fig14_optimum_vs_level
+
+    return fig14_optimum_vs_level(inp["optimum"][0], inp["window"][0]), "fig14_optimum_vs_level"
+
+
+def _fig15(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.study import fig15_optimum_fields_gains
+
+    return fig15_optimum_fields_gains(inp["optimum"][0], inp["window"][0]), "fig15_optimum_fields_gains"
+
+
+#: Figure name (as in ``results/figures/{name}.pdf``) -> builder: the paper's
+#: figures 1-12 and the study's 13-15 (inputs ``window`` and ``optimum``,
+#: the study's CSV tables). A builder takes the loaded inputs by kind and
+#: the keywords of :func:`make_figure`, and returns the figure and a caption.
 FIGURES: dict[str, Callable[..., tuple[Figure, str]]] = {
     "fig01_layout": _fig01,
     "fig02_redundancy_scatter": _fig02,
@@ -185,11 +215,18 @@ FIGURES: dict[str, Callable[..., tuple[Figure, str]]] = {
     "fig10_gain_errors_cutoffs": _fig10,
     "fig11_cutoffs": _fig11,
     "fig12_cutoff_comparison": _fig12,
+    "fig13_weighting_curves": _fig13,
+    "fig14_optimum_vs_level": _fig14,
+    "fig15_optimum_fields_gains": _fig15,
 }
 
 
 def make_figure(
-    name: str, inputs: Mapping[str, Sequence[str]], *, cutoffs: Sequence[float] = (3, 6, 9, 12, 15)
+    name: str,
+    inputs: Mapping[str, Sequence[str]],
+    *,
+    cutoffs: Sequence[float] = (3, 6, 9, 12, 15),
+    sep: float | None = None,
 ) -> tuple[Figure, str]:
     """Read a figure's input files and draw it.
 
@@ -198,9 +235,12 @@ def make_figure(
     name : str
         A key of :data:`FIGURES`.
     inputs : mapping
-        Kind (``layout``, ``vis``, ``cal``, ``pspec``, ``signal``) -> file paths.
+        Kind (``layout``, ``vis``, ``cal``, ``pspec``, ``signal``; for the
+        study, ``window`` and ``optimum``) -> file paths.
     cutoffs : sequence of float
         Cutoffs drawn in figure 9, multiples of the separation.
+    sep : float, optional
+        The study array's antenna separation, m (figure 13).
 
     Returns
     -------
@@ -210,7 +250,7 @@ def make_figure(
     if name not in FIGURES:
         raise ValueError(f"unknown figure {name!r}; known: {', '.join(FIGURES)}")
     loaded = {kind: _load(kind, paths) for kind, paths in inputs.items()}
-    fig, caption = FIGURES[name](loaded, cutoffs=[float(c) for c in cutoffs])
+    fig, caption = FIGURES[name](loaded, cutoffs=[float(c) for c in cutoffs], sep=sep)
     origins = _sky_origins(loaded)
     _label_sky(fig, origins)
     if origins:
