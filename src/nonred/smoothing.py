@@ -450,7 +450,7 @@ def smoothed_calibration(
     out["smooth_delay_s"] = (
         "ant",
         res.delay_s,
-        {"units": "s", "long_name": "delay removed before the fit: the fit is on gain_unsmoothed * exp(-2 pi i nu tau)"},
+        {"units": "s", "long_name": "delay removed before the fit (on gain_unsmoothed * exp(-2 pi i nu tau))"},
     )
     w_dims = ("freq",) if res.weight.ndim == 1 else ("freq", "ant")
     out["smooth_weight"] = (w_dims, res.weight, {"units": "1", "long_name": "weights of the DPSS fit"})
