@@ -36,8 +36,10 @@ from scipy.constants import c as SPEED_OF_LIGHT
 
 __all__ = ["MATRIX_BATCH", "WIDTH_ROUND_S", "dayenu_filter", "filter_half_width", "filter_matrix"]
 
-#: Filter half-widths are rounded to this (s) before grouping baselines that share a filter.
-WIDTH_ROUND_S = 1.0e-11
+#: Filter half-widths are rounded to this (s, 1e-4 ns) before grouping baselines that share a filter (the
+#: HERA core's 51,040 baselines give 244 widths). The output moves by up to ~3e-6 of a white-noise input
+#: (tol 1e-9) for that change of width: the modes near the cutoff are that sensitive to it.
+WIDTH_ROUND_S = 1.0e-13
 #: Filter matrices built (eigen-decomposed) at once; bounds the temporaries to ~4 x 64 n_freq^2 floats.
 MATRIX_BATCH = 64
 
