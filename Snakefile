@@ -6,7 +6,7 @@ from pathlib import Path
 from snakemake.utils import min_version, validate
 
 from nonred.names import errors_pattern
-from nonred.config import AXES_PATTERN, CUT_PATTERN, check_config, check_cutoffs
+from nonred.config import AXES_PATTERN, CAL_AXES_PATTERN, CUT_PATTERN, PSPEC_AXES_PATTERN, check_config, check_cutoffs
 
 min_version("9.0")
 
@@ -33,6 +33,9 @@ wildcard_constraints:
     seed="[0-9]+",
     axes=AXES_PATTERN,
     cut=CUT_PATTERN,
+    calaxes=CAL_AXES_PATTERN,
+    psaxes=PSPEC_AXES_PATTERN,
+    smoothing="[a-z][a-z0-9]*",
 
 
 include: "workflow/rules/common.smk"

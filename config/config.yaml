@@ -45,6 +45,16 @@ gain_structures:   # name -> spectral structure on the true gains (the {gains} a
   # redundant data); false if only the smooth part of the gains is solved for (solutions smoothed over
   # frequency, as calibration pipelines do), so that the structure stays in the calibrated data.
 
+smoothing:         # name -> smoother of the gain solutions over frequency ("_smooth-<name>" on cal/pspec names; paper: none)
+  # hera_cal smooth_cal's frequency path (dpss_leastsq): per antenna, remove one delay, fit by least squares the
+  # DPSS modes of delay half-width 1 / freq_scale whose concentration exceeds eigenval_cutoff, put the delay back.
+  dpss10: {freq_scale_mhz: 10.0, eigenval_cutoff: 1.0e-9}    # 100 ns: HERA's H1C analysis
+  dpss30: {freq_scale_mhz: 30.0, eigenval_cutoff: 1.0e-12}   # 33 ns: HERA's H6C analysis
+
+filters:           # name -> foreground delay filter before the power spectrum ("_filt-<name>" on pspec names; paper: none)
+  # DAYENU (Ewall-Wice et al. 2021): per baseline, delays |tau| < horizon |b| / c + standoff suppressed to ~tol
+  dayenu: {horizon: 1.0, standoff_ns: 15.0, tol: 1.0e-9}     # hera_cal delay_filter's usual horizon and standoff
+
 noise:             # the {noise} axis ("_noise-<name>"): radiometer noise on vis_obs (paper: none)
   # HERA-like SEFD: T_sys = 100 K receiver + 180 K (nu / 180 MHz)^-2.6 sky = 389 K at 150 MHz, over
   # A_eff = 0.6 x pi (7 m)^2 = 92.4 m^2 of a 14 m dish: SEFD = 2 k_B T_sys / A_eff = 11,635 Jy

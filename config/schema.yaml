@@ -134,6 +134,29 @@ properties:
         reflection_delay_s: {$ref: "#/definitions/nonneg"}
         reflection_amplitude: {$ref: "#/definitions/nonneg"}
         tracked: {type: boolean, default: false}
+  smoothing:
+    description: "Frequency smoothers of the gain solutions (the `_smooth-<name>` axis of cal and pspec names): name -> DPSS least-squares fit as hera_cal smooth_cal does it."
+    type: object
+    propertyNames: {pattern: "^[a-z][a-z0-9]*$", not: {const: none}}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [freq_scale_mhz, eigenval_cutoff]
+      properties:
+        freq_scale_mhz: {$ref: "#/definitions/positive", description: "Frequency scale, MHz: the kept delays are |tau| < 1 / freq_scale."}
+        eigenval_cutoff: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "DPSS modes with concentration eigenvalue above this are kept."}
+  filters:
+    description: "Foreground delay filters applied before the power spectrum (the `_filt-<name>` axis of pspec names): name -> DAYENU parameters."
+    type: object
+    propertyNames: {pattern: "^[a-z][a-z0-9]*$", not: {const: none}}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [horizon, standoff_ns, tol]
+      properties:
+        horizon: {$ref: "#/definitions/nonneg", description: "Multiple of the baseline's horizon delay |b|/c that is filtered."}
+        standoff_ns: {$ref: "#/definitions/nonneg", description: "Delay added to the horizon, ns."}
+        tol: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "Depth of the filter: power in the filtered delays is suppressed to about this level."}
   noise:
     type: object
     additionalProperties: false
@@ -225,3 +248,5 @@ properties:
         noise: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}}
         fields: {type: array, minItems: 1, items: {type: string, pattern: "^lst[0-9]+(\\.[0-9]+)?h$"}}
         gains: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}}
+        smoothing: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}}
+        filters: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}}

@@ -32,7 +32,7 @@ from nonred.names import (
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Every tuple of axes the module defines (add a new one here).
-AXIS_TUPLES = {"vis": VIS_AXES}
+AXIS_TUPLES = {"vis": VIS_AXES, "cal": names.CAL_AXES, "pspec": names.PSPEC_AXES}
 #: Defaults that no axis carries itself (the field comes from the config).
 AXIS_DEFAULTS = {"field": "lst10h"}
 

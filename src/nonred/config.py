@@ -20,6 +20,10 @@ import numpy as np
 
 from nonred.names import (
     AXES_PATTERN,
+    CAL_AXES,
+    CAL_AXES_PATTERN,
+    PSPEC_AXES,
+    PSPEC_AXES_PATTERN,
     ERROR_TYPES,
     LEVELS,
     WEIGHTING_PATTERN,
@@ -55,6 +59,10 @@ __all__ = [
     "axes_suffix",
     "parse_axes",
     "AXES_PATTERN",
+    "CAL_AXES_PATTERN",
+    "PSPEC_AXES_PATTERN",
+    "post_suffix",
+    "parse_post",
     "CUT_PATTERN",
     "check_errors_name",
     "paper_scenarios",
@@ -71,6 +79,9 @@ CUT_PATTERN = WEIGHTING_PATTERN
 #: The paper's values of the new axes: no noise, smooth gains.
 NO_NOISE = "none"
 SMOOTH_GAINS = "smooth"
+#: The paper's post-processing: gain solutions unsmoothed, no delay filter.
+NO_SMOOTHING = "none"
+NO_FILTER = "none"
 
 
 def deep_merge(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
@@ -100,6 +111,21 @@ def axes_suffix(*, noise: str, field: str, gains: str, config: Mapping[str, Any]
 def parse_axes(axes: str, config: Mapping[str, Any]) -> dict[str, str]:
     """Inverse of :func:`axes_suffix`: ``{"noise", "field", "gains"}`` with defaults filled in."""
     return _parse_axes(axes, defaults=_axis_defaults(config))
+
+
+def post_suffix(*, smoothing: str = NO_SMOOTHING, filter: str = NO_FILTER) -> tuple[str, str]:
+    """The parts of cal and pspec names after ``_{cut}``: ``({calaxes}, {psaxes})``.
+
+    ``{calaxes}`` is ``_smooth-{name}`` for smoothed gain solutions and
+    ``{psaxes}`` is ``_filt-{name}`` for delay-filtered power spectra; each
+    is empty at the paper's value (``none``).
+    """
+    return format_axes({"smoothing": smoothing}, axes=CAL_AXES), format_axes({"filter": filter}, axes=PSPEC_AXES)
+
+
+def parse_post(calaxes: str, psaxes: str = "") -> dict[str, str]:
+    """Inverse of :func:`post_suffix`: ``{"smoothing", "filter"}`` with the defaults filled in."""
+    return {**_parse_axes(calaxes, axes=CAL_AXES), **_parse_axes(psaxes, axes=PSPEC_AXES)}
 
 
 def _axis_defaults(config: Mapping[str, Any]) -> dict[str, str]:
@@ -145,6 +171,8 @@ class Scenario:
     field: str = "lst10h"
     gains: str = SMOOTH_GAINS
     axes: str = ""
+    smoothing: str = NO_SMOOTHING
+    filter: str = NO_FILTER
 
     def as_dict(self) -> dict[str, Any]:
         """The scenario's axes as a plain dict (``weighting`` is the name, as ``cut``; ``weighting_kind`` its kind)."""
@@ -159,6 +187,8 @@ class Scenario:
             "gains": self.gains,
             "weighting": self.cut,
             "weighting_kind": weighting_kind(self.cut),
+            "smoothing": self.smoothing,
+            "filter": self.filter,
         }
 
     @property
@@ -167,9 +197,14 @@ class Scenario:
         return f"{self.array}_{self.beam}_{self.errors}_s{self.seed}{self.axes}"
 
     @property
+    def cal_stem(self) -> str:
+        """``{vis_stem}_{cut}{calaxes}``, the stem of the cal file (``_smooth-{name}`` if smoothed)."""
+        return f"{self.vis_stem}_{self.cut}{post_suffix(smoothing=self.smoothing)[0]}"
+
+    @property
     def stem(self) -> str:
-        """``{array}_{beam}_{errors}_s{seed}{axes}_{cut}``, the stem of cal and pspec files."""
-        return f"{self.vis_stem}_{self.cut}"
+        """``{vis_stem}_{cut}{calaxes}{psaxes}``, the stem of the pspec file (the paper's: ``{vis_stem}_{cut}``)."""
+        return f"{self.cal_stem}{post_suffix(filter=self.filter)[1]}"
 
 
 def make_scenario(
@@ -183,11 +218,13 @@ def make_scenario(
     noise: str = NO_NOISE,
     field: str | None = None,
     gains: str = SMOOTH_GAINS,
+    smoothing: str = NO_SMOOTHING,
+    filter: str = NO_FILTER,
 ) -> Scenario:
     """A :class:`Scenario` with its file-name suffix worked out from the config's defaults."""
     field = default_field(config) if field is None else field
     axes = axes_suffix(noise=noise, field=field, gains=gains, config=config)
-    return Scenario(array, beam, errors, int(seed), cut, noise, field, gains, axes)
+    return Scenario(array, beam, errors, int(seed), cut, noise, field, gains, axes, smoothing, filter)
 
 
 def _cuts(config: Mapping[str, Any]) -> list[str]:
@@ -238,10 +275,21 @@ def sweep_scenarios(config: Mapping[str, Any]) -> list[Scenario]:
         noises = entry.get("noise", [NO_NOISE])
         fields = entry.get("fields", [default_field(config)])
         gains = entry.get("gains", [SMOOTH_GAINS])
-        for a, b, e, c, s, n, f, g in itertools.product(
-            entry["arrays"], entry["beams"], entry["errors"], entry["cuts"], seeds, noises, fields, gains
+        smoothings = entry.get("smoothing", [NO_SMOOTHING])
+        filters = entry.get("filters", [NO_FILTER])
+        for a, b, e, c, s, n, f, g, sm, fl in itertools.product(
+            entry["arrays"],
+            entry["beams"],
+            entry["errors"],
+            entry["cuts"],
+            seeds,
+            noises,
+            fields,
+            gains,
+            smoothings,
+            filters,
         ):
-            out.append(make_scenario(config, a, b, e, int(s), c, noise=n, field=f, gains=g))
+            out.append(make_scenario(config, a, b, e, int(s), c, noise=n, field=f, gains=g, smoothing=sm, filter=fl))
     return out
 
 
@@ -268,6 +316,10 @@ def _check_scenarios(config: Mapping[str, Any], scenarios: Iterable[Scenario]) -
         parse_field(sc.field)
         if sc.gains != SMOOTH_GAINS and sc.gains not in (config.get("gain_structures") or {}):
             raise ConfigError(f"sweeps: gains {sc.gains!r} is not defined under 'gain_structures'")
+        if sc.smoothing != NO_SMOOTHING and sc.smoothing not in (config.get("smoothing") or {}):
+            raise ConfigError(f"sweeps: smoothing {sc.smoothing!r} is not defined under 'smoothing'")
+        if sc.filter != NO_FILTER and sc.filter not in (config.get("filters") or {}):
+            raise ConfigError(f"sweeps: filter {sc.filter!r} is not defined under 'filters'")
 
 
 def check_config(config: Mapping[str, Any]) -> None:

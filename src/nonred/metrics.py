@@ -49,11 +49,13 @@ METRIC_COLUMNS = (
     "gains",
     "weighting",
     "weighting_kind",
+    "smoothing",
+    "filter",
 )
 #: Columns :func:`metrics_table` derives from ``cut``.
 _DERIVED = ("weighting", "weighting_kind")
 #: The columns that name a scenario (its axes).
-SCENARIO_COLUMNS = ("array", "beam", "errors", "seed", "cut", "noise", "field", "gains")
+SCENARIO_COLUMNS = ("array", "beam", "errors", "seed", "cut", "noise", "field", "gains", "smoothing", "filter")
 
 
 def _check_pspec(pspec: xr.Dataset) -> None:

@@ -100,6 +100,10 @@ __all__ = [
     "Axis",
     "VIS_AXES",
     "AXES_PATTERN",
+    "CAL_AXES",
+    "PSPEC_AXES",
+    "CAL_AXES_PATTERN",
+    "PSPEC_AXES_PATTERN",
     "axes_pattern",
     "format_axes",
     "parse_axes",
@@ -599,6 +603,19 @@ def axes_pattern(axes: Sequence[Axis] = VIS_AXES) -> str:
 
 #: Regular expression of the ``{axes}`` wildcard: the non-default axes of a vis stem.
 AXES_PATTERN = axes_pattern(VIS_AXES)
+
+#: The axes of a cal file's name after ``_{cut}``: how the gain solutions
+#: were post-processed (``_smooth-{name}``, a smoother of config ``smoothing``).
+CAL_AXES: tuple[Axis, ...] = (Axis("smoothing", "smooth-", TOKEN_PATTERN, "none"),)
+
+#: The axes of a pspec file's name after the cal axes: what was done to the
+#: calibrated data before the delay transform (``_filt-{name}``, a filter of
+#: config ``filters``).
+PSPEC_AXES: tuple[Axis, ...] = (Axis("filter", "filt-", TOKEN_PATTERN, "none"),)
+
+#: Regular expressions of the ``{calaxes}`` and ``{psaxes}`` wildcards.
+CAL_AXES_PATTERN = axes_pattern(CAL_AXES)
+PSPEC_AXES_PATTERN = axes_pattern(PSPEC_AXES)
 
 
 def _defaults(axes: Sequence[Axis], defaults: Mapping[str, str] | None) -> dict[str, str]:

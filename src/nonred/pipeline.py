@@ -7,14 +7,16 @@ computed exactly as in the paper's run.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import xarray as xr
 
 from nonred.layout import Layout
 
-__all__ = ["calibrate_vis", "pspec_of", "read_vis_for"]
+__all__ = ["calibrate_vis", "smooth_cal", "pspec_of", "read_vis_for"]
 
 #: The variables of a vis file each step reads (the others, e.g. ``vis_true``
 #: for a noise-free calibration, are not needed).
@@ -103,8 +105,46 @@ def calibrate_vis(
     return cal
 
 
+def smooth_cal(cal: xr.Dataset, smoother: Mapping[str, Any]) -> xr.Dataset:
+    """Smooth a calibration's gains over frequency as HERA does (:func:`nonred.smoothing.smoothed_calibration`).
+
+    Parameters
+    ----------
+    cal : xarray.Dataset
+        A ``results/cal`` dataset (degeneracies already fixed).
+    smoother : mapping
+        ``name``, ``freq_scale_mhz`` and ``eigenval_cutoff`` (an entry of
+        config ``smoothing`` with its name).
+
+    Returns
+    -------
+    xarray.Dataset
+        The cal dataset with ``gain`` smoothed and ``gain_unsmoothed``,
+        ``smooth_delay_s``, ``smooth_weight`` and the ``smooth_*``
+        attributes added. Every channel has weight 1 (nothing is flagged
+        in the simulations).
+    """
+    from nonred.smoothing import smoothed_calibration
+
+    return smoothed_calibration(
+        cal,
+        cal["freq"].values,
+        name=str(smoother["name"]),
+        freq_scale_mhz=float(smoother["freq_scale_mhz"]),
+        eigenval_cutoff=float(smoother["eigenval_cutoff"]),
+    )
+
+
 def pspec_of(
-    vis: xr.Dataset, cal: xr.Dataset, layout: Layout, *, beam: str, aperture: float, taper: str, cosmology: str
+    vis: xr.Dataset,
+    cal: xr.Dataset,
+    layout: Layout,
+    *,
+    beam: str,
+    aperture: float,
+    taper: str,
+    cosmology: str,
+    delay_filter: Mapping[str, Any] | None = None,
 ) -> xr.Dataset:
     """The cylindrical delay power spectrum of a calibrated scenario (paper Sec. 2.4).
 
@@ -126,6 +166,12 @@ def pspec_of(
         Nominal aperture radius, m.
     taper, cosmology : str
         As in :func:`nonred.pspec.cylindrical_power`.
+    delay_filter : mapping, optional
+        A foreground filter applied to the calibrated visibilities before
+        the delay transform: ``name``, ``horizon``, ``standoff_ns`` and
+        ``tol`` of :func:`nonred.delay_filter.dayenu_filter` (an entry of
+        config ``filters`` with its name). None (the paper): no filter.
+        The window metrics are then measured on what the filter leaves.
     """
     from nonred.beams import omega_pp
     from nonred.pspec import cylindrical_power, noise_power
@@ -139,9 +185,30 @@ def pspec_of(
     if std > 0:
         observed = apply_gains(vis["vis_true"].values, vis["gain_true"].values, layout.ant1, layout.ant2)
     calibrated = calibrated_visibilities(observed, gain, layout.ant1, layout.ant2)
+    if delay_filter is not None:
+        from nonred.delay_filter import dayenu_filter
+
+        calibrated = dayenu_filter(
+            calibrated,
+            freqs,
+            layout.bl_length,
+            horizon=float(delay_filter["horizon"]),
+            standoff_ns=float(delay_filter["standoff_ns"]),
+            tol=float(delay_filter["tol"]),
+        )
     opp = float(omega_pp(beam, np.array([float(np.mean(freqs))]), aperture=float(aperture))[0])
     ps = cylindrical_power(calibrated, freqs, layout.bl_length, omega_pp=opp, taper=taper, cosmology=cosmology)
     ps.attrs.update(sky_origin=vis.attrs.get("sky_origin", ""), sky_label=vis.attrs.get("sky_label", ""))
+    if delay_filter is not None:
+        ps.attrs.update(
+            filter=str(delay_filter["name"]),
+            filter_kind="dayenu",
+            filter_horizon=float(delay_filter["horizon"]),
+            filter_standoff_ns=float(delay_filter["standoff_ns"]),
+            filter_tol=float(delay_filter["tol"]),
+        )
+    if "smoothing" in cal.attrs:
+        ps.attrs.update(smoothing=str(cal.attrs["smoothing"]))
     if std > 0:
         amp = np.abs(gain[:, layout.ant1] * gain[:, layout.ant2])
         std_cal = std * np.sqrt(np.mean(amp**-2.0, axis=1))
@@ -149,6 +216,7 @@ def pspec_of(
             noise_std=std,
             noise_power=noise_power(std_cal, freqs=freqs, omega_pp=opp, taper=taper, cosmology=cosmology),
             noise_power_units="mK^2 (Mpc/h)^3",
-            noise_note="power formed from noise-free vis_obs calibrated with the noisy-data gains",
+            noise_note="power formed from noise-free vis_obs calibrated with the noisy-data gains"
+            + ("; noise_power ignores the delay filter (an upper bound)" if delay_filter is not None else ""),
         )
     return ps

@@ -62,8 +62,8 @@ def scenario_attrs(wildcards: Any, axes: dict[str, Any]) -> dict[str, Any]:
     -------
     dict
         ``array, beam, errors, seed, noise, field, gains`` (and ``cut``,
-        ``weighting``, its name again, and ``weighting_kind`` when the
-        wildcards have a cut).
+        ``weighting``, its name again, ``weighting_kind``, ``smoothing`` and
+        ``filter`` when the wildcards have a cut).
     """
     from nonred.names import weighting_kind
 
@@ -76,6 +76,13 @@ def scenario_attrs(wildcards: Any, axes: dict[str, Any]) -> dict[str, Any]:
         "field": axes["field"],
         "gains": axes["gains"]["name"] if axes.get("gains") else "smooth",
     }
-    if "cut" in wildcards.keys():
+    keys = wildcards.keys()
+    if "cut" in keys:
         out.update(cut=wildcards.cut, weighting=wildcards.cut, weighting_kind=weighting_kind(wildcards.cut))
+        from nonred.config import parse_post
+
+        calaxes = wildcards.calaxes if "calaxes" in keys else ""
+        if "smoothing" in keys:  # the smooth rule names its smoother directly
+            calaxes = f"_smooth-{wildcards.smoothing}"
+        out.update(parse_post(calaxes, wildcards.psaxes if "psaxes" in keys else ""))
     return out

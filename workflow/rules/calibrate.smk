@@ -22,3 +22,26 @@ rule calibrate:
         "../envs/nonred.yaml"
     script:
         "../scripts/calibrate.py"
+
+
+# HERA's smoothing of the gain solutions over frequency (hera_cal smooth_cal, dpss_leastsq; paper Sec. 5's
+# "low-pass filtering" of the solutions): results/cal/{stem}_{cut}_smooth-{name}.nc, name a key of `smoothing`.
+rule smooth:
+    input:
+        code=code("smoothing.py", "pipeline.py"),
+        cal="results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc",
+    output:
+        "results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}_smooth-{smoothing}.nc",
+    params:
+        smoother=lambda wc: smoother_params(wc.smoothing),
+    log:
+        "results/logs/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}_smooth-{smoothing}.log",
+    benchmark:
+        "results/benchmarks/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}_smooth-{smoothing}.tsv"
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    conda:
+        "../envs/nonred.yaml"
+    script:
+        "../scripts/smooth.py"

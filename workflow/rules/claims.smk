@@ -25,7 +25,7 @@ rule gain_metrics:
     input:
         code=code("metrics.py", "redcal"),
         vis=[f"results/vis/{sc.vis_stem}.nc" for sc in GAIN_SCENARIOS],
-        cal=[f"results/cal/{sc.stem}.nc" for sc in GAIN_SCENARIOS],
+        cal=[f"results/cal/{sc.cal_stem}.nc" for sc in GAIN_SCENARIOS],
     output:
         "results/metrics/gains.csv",
     params:

@@ -1,5 +1,5 @@
 # Shared definitions: scenario lists, code inputs and input functions.
-from nonred.config import figure_scenarios, paper_scenarios, parse_axes, parse_field
+from nonred.config import figure_scenarios, paper_scenarios, parse_axes, parse_field, parse_post
 
 SRC = Path(workflow.basedir) / "src" / "nonred"
 FIGS = figure_scenarios(config)
@@ -36,7 +36,8 @@ def _files(kind, scenarios):
     """The files of one kind of the scenarios, in order, each once (the cuts of one scenario share a vis file)."""
     if kind == "vis":
         return list(dict.fromkeys(f"results/vis/{sc.vis_stem}.nc" for sc in scenarios))
-    return list(dict.fromkeys(f"results/{kind}/{sc.stem}.nc" for sc in scenarios))
+    stems = (sc.cal_stem if kind == "cal" else sc.stem for sc in scenarios)
+    return list(dict.fromkeys(f"results/{kind}/{stem}.nc" for stem in stems))
 
 
 SIGNAL = ["results/signal/eor21.nc"]
@@ -86,3 +87,25 @@ def axis_params(wildcards):
 def export_field(wildcards):
     """The scenario's field: zenith RA from its ``{axes}`` (the paper's by default) and the latitude."""
     return {"ra0_deg": parse_field(axis_params(wildcards)["field"]), "lat_deg": config["sky"]["lat_deg"]}
+
+
+def smoother_params(name):
+    """The configured frequency smoother ``name`` (config ``smoothing``), with its name."""
+    try:
+        spec = config["smoothing"][name]
+    except KeyError:
+        raise ValueError(f"smoothing {name!r} is not defined under config 'smoothing'") from None
+    return {"name": name, **spec}
+
+
+def post_params(wildcards):
+    """What was done after the gain solve (rule params): the smoother and the delay filter, or None each."""
+    post = parse_post(wildcards.calaxes, wildcards.psaxes)
+    smoothing = None if post["smoothing"] == "none" else smoother_params(post["smoothing"])
+    filt = None
+    if post["filter"] != "none":
+        try:
+            filt = {"name": post["filter"], **config["filters"][post["filter"]]}
+        except KeyError:
+            raise ValueError(f"filter {post['filter']!r} is not defined under config 'filters'") from None
+    return {"smoothing": smoothing, "filter": filt}

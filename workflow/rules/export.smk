@@ -3,7 +3,7 @@
 # Needs the optional extra nonred[uvdata] (pyuvdata); see README "Export".
 
 EXPORT_VIS = sorted({sc.vis_stem for sc in SCENARIOS})
-EXPORT_CAL = sorted({sc.stem for sc in SCENARIOS})
+EXPORT_CAL = sorted({sc.cal_stem for sc in SCENARIOS})
 
 
 
@@ -41,15 +41,15 @@ rule export_cal:
     input:
         code=code("export.py"),
         layout="results/layout/{array}.nc",
-        cal="results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc",
+        cal="results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.nc",
     output:
-        "results/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.calfits",
+        "results/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.calfits",
     params:
         field=export_field,
     log:
-        "results/logs/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.log",
+        "results/logs/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.log",
     benchmark:
-        "results/benchmarks/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.tsv"
+        "results/benchmarks/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.tsv"
     resources:
         mem_mb=1000,
         runtime=5,

@@ -3,20 +3,21 @@
 
 rule pspec:
     input:
-        code=code("layout.py", "beams.py", "redcal", "pspec.py", "simulate.py", "pipeline.py"),
+        code=code("layout.py", "beams.py", "redcal", "pspec.py", "simulate.py", "pipeline.py", "delay_filter.py"),
         layout="results/layout/{array}.nc",
         vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
-        cal="results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc",
+        cal="results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.nc",
     output:
-        "results/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc",
+        "results/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}{psaxes}.nc",
     params:
         pspec=config["pspec"],
         aperture=config["beam"]["aperture"],
         axes=axis_params,
+        post=post_params,
     log:
-        "results/logs/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.log",
+        "results/logs/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}{psaxes}.log",
     benchmark:
-        "results/benchmarks/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.tsv"
+        "results/benchmarks/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}{psaxes}.tsv"
     resources:
         mem_mb=2000,
         runtime=10,

@@ -11,7 +11,14 @@ layout = layout_from_dataset(read_dataset(snakemake.input.layout))
 vis = read_vis_for(snakemake.input.vis, "pspec")
 cal = read_dataset(snakemake.input.cal)
 ps = pspec_of(
-    vis, cal, layout, beam=wc.beam, aperture=float(p.aperture), taper=p.pspec["taper"], cosmology=p.pspec["cosmology"]
+    vis,
+    cal,
+    layout,
+    beam=wc.beam,
+    aperture=float(p.aperture),
+    taper=p.pspec["taper"],
+    cosmology=p.pspec["cosmology"],
+    delay_filter=p.post["filter"],
 )
 ps.attrs.update(**scenario_attrs(wc, p.axes))
 log.info("%d k_perp bins x %d k_par bins; Omega_pp %.4g sr", ps.sizes["kperp"], ps.sizes["kpar"], ps.attrs["Omega_pp"])

@@ -1,0 +1,18 @@
+"""Rule `smooth`: the gain solutions of one calibration smoothed over frequency (see nonred.pipeline.smooth_cal)."""
+
+from nonred.io import read_dataset, write_dataset
+from nonred.pipeline import smooth_cal
+from nonred.workflow import start
+
+log, config_hash = start(snakemake)
+cal = read_dataset(snakemake.input.cal)
+smoothed = smooth_cal(cal, snakemake.params.smoother)
+smoothed.attrs.update(smoothing=snakemake.wildcards.smoothing)
+log.info(
+    "smoother %s: %d DPSS modes; removed delays %.3g to %.3g ns",
+    smoothed.attrs["smoothing"],
+    smoothed.attrs["smooth_n_modes"],
+    1e9 * float(smoothed["smooth_delay_s"].min()),
+    1e9 * float(smoothed["smooth_delay_s"].max()),
+)
+write_dataset(smoothed, snakemake.output[0], config_hash=config_hash)
