@@ -17,5 +17,7 @@ study:             # a handful of scenarios: two error levels, noise, a second f
     noise:  {errors: [fiducial], noise: [none, season], seeds: [1, 2], weightings: [cut3, cut6, nocut, gauss2]}
     fields: {errors: [fiducial], fields: [lst4h, lst10h], seeds: [1, 2], weightings: [cut3, cut6, nocut, gauss2]}
     gains:  {errors: [none], gains: [smooth, ripple3], seeds: [1, 2], weightings: [cut3, nocut]}
+    practice: {errors: [fiducial], gains: [smooth, cable], smoothing: [none, dpss30], seeds: [1, 2], weightings: [cut3, nocut]}
+    filter: {errors: [fiducial], smoothing: [none, dpss30], filters: [none, dayenu], seeds: [1], weightings: [cut3, nocut]}
 sweeps:            # one smoothed and delay-filtered scenario, so that the smoother and the filter run in CI
   - {arrays: [hera], beams: [airy], errors: [fiducial], cuts: [cut3, nocut], smoothing: [none, dpss30], filters: [none, dayenu]}

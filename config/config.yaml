@@ -40,6 +40,7 @@ gain_structures:   # name -> spectral structure on the true gains (the {gains} a
   ripple3: {ripple: 1.0e-3, tracked: false}   # 0.1 % white-noise ripple (the paper's Sec. 2.3 remark)
   ripple4: {ripple: 1.0e-4, tracked: false}   # 0.01 %
   reflection: {reflection_delay_s: 300.0e-9, reflection_amplitude: 1.0e-3, tracked: false}  # a cable reflection
+  cable: {reflection_delay_s: 300.0e-9, reflection_amplitude: 1.0e-3, tracked: true}  # the same, solved for by redcal
   # ripple: rms of |r| in g -> g (1 + r), r complex white noise over frequency (own random stream);
   # tracked: true if the calibration follows the structure channel by channel (redcal does, exactly, for
   # redundant data); false if only the smooth part of the gains is solved for (solutions smoothed over
@@ -143,3 +144,10 @@ study:             # `snakemake -c2 study` (not in the default target): which we
              weightings: [cut2.31, cut3, cut4, cut6, cut9, nocut, gauss3]}
     gains:  {errors: [none, fiducial], gains: [smooth, ripple4, ripple3], seeds: [1, 2, 3],
              weightings: [cut3, cut6, nocut, gauss3]}
+    # HERA's practice (beyond the paper's Sec. 5): gain solutions smoothed over frequency as hera_cal smooth_cal does,
+    # against noise and a real 300 ns cable reflection that smoothing cannot keep
+    practice: {errors: [none, fiducial], noise: [none, season], gains: [smooth, cable], smoothing: [none, dpss10, dpss30],
+               seeds: [1, 2, 3], weightings: [cut2.31, cut3, cut4, cut6, cut9, nocut, gauss3]}
+    # the foreground delay filter (DAYENU) on and off, raw and smoothed solutions
+    filter: {errors: [fiducial], smoothing: [none, dpss30], filters: [none, dayenu], seeds: [1, 2, 3],
+             weightings: [cut2.31, cut3, cut4, cut6, cut9, nocut, gauss3]}

@@ -198,6 +198,8 @@ properties:
             noise: {type: array, minItems: 1, items: {type: string}}
             fields: {type: array, minItems: 1, items: {type: string, pattern: "^lst[0-9]+(\\.[0-9]+)?h$"}}
             gains: {type: array, minItems: 1, items: {type: string}}
+            smoothing: {type: array, minItems: 1, items: {type: string}, description: "Smoothers of the gain solutions (none or names of `smoothing`)."}
+            filters: {type: array, minItems: 1, items: {type: string}, description: "Delay filters before the power spectrum (none or names of `filters`)."}
             weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(?:nocut|(?:gauss|cut)(?:[1-9][0-9]{0,5}(?:\\.[0-9]{0,5}[1-9])?|0\\.[0-9]{0,5}[1-9]))$"}}
             seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
   claims:

@@ -220,3 +220,92 @@ def pspec_of(
             + ("; noise_power ignores the delay filter (an upper bound)" if delay_filter is not None else ""),
         )
     return ps
+
+
+def study_rows(
+    vis: xr.Dataset,
+    layout: Layout,
+    signal: xr.Dataset,
+    tasks: list[list[str]] | list[tuple[str, str, str]],
+    *,
+    beam: str,
+    aperture: float,
+    calibration: Mapping[str, Any],
+    pspec: Mapping[str, Any],
+    metrics: Mapping[str, Any],
+    smoothing: Mapping[str, Mapping[str, Any]],
+    filters: Mapping[str, Mapping[str, Any]],
+    log: Any = None,
+) -> list[dict[str, Any]]:
+    """The window metrics of every ``(weighting, smoothing, filter)`` task of one vis file (the study's job).
+
+    Each weighting is calibrated once (:func:`calibrate_vis`), each of its
+    smoothings applied to that solution (:func:`smooth_cal`; ``none``: the
+    raw solution), and each filter to the data calibrated with it
+    (:func:`pspec_of`; ``none``: no filter); the power spectrum is reduced to
+    :func:`nonred.metrics.window_metrics`. Nothing is written.
+
+    Parameters
+    ----------
+    vis, layout, signal
+        The vis dataset, its layout and the 21 cm signal.
+    tasks : list of [weighting, smoothing, filter]
+        As :func:`nonred.study.study_vis_tasks` lists them.
+    beam, aperture
+        Beam kind and nominal aperture (the power-spectrum normalisation).
+    calibration, pspec, metrics
+        The config sections (``tol``/``max_iter``; ``taper``/``cosmology``;
+        ``lowk_kperp``/``lowk_kpar``).
+    smoothing, filters
+        Config ``smoothing`` and ``filters``: name -> parameters.
+    log : logging.Logger, optional
+
+    Returns
+    -------
+    list of dict
+        One per task: ``weighting, weighting_kind, smoothing, filter``, the
+        window metrics, ``n_iter_max``, ``converged`` and ``noise_power``.
+    """
+    from nonred.metrics import window_metrics
+    from nonred.names import weighting_kind
+
+    rows: list[dict[str, Any]] = []
+    by_weighting: dict[str, list[tuple[str, str]]] = {}
+    for weighting, smoother, filt in tasks:
+        by_weighting.setdefault(str(weighting), []).append((str(smoother), str(filt)))
+    for weighting, posts in by_weighting.items():
+        raw = calibrate_vis(
+            vis, layout, weighting, tol=float(calibration["tol"]), max_iter=int(calibration["max_iter"])
+        )
+        smoothed: dict[str, xr.Dataset] = {"none": raw}
+        for smoother, filt in posts:
+            if smoother not in smoothed:
+                smoothed[smoother] = smooth_cal(raw, {"name": smoother, **smoothing[smoother]})
+            cal = smoothed[smoother]
+            spec = None if filt == "none" else {"name": filt, **filters[filt]}
+            ps = pspec_of(
+                vis,
+                cal,
+                layout,
+                beam=beam,
+                aperture=float(aperture),
+                taper=pspec["taper"],
+                cosmology=pspec["cosmology"],
+                delay_filter=spec,
+            )
+            values = window_metrics(ps, signal, lowk_kperp=metrics["lowk_kperp"], lowk_kpar=metrics["lowk_kpar"])
+            rows.append(
+                {
+                    "weighting": weighting,
+                    "weighting_kind": weighting_kind(weighting),
+                    "smoothing": smoother,
+                    "filter": filt,
+                    **values,
+                    "n_iter_max": int(raw["n_iter"].max()),
+                    "converged": int(raw["converged"].all()),
+                    "noise_power": float(ps.attrs.get("noise_power", 0.0)),
+                }
+            )
+            if log is not None:
+                log.info("%s %s %s: %s", weighting, smoother, filt, values)
+    return rows

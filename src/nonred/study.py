@@ -51,7 +51,9 @@ import pandas as pd
 
 from nonred.config import (
     BEAMS,
+    NO_FILTER,
     NO_NOISE,
+    NO_SMOOTHING,
     SMOOTH_GAINS,
     ConfigError,
     check_errors_name,
@@ -75,6 +77,7 @@ __all__ = [
     "optimum_table",
     "seed_statistics",
     "study_plan",
+    "study_vis_tasks",
     "study_vis_weightings",
     "study_window",
     "WINDOW_COLUMNS",
@@ -82,9 +85,12 @@ __all__ = [
 ]
 
 #: Columns of :func:`study_plan`.
-PLAN_COLUMNS = ("slice", "array", "beam", "errors", "seed", "noise", "field", "gains", "weighting", "vis_stem", "stem")
+PLAN_COLUMNS = (
+    "slice", "array", "beam", "errors", "seed", "noise", "field", "gains", "weighting", "vis_stem", "stem",
+    "smoothing", "filter",
+)  # fmt: skip
 #: The columns that name one point of a slice (the seeds and weightings vary within it).
-GROUP_COLUMNS = ("slice", "errors", "noise", "field", "gains")
+GROUP_COLUMNS = ("slice", "errors", "noise", "field", "gains", "smoothing", "filter")
 #: Columns of :func:`optimum_table`.
 OPTIMUM_COLUMNS = GROUP_COLUMNS + (
     "metric",
@@ -99,12 +105,12 @@ OPTIMUM_COLUMNS = GROUP_COLUMNS + (
 #: The leading columns of results/study/window.csv (one row per scenario and slice).
 WINDOW_COLUMNS = (
     "slice", "array", "beam", "errors", "seed", "weighting", "noise", "field", "gains",
-    "n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1",
+    "n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1", "smoothing", "filter",
 )  # fmt: skip
 #: The clean fractions of window.csv the study ranks weightings by.
 METRICS = ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1")
 #: Keys a slice may give: the axes it varies and the lists it overrides.
-SLICE_AXES = ("errors", "noise", "fields", "gains", "weightings", "seeds")
+SLICE_AXES = ("errors", "noise", "fields", "gains", "smoothing", "filters", "weightings", "seeds")
 #: Two means closer than this (absolute, clean fractions) count as a tie.
 TIE_TOLERANCE = 1e-12
 
@@ -207,6 +213,10 @@ def _check_axis(config: Mapping[str, Any], axis: str, values: list[Any], key: st
                 raise ConfigError(f"{key}: {err}") from err
         elif axis == "gains" and v != SMOOTH_GAINS and v not in (config.get("gain_structures") or {}):
             raise ConfigError(f"{key}: gains {v!r} is neither {SMOOTH_GAINS!r} nor defined under 'gain_structures'")
+        elif axis == "smoothing" and v != NO_SMOOTHING and v not in (config.get("smoothing") or {}):
+            raise ConfigError(f"{key}: smoothing {v!r} is neither {NO_SMOOTHING!r} nor defined under 'smoothing'")
+        elif axis == "filters" and v != NO_FILTER and v not in (config.get("filters") or {}):
+            raise ConfigError(f"{key}: filter {v!r} is neither {NO_FILTER!r} nor defined under 'filters'")
     return values
 
 
@@ -260,7 +270,14 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
     array, beam = str(study["array"]), str(study["beam"])
     seeds = _seeds(study["seeds"], "study.seeds")
     weightings = _weightings(study["weightings"], "study.weightings")
-    defaults = {"errors": ["fiducial"], "noise": [NO_NOISE], "fields": [default_field(config)], "gains": [SMOOTH_GAINS]}
+    defaults = {
+        "errors": ["fiducial"],
+        "noise": [NO_NOISE],
+        "fields": [default_field(config)],
+        "gains": [SMOOTH_GAINS],
+        "smoothing": [NO_SMOOTHING],
+        "filters": [NO_FILTER],
+    }
     rows: list[dict[str, Any]] = []
     for name, spec in study["slices"].items():
         key = f"study.slices.{name}"
@@ -277,10 +294,29 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
             axes[axis] = _check_axis(config, axis, values, f"{key}.{axis}")
         s_seeds = _seeds(spec["seeds"], f"{key}.seeds") if "seeds" in spec else seeds
         s_weightings = _weightings(spec["weightings"], f"{key}.weightings") if "weightings" in spec else weightings
-        for errors, noise, field, gains, seed, weighting in itertools.product(
-            axes["errors"], axes["noise"], axes["fields"], axes["gains"], s_seeds, s_weightings
+        for errors, noise, field, gains, smoothing, filt, seed, weighting in itertools.product(
+            axes["errors"],
+            axes["noise"],
+            axes["fields"],
+            axes["gains"],
+            axes["smoothing"],
+            axes["filters"],
+            s_seeds,
+            s_weightings,
         ):
-            sc = make_scenario(config, array, beam, errors, seed, weighting, noise=noise, field=field, gains=gains)
+            sc = make_scenario(
+                config,
+                array,
+                beam,
+                errors,
+                seed,
+                weighting,
+                noise=noise,
+                field=field,
+                gains=gains,
+                smoothing=smoothing,
+                filter=filt,
+            )
             rows.append(
                 {
                     "slice": name,
@@ -294,6 +330,8 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
                     "weighting": weighting,
                     "vis_stem": sc.vis_stem,
                     "stem": sc.stem,
+                    "smoothing": smoothing,
+                    "filter": filt,
                 }
             )
     plan = pd.DataFrame(rows, columns=list(PLAN_COLUMNS))
@@ -319,6 +357,27 @@ def study_vis_weightings(plan: pd.DataFrame) -> dict[str, list[str]]:
         group = out.setdefault(str(vis_stem), [])
         if weighting not in group:
             group.append(str(weighting))
+    return out
+
+
+def study_vis_tasks(plan: pd.DataFrame) -> dict[str, list[list[str]]]:
+    """What one ``study_vis`` job computes: per vis file, its ``[weighting, smoothing, filter]`` triples.
+
+    Each weighting is calibrated once; each smoothing of it (``none``: the
+    raw solution) is applied to that solution, and each filter (``none``:
+    no filter) to the data calibrated with it.
+
+    Returns
+    -------
+    dict
+        ``vis_stem`` -> the triples, unique and in plan order.
+    """
+    out: dict[str, list[list[str]]] = {}
+    for vis_stem, w, sm, fl in zip(plan["vis_stem"], plan["weighting"], plan["smoothing"], plan["filter"]):
+        group = out.setdefault(str(vis_stem), [])
+        task = [str(w), str(sm), str(fl)]
+        if task not in group:
+            group.append(task)
     return out
 
 
@@ -348,8 +407,11 @@ def study_window(plan: pd.DataFrame, rows: Mapping[str, pd.DataFrame]) -> pd.Dat
     """
     computed = pd.concat([frame.assign(vis_stem=stem) for stem, frame in rows.items()], ignore_index=True)
     computed = computed.drop(columns=["config_sha256"], errors="ignore")
-    keys = plan[["slice", "vis_stem", "weighting", "stem"]]
-    window = keys.merge(computed, on=["vis_stem", "weighting"], how="left", validate="m:1")
+    for col, default in (("smoothing", NO_SMOOTHING), ("filter", NO_FILTER)):
+        if col not in computed.columns:  # rows of a job that ran before these axes existed
+            computed[col] = default
+    keys = plan[["slice", "vis_stem", "weighting", "smoothing", "filter", "stem"]]
+    window = keys.merge(computed, on=["vis_stem", "weighting", "smoothing", "filter"], how="left", validate="m:1")
     missing = window["f_clean_1"].isna() & window["n_window"].isna()
     if missing.any():
         raise ValueError(

@@ -1,16 +1,16 @@
 # The study beyond the paper: which weighting is best, against error level, noise, field and gain
 # structure (`snakemake -c2 study`; config section `study`). One job per vis file calibrates every
 # weighting of that file, forms the power spectra and measures the window, keeping only the numbers.
-from nonred.study import study_plan, study_vis_weightings
+from nonred.study import study_plan, study_vis_tasks
 
 STUDY_PLAN = study_plan(config)
-STUDY_VIS = study_vis_weightings(STUDY_PLAN)
+STUDY_VIS = study_vis_tasks(STUDY_PLAN)
 STUDY_FIGURES = ["fig13_weighting_curves", "fig14_optimum_vs_level", "fig15_optimum_fields_gains"]
 
 
 rule study_vis:
     input:
-        code=code("layout.py", "redcal", "weighting.py", "pipeline.py", "config.py", "metrics.py", "pspec.py",
+        code=code("layout.py", "redcal", "weighting.py", "pipeline.py", "config.py", "metrics.py", "pspec.py", "smoothing.py", "delay_filter.py",
                   "beams.py", "simulate.py"),
         layout="results/layout/{array}.nc",
         vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
@@ -18,7 +18,9 @@ rule study_vis:
     output:
         "results/study/rows/{array}_{beam}_{errors}_s{seed}{axes}.csv",
     params:
-        weightings=lambda wc: STUDY_VIS[f"{wc.array}_{wc.beam}_{wc.errors}_s{wc.seed}{wc.axes}"],
+        tasks=lambda wc: STUDY_VIS[f"{wc.array}_{wc.beam}_{wc.errors}_s{wc.seed}{wc.axes}"],
+        smoothing=config.get("smoothing") or {},
+        filters=config.get("filters") or {},
         calibration={k: config["calibration"][k] for k in ("tol", "max_iter")},
         pspec=config["pspec"],
         aperture=config["beam"]["aperture"],

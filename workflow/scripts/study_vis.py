@@ -1,12 +1,10 @@
-"""Rule `study_vis`: every study weighting of one vis file, down to its window metrics."""
+"""Rule `study_vis`: every study task of one vis file (weighting, smoothing, filter), down to its window metrics."""
 
 import pandas as pd
 
-from nonred.config import weighting_kind
 from nonred.io import read_dataset, write_csv
 from nonred.layout import layout_from_dataset
-from nonred.metrics import window_metrics
-from nonred.pipeline import calibrate_vis, pspec_of
+from nonred.pipeline import study_rows
 from nonred.workflow import scenario_attrs, start
 
 log, config_hash = start(snakemake)
@@ -14,38 +12,21 @@ p, wc = snakemake.params, snakemake.wildcards
 layout = layout_from_dataset(read_dataset(snakemake.input.layout))
 vis = read_dataset(snakemake.input.vis)
 signal = read_dataset(snakemake.input.signal)
-rows = []
-for weighting in p.weightings:
-    cal = calibrate_vis(
-        vis,
-        layout,
-        weighting,
-        tol=float(p.calibration["tol"]),
-        max_iter=int(p.calibration["max_iter"]),
-        vis_file=snakemake.input.vis,
-    )
-    ps = pspec_of(
-        vis,
-        cal,
-        layout,
-        beam=wc.beam,
-        aperture=float(p.aperture),
-        taper=p.pspec["taper"],
-        cosmology=p.pspec["cosmology"],
-    )
-    values = window_metrics(ps, signal, lowk_kperp=p.metrics["lowk_kperp"], lowk_kpar=p.metrics["lowk_kpar"])
-    rows.append(
-        {
-            **scenario_attrs(wc, p.axes),
-            "weighting": weighting,
-            "weighting_kind": weighting_kind(weighting),
-            **values,
-            "n_iter_max": int(cal["n_iter"].max()),
-            "converged": int(cal["converged"].all()),
-            "noise_power": float(ps.attrs.get("noise_power", 0.0)),
-        }
-    )
-    log.info("%s: %s", weighting, values)
-table = pd.DataFrame(rows)
+rows = study_rows(
+    vis,
+    layout,
+    signal,
+    p.tasks,
+    beam=wc.beam,
+    aperture=float(p.aperture),
+    calibration=p.calibration,
+    pspec=p.pspec,
+    metrics=p.metrics,
+    smoothing=p.smoothing,
+    filters=p.filters,
+    log=log,
+)
+attrs = scenario_attrs(wc, p.axes)
+table = pd.DataFrame([{**attrs, **row} for row in rows])
 table["config_sha256"] = config_hash
 write_csv(table, snakemake.output[0], float_format="%.6g", config_hash=config_hash)
