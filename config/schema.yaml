@@ -1,5 +1,8 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
-description: Configuration of the nonred pipeline (see config/config.yaml for the meaning of each key)
+description: >-
+  Configuration of the nonred pipeline. config/config.yaml holds the values of Orosz et al. (2019);
+  overlays passed with --configfile change some of them (dicts merge key by key, lists are replaced).
+  docs/config.md is generated from the descriptions below (python -m nonred.docs).
 type: object
 additionalProperties: false
 definitions:
@@ -10,9 +13,9 @@ definitions:
     additionalProperties: false
     required: [low, fiducial, high]
     properties:
-      low: {$ref: "#/definitions/nonneg"}
-      fiducial: {$ref: "#/definitions/nonneg"}
-      high: {$ref: "#/definitions/nonneg"}
+      low: {$ref: "#/definitions/nonneg", description: "Standard deviation at the low level (Table 1)."}
+      fiducial: {$ref: "#/definitions/nonneg", description: "Standard deviation at the fiducial level (Table 1)."}
+      high: {$ref: "#/definitions/nonneg", description: "Standard deviation at the high level (Table 1)."}
   cutlist:
     type: array
     items: {$ref: "#/definitions/positive"}
@@ -20,6 +23,9 @@ definitions:
 required: [arrays, frequency, sky, beam, errors, gains, gain_structures, noise, error_sets, seeds, figure_seed, calibration, tables, pspec, signal, metrics, claims, sweeps]
 properties:
   arrays:
+    description: >-
+      The arrays, by name (the {array} wildcard). Each is a split hexagonal core (Fig. 1); the paper uses
+      hera (14.6 m), half (7.3 m) and double (29.2 m).
     type: object
     minProperties: 1
     propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9]*$"}
@@ -29,140 +35,157 @@ properties:
       additionalProperties: false
       required: [hex_num, sep]
       properties:
-        hex_num: {type: integer, minimum: 3}
-        sep: {$ref: "#/definitions/positive"}
-        split: {type: boolean, default: true}
+        hex_num: {type: integer, minimum: 3, description: "Antennas along a side of the hexagon (11: the 320-antenna HERA core)."}
+        sep: {$ref: "#/definitions/positive", description: "Shortest antenna separation, m; cutoffs and Gaussian widths are in units of it."}
+        split: {type: boolean, default: true, description: "Split the hexagon into three shifted sectors with one row removed, as HERA's core."}
   frequency:
+    description: "The frequency grid, numpy.linspace(start, stop, n_chan) (band edges included)."
     type: object
     additionalProperties: false
     required: [start, stop, n_chan]
     properties:
-      start: {$ref: "#/definitions/positive"}
-      stop: {$ref: "#/definitions/positive"}
-      n_chan: {type: integer, minimum: 8}
+      start: {$ref: "#/definitions/positive", description: "First channel, Hz (paper: 140 MHz)."}
+      stop: {$ref: "#/definitions/positive", description: "Last channel, Hz (paper: 160 MHz)."}
+      n_chan: {type: integer, minimum: 8, description: "Number of channels (paper: 100)."}
   sky:
+    description: "The point-source sky and the field."
     type: object
     additionalProperties: false
     required: [source, min_flux, ra0_deg, lat_deg]
     properties:
-      source: {enum: [synthetic, file]}
-      path: {type: string}
-      min_flux: {$ref: "#/definitions/nonneg"}
-      synthetic_seed: {type: integer, minimum: 0, default: 0}
-      ra0_deg: {type: number, minimum: 0, exclusiveMaximum: 360}
-      lat_deg: {type: number, minimum: -90, maximum: 90}
+      source: {enum: [synthetic, file], description: "file: read the catalogue at `path`; synthetic: draw a GLEAM-like catalogue from `synthetic_seed`."}
+      path: {type: string, description: "Catalogue file (CSV, or VizieR VIII/100 or VIII/105), relative to the repository root; default the shipped GLEAM list."}
+      min_flux: {$ref: "#/definitions/nonneg", description: "Keep sources brighter than this at 151 MHz, Jy (paper: 15)."}
+      synthetic_seed: {type: integer, minimum: 0, default: 0, description: "Seed of the synthetic catalogue (source synthetic only)."}
+      ra0_deg: {type: number, minimum: 0, exclusiveMaximum: 360, description: "RA of the zenith (= LST) of the default field, deg (150: LST 10 h); the {field} axis overrides it per scenario."}
+      lat_deg: {type: number, minimum: -90, maximum: 90, description: "Array latitude = Dec of the zenith, deg (HERA: -30.722)."}
   beam:
+    description: "The nominal primary beam (Eq. 4-5)."
     type: object
     additionalProperties: false
     required: [aperture, ref_freq]
     properties:
-      aperture: {$ref: "#/definitions/positive"}
-      ref_freq: {$ref: "#/definitions/positive"}
-      baseline: {enum: [sqrt_power, voltage], default: sqrt_power}
+      aperture: {$ref: "#/definitions/positive", description: "Airy aperture radius a, m (6: FWHM 9.8 deg at 150 MHz); the Gaussian beam has the same FWHM."}
+      ref_freq: {$ref: "#/definitions/positive", description: "Frequency at which beam-size errors perturb the FWHM, Hz."}
+      baseline: {enum: [sqrt_power, voltage], default: sqrt_power, description: "Baseline beam: sqrt_power, B_ij = sqrt(B_i B_j) (paper); voltage, the signed product A_i A_j of the amplitude patterns."}
   errors:
+    description: "Table 1: standard deviations of the antenna errors, per antenna and per axis, at the levels low, fiducial, high."
     type: object
     additionalProperties: false
     required: [position, beamsize, pointing]
     properties:
-      position: {$ref: "#/definitions/levels"}
-      beamsize: {$ref: "#/definitions/levels"}
-      pointing: {$ref: "#/definitions/levels"}
+      position: {$ref: "#/definitions/levels", description: "Position errors dx, dy, m."}
+      beamsize: {$ref: "#/definitions/levels", description: "Beam-size errors: deg of FWHM at beam.ref_freq, along x and along y."}
+      pointing: {$ref: "#/definitions/levels", description: "Pointing errors, deg (l, m offsets of the beam centre)."}
   gains:
+    description: "The true antenna gains g = exp(gamma + 2 pi i tau nu)."
     type: object
     additionalProperties: false
     required: [amp_sigma, delay_sigma]
     properties:
-      amp_sigma: {$ref: "#/definitions/nonneg"}
-      delay_sigma: {$ref: "#/definitions/nonneg"}
+      amp_sigma: {$ref: "#/definitions/nonneg", description: "Standard deviation of gamma (log-amplitude; paper: 0.2)."}
+      delay_sigma: {$ref: "#/definitions/nonneg", description: "Standard deviation of tau, s (paper: 0.5 ns)."}
   seeds:
+    description: "Seeds of the antenna errors, gains and noise; every seed runs every scenario."
     type: array
     minItems: 1
     uniqueItems: true
     items: {type: integer, minimum: 0}
-  figure_seed: {type: integer, minimum: 0}
+  figure_seed: {type: integer, minimum: 0, description: "The seed whose results the figures draw."}
   calibration:
+    description: "Redundant calibration (lincal, Sec. 2.2-2.3)."
     type: object
     additionalProperties: false
     required: [tol, max_iter, cutoffs]
     properties:
-      tol: {$ref: "#/definitions/positive"}
-      max_iter: {type: integer, minimum: 1}
-      cutoffs: {$ref: "#/definitions/cutlist"}
+      tol: {$ref: "#/definitions/positive", description: "Convergence of lincal: relative change of chi^2 and largest update."}
+      max_iter: {type: integer, minimum: 1, description: "Most lincal iterations per channel."}
+      cutoffs: {$ref: "#/definitions/cutlist", description: "Baseline-length cutoffs of the paper's scenarios, in multiples of the array's separation (nocut always runs too)."}
   tables:
+    description: "Table 2."
     type: object
     additionalProperties: false
     required: [cutoffs]
     properties:
-      cutoffs: {$ref: "#/definitions/cutlist"}
+      cutoffs: {$ref: "#/definitions/cutlist", description: "Rows of Table 2 besides minimum and none, in multiples of the separation."}
   pspec:
+    description: "Delay power spectra (Sec. 2.4)."
     type: object
     additionalProperties: false
     required: [taper, cosmology]
     properties:
-      taper: {type: string}
-      cosmology: {enum: [Planck13, Planck15, Planck18, WMAP9]}
+      taper: {type: string, description: "Frequency taper: a scipy.signal window name (paper: blackmanharris), blackmanharris2 (its square) or none."}
+      cosmology: {enum: [Planck13, Planck15, Planck18, WMAP9], description: "astropy.cosmology realisation for the k and power conversions."}
   signal:
+    description: "The 21 cm signal the window is compared with (Fig. 5)."
     type: object
     additionalProperties: false
     required: [source, path]
     properties:
-      source: {enum: [table, 21cmfast]}
-      path: {type: string}
-      redshift: {$ref: "#/definitions/positive"}
-      box_len: {$ref: "#/definitions/positive"}
-      hii_dim: {type: integer, minimum: 16}
-      seed: {type: integer, minimum: 0}
-      zeta: {$ref: "#/definitions/positive"}
-      r_mfp: {$ref: "#/definitions/positive"}
-      tvir: {$ref: "#/definitions/positive"}
+      source: {enum: [table, 21cmfast], description: "table: read the committed 21cmFAST spectrum at `path`; 21cmfast: regenerate it (needs the signal extra)."}
+      path: {type: string, description: "The spectrum table (CSV), relative to the repository root."}
+      redshift: {$ref: "#/definitions/positive", description: "Redshift of the signal (8.5)."}
+      box_len: {$ref: "#/definitions/positive", description: "21cmFAST box side, Mpc."}
+      hii_dim: {type: integer, minimum: 16, description: "21cmFAST cells along a side of the box."}
+      seed: {type: integer, minimum: 0, description: "21cmFAST random seed."}
+      zeta: {$ref: "#/definitions/positive", description: "21cmFAST ionising efficiency."}
+      r_mfp: {$ref: "#/definitions/positive", description: "21cmFAST mean free path of ionising photons, Mpc."}
+      tvir: {$ref: "#/definitions/positive", description: "21cmFAST minimum virial temperature of ionising haloes, K."}
   metrics:
+    description: "The window metrics of window.csv."
     type: object
     additionalProperties: false
     required: [lowk_kperp, lowk_kpar]
     properties:
-      lowk_kperp: {$ref: "#/definitions/positive"}
-      lowk_kpar: {$ref: "#/definitions/positive"}
+      lowk_kperp: {$ref: "#/definitions/positive", description: "The low-k corner: k_perp below this, h/Mpc."}
+      lowk_kpar: {$ref: "#/definitions/positive", description: "The low-k corner: k_par below this, h/Mpc."}
   gain_structures:
+    description: "Spectral structure on the true gains, by name (the {gains} axis, _gains-NAME; paper: smooth)."
     type: object
     propertyNames: {pattern: "^[a-z][a-z0-9]*$"}
     additionalProperties:
       type: object
       additionalProperties: false
       properties:
-        ripple: {$ref: "#/definitions/nonneg"}
-        reflection_delay_s: {$ref: "#/definitions/nonneg"}
-        reflection_amplitude: {$ref: "#/definitions/nonneg"}
-        tracked: {type: boolean, default: false}
+        ripple: {$ref: "#/definitions/nonneg", description: "rms of |r| in g -> g (1 + r), r complex white noise over frequency."}
+        reflection_delay_s: {$ref: "#/definitions/nonneg", description: "Delay of a cable reflection, s."}
+        reflection_amplitude: {$ref: "#/definitions/nonneg", description: "Amplitude of the reflection (random phase per antenna)."}
+        tracked: {type: boolean, default: false, description: "true: calibration follows the structure channel by channel; false: only the smooth part is solved for, so the structure stays in the calibrated data."}
   noise:
+    description: "Thermal noise on vis_obs (the {noise} axis, _noise-NAME; paper: none)."
     type: object
     additionalProperties: false
     required: [sefd_jy, levels]
     properties:
-      sefd_jy: {$ref: "#/definitions/positive"}
+      sefd_jy: {$ref: "#/definitions/positive", description: "System equivalent flux density, Jy; per real component N = SEFD / sqrt(2 dnu t)."}
       levels:
+        description: "Noise levels by name: integration time t, s (the name none is reserved for no noise)."
         type: object
         propertyNames: {pattern: "^[a-z][a-z0-9]*$", not: {const: none}}
         additionalProperties: {$ref: "#/definitions/positive"}
   error_sets:
+    description: "Extra {errors} names, each with its own standard deviations (a type left out is 0)."
     type: object
     propertyNames: {pattern: "^[a-z][a-z0-9]*$"}
     additionalProperties:
       type: object
       additionalProperties: false
       properties:
-        position: {$ref: "#/definitions/nonneg"}
-        beamsize: {$ref: "#/definitions/nonneg"}
-        pointing: {$ref: "#/definitions/nonneg"}
+        position: {$ref: "#/definitions/nonneg", description: "Position errors, m."}
+        beamsize: {$ref: "#/definitions/nonneg", description: "Beam-size errors, deg of FWHM."}
+        pointing: {$ref: "#/definitions/nonneg", description: "Pointing errors, deg."}
   study:
+    description: "The study (snakemake study, not in the default target): which weighting is best, over slices of the axes."
     type: object
     additionalProperties: false
     required: [array, beam, seeds, weightings, slices]
     properties:
-      array: {type: string}
-      beam: {enum: [airy, gaussian]}
-      seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
-      weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}}
+      array: {type: string, description: "The array of every study scenario (a key of arrays)."}
+      beam: {enum: [airy, gaussian], description: "The beam of every study scenario."}
+      seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}, description: "Seeds of a slice that sets none."}
+      weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}, description: "Weightings of a slice that sets none (nocut, cutX, gaussX)."}
       slices:
+        description: "Slices by name: the axes varied together (an axis left out takes the paper's value)."
         type: object
         minProperties: 1
         propertyNames: {pattern: "^[a-z][a-z0-9]*$"}
@@ -170,13 +193,14 @@ properties:
           type: object
           additionalProperties: false
           properties:
-            errors: {type: array, minItems: 1, items: {type: string}}
-            noise: {type: array, minItems: 1, items: {type: string}}
-            fields: {type: array, minItems: 1, items: {type: string, pattern: "^lst[0-9]+(\\.[0-9]+)?h$"}}
-            gains: {type: array, minItems: 1, items: {type: string}}
-            weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}}
-            seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
+            errors: {type: array, minItems: 1, items: {type: string}, description: "{errors} names."}
+            noise: {type: array, minItems: 1, items: {type: string}, description: "Noise levels (none or keys of noise.levels)."}
+            fields: {type: array, minItems: 1, items: {type: string, pattern: "^lst[0-9]+(\\.[0-9]+)?h$"}, description: "Fields, lstHh."}
+            gains: {type: array, minItems: 1, items: {type: string}, description: "Gain structures (smooth or keys of gain_structures)."}
+            weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}, description: "Weightings of this slice (default study.weightings)."}
+            seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}, description: "Seeds of this slice (default study.seeds)."}
   claims:
+    description: "The paper's statements that rule claims tests (results/claims.csv); the thresholds are this project's."
     type: object
     additionalProperties: false
     required: [table2, gain_error_decimals, fig2_levels, fig2_tolerance_dex, fig2_comparable_factor, window_drop,
@@ -184,43 +208,46 @@ properties:
                ripple_collapse]
     properties:
       table2:
+        description: "Table 2 of the paper (HERA core), to be reproduced exactly."
         type: array
         items:
           type: object
           additionalProperties: false
           required: [cutoff, n_bl, n_group, median_gain_error]
           properties:
-            cutoff: {anyOf: [{enum: [minimum, none]}, {$ref: "#/definitions/positive"}]}
-            n_bl: {type: integer, minimum: 0}
-            n_group: {type: integer, minimum: 0}
-            median_gain_error: {$ref: "#/definitions/positive"}
-      gain_error_decimals: {type: integer, minimum: 0, maximum: 12}
+            cutoff: {anyOf: [{enum: [minimum, none]}, {$ref: "#/definitions/positive"}], description: "The row: minimum, none or a cutoff in separations."}
+            n_bl: {type: integer, minimum: 0, description: "Baselines kept."}
+            n_group: {type: integer, minimum: 0, description: "Redundant groups kept."}
+            median_gain_error: {$ref: "#/definitions/positive", description: "Median thermal gain error, units of N/S."}
+      gain_error_decimals: {type: integer, minimum: 0, maximum: 12, description: "Decimals to which the gain-error column must agree (the paper prints 3)."}
       fig2_levels:
+        description: "Fig. 2: the visibility scatter stated for each level (~1 %, ~10 %, ~100 %)."
         type: object
         additionalProperties: {$ref: "#/definitions/positive"}
-      fig2_tolerance_dex: {$ref: "#/definitions/positive"}
-      fig2_comparable_factor: {type: number, minimum: 1}
-      window_drop: {type: number, minimum: 0, maximum: 1}
-      lowk_empty: {type: number, minimum: 0, maximum: 1}
-      recover: {type: number, minimum: 0, maximum: 1}
-      low_like_none: {type: number, minimum: 0, maximum: 1}
-      gaussian_clean: {type: number, minimum: 0, maximum: 1}
-      gain_delay: {$ref: "#/definitions/positive"}
-      gain_rms_range: {type: array, minItems: 2, maxItems: 2, items: {$ref: "#/definitions/nonneg"}}
-      ripple_gains: {type: array, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}}
-      ripple_collapse: {type: number, minimum: 0, maximum: 1}
+      fig2_tolerance_dex: {$ref: "#/definitions/positive", description: "Fig. 2: the largest per-type scatter within this many decades of the stated level."}
+      fig2_comparable_factor: {type: number, minimum: 1, description: "Fig. 2: comparable error types are within this factor of each other."}
+      window_drop: {type: number, minimum: 0, maximum: 1, description: "Fiducial errors, no cutoff: at least this fraction of window cells lost."}
+      lowk_empty: {type: number, minimum: 0, maximum: 1, description: "... and at most this fraction of the no-error low-k clean fraction left."}
+      recover: {type: number, minimum: 0, maximum: 1, description: "3x and 6x cutoffs win back at least this fraction of the low-k loss."}
+      low_like_none: {type: number, minimum: 0, maximum: 1, description: "Low error levels within this of no errors (whole window and low-k corner)."}
+      gaussian_clean: {type: number, minimum: 0, maximum: 1, description: "Gaussian beam, perfect calibration: at least this fraction of the window clean."}
+      gain_delay: {$ref: "#/definitions/positive", description: "Gain-error power above this delay (s) counts as fine spectral structure (Figs. 3, 10)."}
+      gain_rms_range: {type: array, minItems: 2, maxItems: 2, items: {$ref: "#/definitions/nonneg"}, description: "The range of gain-error rms called inaccurate at the 1-10 % level (Sec. 4)."}
+      ripple_gains: {type: array, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}, description: "Gain structures run without antenna errors for the 0.1 % remark (Sec. 2.3)."}
+      ripple_collapse: {type: number, minimum: 0, maximum: 1, description: "With the ripple, the low-k clean fraction at most this fraction of that with smooth gains."}
   sweeps:
+    description: "Extra scenarios for window.csv: each entry's lists are crossed (cartesian product), for every seed."
     type: array
     items:
       type: object
       additionalProperties: false
       required: [arrays, beams, errors, cuts]
       properties:
-        arrays: {type: array, minItems: 1, items: {type: string}}
-        beams: {type: array, minItems: 1, items: {enum: [airy, gaussian]}}
-        errors: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9.-]*$"}}
-        cuts: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}}
-        seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}}
-        noise: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}}
-        fields: {type: array, minItems: 1, items: {type: string, pattern: "^lst[0-9]+(\\.[0-9]+)?h$"}}
-        gains: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}}
+        arrays: {type: array, minItems: 1, items: {type: string}, description: "Keys of arrays."}
+        beams: {type: array, minItems: 1, items: {enum: [airy, gaussian]}, description: "Beams."}
+        errors: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9.-]*$"}, description: "{errors} names."}
+        cuts: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}, description: "Weightings: nocut, cutX, gaussX."}
+        seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}, description: "Seeds of this entry (default: seeds)."}
+        noise: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}, description: "Noise levels (none or keys of noise.levels)."}
+        fields: {type: array, minItems: 1, items: {type: string, pattern: "^lst[0-9]+(\\.[0-9]+)?h$"}, description: "Fields, lstHh."}
+        gains: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}, description: "Gain structures (smooth or keys of gain_structures)."}

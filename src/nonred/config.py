@@ -3,7 +3,7 @@
 The schema (``config/schema.yaml``) catches wrong keys, types and ranges;
 :func:`check_config` adds the checks that need more than one value at a
 time. The wildcard helpers fix how file names spell scenarios
-(``DESIGN.md``, README "Scenario names"):
+(``docs/design.md``, ``docs/scenarios.md``):
 
 - ``{errors}``: ``none``, ``fiducial``, ``{type}-{level}`` (Table 1), a
   scale of the fiducial set ``fiducialx{F}`` or ``{type}-fiducialx{F}``,

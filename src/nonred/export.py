@@ -13,7 +13,7 @@ This module writes one pipeline scenario as
 
 Conventions and the conversion
 ------------------------------
-nonred (``DESIGN.md``): baseline ``(i, j)``, ``i < j``, has the vector
+nonred (``docs/design.md``): baseline ``(i, j)``, ``i < j``, has the vector
 ``b_ij = x_j - x_i`` and measures ``V_ij = sum_n B S_n exp(-2 pi i nu b_ij . r_n / c)``;
 the gains enter as ``V_obs_ij = g_i conj(g_j) V_ij``.
 

@@ -6,7 +6,7 @@ The noise of one complex visibility is ``n = N (a + i b)`` with ``a, b``
 independent standard-normal deviates, so ``N`` is the rms of *each* of the
 real and imaginary parts and ``E|n|^2 = 2 N^2``. This is the "noise N" of
 the noise convention of :mod:`nonred.redcal` (``ln|V|`` then has variance
-``(N/S)^2``) and the ``noise_std`` attribute of the vis files (DESIGN.md).
+``(N/S)^2``) and the ``noise_std`` attribute of the vis files (docs/design.md).
 For one baseline of two identical antennas, one polarisation, channel width
 ``dnu`` and integration ``t``, the radiometer equation gives
 

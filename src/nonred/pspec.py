@@ -19,7 +19,7 @@ Conventions
 * The delay transform uses the paper's sign,
   ``V~(tau) = integral dnu exp(+2 pi i nu tau) V(nu)``, so that a term
   ``exp(-2 pi i nu tau0)`` (a source at geometric delay ``tau0`` in the
-  visibility convention of DESIGN.md) peaks at ``tau = +tau0``.
+  visibility convention of docs/design.md) peaks at ``tau = +tau0``.
 * Wavenumbers are in h/Mpc and powers in mK^2 (Mpc/h)^3. The cosmology is
   an astropy realisation, Planck 2018 (``astropy.cosmology.Planck18``)
   unless another one is passed; ``h`` is taken from it.

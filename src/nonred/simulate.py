@@ -359,7 +359,7 @@ def simulate_scenario(
     Returns
     -------
     xarray.Dataset
-        The ``results/vis`` contract of DESIGN.md: ``vis_true``,
+        The ``results/vis`` contract of docs/design.md: ``vis_true``,
         ``vis_redundant``, ``vis_obs``, ``gain_true``, ``antpos_true``,
         ``aperture_x``, ``aperture_y``, ``pointing_l``, ``pointing_m``,
         ``source_lmn``, ``source_flux``, ``ant1``, ``ant2``, ``bl_group``,

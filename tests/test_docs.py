@@ -1,0 +1,165 @@
+"""The generated docs are current, every config key is described, and the reproducibility promise holds.
+
+docs/config.md and docs/results.md are written by ``python -m nonred.docs``;
+docs/design.md and docs/performance.md state what is reproduced bit for bit:
+the same inputs on the same machine with the same installed build give the
+same bytes. The last tests check that promise for calibration, whose compiled
+lincal kernels use ``fastmath``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from nonred import docs
+
+ROOT = Path(__file__).resolve().parents[1]
+SCHEMA = yaml.safe_load((ROOT / "config" / "schema.yaml").read_text())
+CONFIG = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+
+
+def test_every_schema_key_has_a_description():
+    assert docs.missing_descriptions(SCHEMA) == []
+    paths = [k.path for k in docs.schema_keys(SCHEMA)]
+    # the walk reaches named entries, nested sections and list items
+    assert {
+        "arrays",
+        "arrays.<name>.sep",
+        "study.slices.<name>.fields",
+        "claims.table2[].n_bl",
+        "sweeps[].cuts",
+    } <= set(paths)
+
+
+def test_missing_description_is_found():
+    schema = {"properties": {"a": {"type": "object", "properties": {"b": {"type": "integer"}}, "description": "A."}}}
+    assert docs.missing_descriptions(schema) == ["a.b"]
+
+
+def test_config_md_is_current():
+    """docs/config.md is what `python -m nonred.docs config` writes from the schema (regenerate it if this fails)."""
+    expected = docs.config_markdown(SCHEMA, CONFIG)
+    assert (ROOT / "docs" / "config.md").read_text() == expected
+    for key in docs.schema_keys(SCHEMA):
+        assert f"`{key.path}`" in expected
+
+
+def test_cli_check_passes_for_config(capsys):
+    assert docs.main(["config", "--check", "--root", str(ROOT)]) == 0
+
+
+def test_results_page_says_not_run_for_absent_files(tmp_path):
+    text = docs.results_markdown(tmp_path)
+    assert text.count(f"{docs.NOT_RUN} (") == 6
+    (tmp_path / "claims.md").write_text("| claim | holds |\n|---|---|\n| table2 | True |\n")
+    (tmp_path / "study").mkdir()
+    (tmp_path / "study" / "optimum.md").write_text("# Optimum\n\nbest: cut4\n")
+    text = docs.results_markdown(tmp_path)
+    assert "| table2 | True |" in text
+    assert "#### Optimum" in text and "best: cut4" in text
+    assert text.count(f"{docs.NOT_RUN} (") == 4
+
+
+def test_results_page_copies_csv_tables(tmp_path):
+    (tmp_path / "tables").mkdir()
+    (tmp_path / "tables" / "cutoffs.csv").write_text(
+        "cutoff,cutoff_sep,n_bl,pct_bl,n_group,pct_group,median_gain_error,config_sha256\n"
+        "none,,51040,100.0,1501,100.0,0.057,abcdef0123456789\n"
+    )
+    text = docs.results_markdown(tmp_path)
+    assert "| none |  | 51040 | 100.0 | 1501 | 100.0 | 0.057 |" in text
+    assert "abcdef012345" in text
+
+
+def test_no_module_names_a_design_file_outside_the_repository():
+    for path in (ROOT / "src").rglob("*.py"):
+        assert "DESIGN.md" not in path.read_text(), path
+
+
+def test_docs_links_resolve():
+    """Every relative link of README.md and docs/*.md points to a file of the repository."""
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    for page in pages:
+        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", page.read_text()):
+            if "://" in target or target.startswith("mailto:"):
+                continue
+            assert (page.parent / target).exists(), f"{page.name}: broken link {target}"
+
+
+# --- reproducibility -------------------------------------------------------------------------------------------------
+
+_CALIBRATE = textwrap.dedent(
+    """
+    import hashlib, sys
+    import numpy as np
+    from nonred.io import write_dataset
+    from nonred.layout import build_layout
+    from nonred.redcal import calibrate
+
+    lay = build_layout(4, 14.6)
+    freqs = np.linspace(140e6, 160e6, 4)
+    rng = np.random.default_rng(5)
+    gamma, tau = rng.normal(0, 0.2, lay.n_ant), rng.normal(0, 0.5e-9, lay.n_ant)
+    g = np.exp(gamma[None] + 2j * np.pi * tau[None] * freqs[:, None])
+    v = rng.normal(size=(freqs.size, lay.n_group)) + 1j * rng.normal(size=(freqs.size, lay.n_group))
+    vg = v[:, lay.bl_group]
+    vg = np.where(lay.bl_sign > 0, vg, np.conj(vg))
+    vis = g[:, lay.ant1] * np.conj(g[:, lay.ant2]) * vg
+    vis = vis * (1 + 0.02 * (rng.normal(size=vis.shape) + 1j * rng.normal(size=vis.shape)))
+    ds = calibrate(vis, lay, cutoff=sys.argv[2], gain0=g, vis0=v, gain_ref=g, freqs=freqs)
+    write_dataset(ds, sys.argv[1], config_hash="test")
+    """
+)
+
+
+def _calibrate_in_subprocess(tmp_path: Path, name: str, cutoff: str) -> bytes:
+    script = tmp_path / "calibrate_once.py"
+    script.write_text(_CALIBRATE)
+    out = tmp_path / name
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "PYTHONPATH": str(ROOT / "src")}
+    subprocess.run([sys.executable, str(script), str(out), cutoff], check=True, env=env, cwd=tmp_path, timeout=300)
+    return out.read_bytes()
+
+
+@pytest.mark.parametrize("cutoff", ["none", "3"])
+def test_calibration_is_byte_identical_across_processes(tmp_path, cutoff):
+    """Same inputs, same machine, same build: two processes write the same cal file, byte for byte."""
+    first = _calibrate_in_subprocess(tmp_path, "a.nc", cutoff)
+    second = _calibrate_in_subprocess(tmp_path, "b.nc", cutoff)
+    assert hashlib.sha256(first).hexdigest() == hashlib.sha256(second).hexdigest()
+
+
+def test_compiled_kernels_repeat_exactly():
+    """The fastmath kernels are deterministic: the same call twice gives the same bits."""
+    from nonred.layout import build_layout
+    from nonred.redcal import _kernels, linsys
+
+    lay = build_layout(4, 14.6)
+    order = np.argsort(lay.bl_group, kind="stable")
+    plan = linsys.BaselinePlan.build(lay.ant1[order], lay.ant2[order], lay.bl_group[order], lay.n_ant, lay.n_group)
+    rng = np.random.default_rng(3)
+    n = 3
+    d = rng.normal(size=(n, plan.a.size)) + 1j * rng.normal(size=(n, plan.a.size))
+    w = rng.uniform(0.2, 3.0, (n, plan.a.size))
+    g = np.exp(0.1 * (rng.normal(size=(n, plan.n_ant)) + 1j * rng.normal(size=(n, plan.n_ant))))
+    v = rng.normal(size=(n, plan.n_grp)) + 1j * rng.normal(size=(n, plan.n_grp))
+    rows = np.arange(n)
+
+    def once():
+        out = np.zeros(n)
+        _kernels.residual_power(d, w, g, v, rows, plan.gstart, plan.a, plan.b, out)
+        return out
+
+    first, second = once(), once()
+    assert first.tobytes() == second.tobytes()
+    assert np.all(first > 0)
