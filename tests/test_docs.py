@@ -60,14 +60,14 @@ def test_cli_check_passes_for_config(capsys):
 
 def test_results_page_says_not_run_for_absent_files(tmp_path):
     text = docs.results_markdown(tmp_path)
-    assert text.count(f"{docs.NOT_RUN} (") == 6
+    assert text.count(f"{docs.NOT_RUN} (") == 7
     (tmp_path / "claims.md").write_text("| claim | holds |\n|---|---|\n| table2 | True |\n")
     (tmp_path / "study").mkdir()
     (tmp_path / "study" / "optimum.md").write_text("# Optimum\n\nbest: cut4\n")
     text = docs.results_markdown(tmp_path)
     assert "| table2 | True |" in text
     assert "#### Optimum" in text and "best: cut4" in text
-    assert text.count(f"{docs.NOT_RUN} (") == 4
+    assert text.count(f"{docs.NOT_RUN} (") == 5
 
 
 def test_results_page_copies_csv_tables(tmp_path):
@@ -79,6 +79,17 @@ def test_results_page_copies_csv_tables(tmp_path):
     text = docs.results_markdown(tmp_path)
     assert "| none |  | 51040 | 100.0 | 1501 | 100.0 | 0.057 |" in text
     assert "abcdef012345" in text
+
+
+def test_results_page_puts_named_runs_side_by_side(tmp_path):
+    header = "array,beam,errors,seed,cut,f_clean_1,f_clean_0.1,f_clean_lowk_1\n"
+    (tmp_path / "metrics").mkdir()
+    (tmp_path / "metrics" / "window.csv").write_text(header + "hera,airy,fiducial,1,nocut,0.825,0.6,0.198\n")
+    run = tmp_path / "runs" / "voltage" / "metrics"
+    run.mkdir(parents=True)
+    (run / "window.csv").write_text(header + "hera,airy,fiducial,1,nocut,0.842,0.6,0.208\n")
+    text = docs.results_markdown(tmp_path)
+    assert "| hera | airy | fiducial | 1 | nocut | 0.825 / 0.198 | 0.842 / 0.208 |" in text
 
 
 def test_no_module_names_a_design_file_outside_the_repository():

@@ -302,11 +302,24 @@ def results_markdown(results: Path) -> str:
         lines.append(f"{NOT_RUN} (`make all`, rule `metrics`)")
     lines.append("")
 
+    lines += _runs_side_by_side(results, window)
+
     lines += ["## Fig. 2 as numbers (`results/metrics/redundancy.csv`, default target)", ""]
     redundancy = _read_csv(results / "metrics" / "redundancy.csv")
-    if redundancy:
-        cols = [c for c in redundancy[0] if c not in ("config_sha256", "nonred_version")]
-        lines += _table(redundancy, cols)
+    if redundancy and {"type", "level", "scatter"} <= set(redundancy[0]):
+        lines.append(
+            "Scatter of a 14.6 m group's visibilities about the error-free one (median over frequency), "
+            "per error type and level, in per cent; Orosz et al. aim at about 1 %, 10 % and 100 % "
+            "for low, fiducial and high (Sec. 2.1):"
+        )
+        lines.append("")
+        levels = list(dict.fromkeys(r["level"] for r in redundancy))
+        table = {}
+        for r in redundancy:
+            table.setdefault(r["type"], {"type": r["type"]})[r["level"]] = f"{100 * float(r['scatter']):.3g} %"
+        lines += _table(list(table.values()), ["type", *levels])
+    elif redundancy:
+        lines += _table(redundancy, [c for c in redundancy[0] if c != "config_sha256"])
     else:
         lines.append(f"{NOT_RUN} (`make all`, rule `redundancy_metrics`)")
     lines.append("")
@@ -317,6 +330,34 @@ def results_markdown(results: Path) -> str:
         lines += [f"### `results/study/{name}`", ""]
         lines += [_shift_headings(text, 3) if text else f"{NOT_RUN} (`make study`)", ""]
     return "\n".join(lines).rstrip() + "\n"
+
+
+_SCENARIO_KEYS = ("array", "beam", "errors", "seed", "cut", "noise", "field", "gains")
+
+
+def _runs_side_by_side(results: Path, window: list[dict[str, str]] | None) -> list[str]:
+    """The default run's window metrics next to those of the named runs under ``results/runs/``."""
+    lines = ["## Named runs side by side (`results/runs/*/metrics/window.csv`)", ""]
+    runs = {p.parents[1].name: _read_csv(p) for p in sorted((results / "runs").glob("*/metrics/window.csv"))}
+    runs = {name: rows for name, rows in runs.items() if rows}
+    if not runs or not window:
+        return [*lines, f"{NOT_RUN} (a run named with `--config run=NAME`, next to the default run)", ""]
+    keys = [k for k in _SCENARIO_KEYS if k in window[0]]
+
+    def index(rows: list[dict[str, str]]) -> dict[tuple[str, ...], str]:
+        return {
+            tuple(r.get(k, "") for k in keys): f"{_fmt(r.get('f_clean_1', ''))} / {_fmt(r.get('f_clean_lowk_1', ''))}"
+            for r in rows
+        }
+
+    columns = {"default": index(window), **{name: index(rows) for name, rows in runs.items()}}
+    lines += ["`f_clean_1 / f_clean_lowk_1` of each scenario of the default run, in each run that has it:", ""]
+    rows = []
+    for scenario, value in columns["default"].items():
+        row = dict(zip(keys, scenario, strict=True))
+        row.update({name: col.get(scenario, "") for name, col in columns.items()})
+        rows.append(row)
+    return [*lines, *_table(rows, [*keys, *columns]), ""]
 
 
 # --- command line ----------------------------------------------------------------------------------------------------
