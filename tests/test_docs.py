@@ -99,7 +99,7 @@ def test_no_module_names_a_design_file_outside_the_repository():
 
 def test_docs_links_resolve():
     """Every relative link of README.md and docs/*.md points to a file of the repository."""
-    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    pages = [ROOT / "README.md", ROOT / "config" / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
     for page in pages:
         for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", page.read_text()):
             if "://" in target or target.startswith("mailto:"):

@@ -17,10 +17,18 @@ group sum a short, cache-resident loop. ``a``, ``b`` are the antennas of each
 baseline; 2-D arrays have one row per channel; ``rows`` selects the rows a
 kernel works on (the channels still iterating, or those being halved).
 The kernels are compiled with ``fastmath`` (reassociation lets the compiler
-vectorise the sums), which changes results only at the rounding level.
+vectorise the sums, contraction uses FMA), which changes results only at
+the rounding level. The rounding then depends on the CPU the kernels are
+compiled for (its SIMD width, whether it has FMA), not on the run: on one
+machine with one build the kernels are deterministic, call after call and
+process after process (``tests/test_docs.py``), which is the
+reproducibility the project promises (``docs/design.md``, "Reproducibility").
+Across CPUs the results differ in the last bits anyway, through OpenBLAS's
+per-CPU kernels, so dropping reassociation would not buy bit-identical
+results there.
 
 The kernels are compiled by numba on first use and cached on disk
-(``cache=True``), so later processes only load them.
+(``cache=True``, one build per CPU model), so later processes only load them.
 """
 
 from __future__ import annotations
