@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from functools import cache
 
+import numba
 import numpy as np
 import scipy.special
 from astropy import constants
@@ -42,6 +43,9 @@ __all__ = [
     "aperture_for_fwhm",
     "omega_p",
     "omega_pp",
+    "BASELINE_BEAMS",
+    "TABLE_STEP",
+    "AnalyticBeams",
 ]
 
 #: Speed of light, m/s.
@@ -354,3 +358,165 @@ def omega_pp(kind: str, freqs: np.ndarray, *, aperture: float = 6.0, n: int = 20
     :func:`omega_p`.
     """
     return _hemisphere_integral(kind, freqs, aperture, n, 2)
+
+
+#: How the beams of two antennas combine into a baseline beam: the paper's
+#: ``sqrt(B_i B_j)`` or the signed product ``A_i A_j`` of voltage patterns.
+BASELINE_BEAMS = ("sqrt_power", "voltage")
+
+#: Node spacing of the tabulated voltage profiles, in units of the argument
+#: ``x = k rho``. Cubic Hermite interpolation with exact derivatives errs by
+#: at most ``h^4 max|A''''| / 384``: 3e-16 for ``h = 2^-10`` (the fourth
+#: derivative of ``2 J1(x)/x`` is at most 1/8, at ``x = 0``), i.e. rounding level.
+TABLE_STEP: float = 2.0**-10
+
+
+def _voltage_derivative(kind: str, x: np.ndarray) -> np.ndarray:
+    """Exact ``dA/dx`` of the voltage profile: ``-2 J2(x)/x`` (Airy), ``-ln2 x A / x_h^2`` (Gaussian)."""
+    x = np.asarray(x, dtype=float)
+    if kind == "airy":
+        safe = np.where(x == 0, 1.0, x)
+        return np.where(x == 0, 0.0, -2.0 * scipy.special.jv(2, safe) / safe)
+    return -np.log(2.0) * x / half_power_argument() ** 2 * _gaussian_voltage(x)
+
+
+@cache
+def _profile_table(kind: str, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Voltage profile and ``h``-scaled derivative at ``x = 0, h, ..., (n_nodes - 1) h``."""
+    x = np.arange(n_nodes) * TABLE_STEP
+    return _VOLTAGES[kind](x), _voltage_derivative(kind, x) * TABLE_STEP
+
+
+@numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+def _hermite_kernel(rho, k, f_tab, d_tab, absolute, out):  # pragma: no cover - compiled
+    """``out[f, a, s] = A(k[f] rho[a, s])`` by cubic Hermite interpolation of the table."""
+    n_ant, n_src = rho.shape
+    inv_h = 1.0 / TABLE_STEP
+    for a in numba.prange(n_ant):
+        for fi in range(k.size):
+            kf = k[fi] * inv_h
+            for s in range(n_src):
+                u = kf * rho[a, s]
+                i = int(u)
+                t = u - i
+                t2 = t * t
+                t3 = t2 * t
+                v = (
+                    (2.0 * t3 - 3.0 * t2 + 1.0) * f_tab[i]
+                    + (t3 - 2.0 * t2 + t) * d_tab[i]
+                    + (3.0 * t2 - 2.0 * t3) * f_tab[i + 1]
+                    + (t3 - t2) * d_tab[i + 1]
+                )
+                out[fi, a, s] = abs(v) if absolute else v
+
+
+def _per_antenna(name: str, val, shape: tuple[int, ...]) -> np.ndarray:
+    """A per-antenna parameter as a float array of ``shape`` (a scalar is broadcast)."""
+    arr = np.asarray(val, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(shape, float(arr))
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite")
+    return arr
+
+
+class AnalyticBeams:
+    """Per-antenna Airy or Gaussian beams as the simulator's pluggable beam object.
+
+    The simulator forms ``Z_in = c_i(r_n, nu) sqrt(S_n) exp(+2 pi i nu x_i . r_n / c)``
+    and ``V = Z Z^H``; :meth:`voltage` returns the antenna factor ``c_i``:
+    ``sqrt(B_i) = |A_i|`` for the paper's baseline beam ``sqrt(B_i B_j)``
+    (``baseline="sqrt_power"``), the signed pattern ``A_i`` for the
+    physical ``A_i A_j`` (``baseline="voltage"``).
+
+    Parameters
+    ----------
+    kind : {"airy", "gaussian"}
+    a_x, a_y : array_like, shape (n_ant,)
+        Aperture radii along east and north, m.
+    l_pc, m_pc : array_like, shape (n_ant,), or float, optional
+        Pointing centres, direction cosines.
+    baseline : {"sqrt_power", "voltage"}, optional
+        How two antennas' beams combine (see above).
+    tabulated : bool, optional
+        Evaluate the profile by cubic Hermite interpolation of a table in
+        ``x = k rho`` (:data:`TABLE_STEP`; absolute error below 1e-15,
+        several times faster than the Bessel function) rather than exactly
+        with :func:`scipy.special.j1`.
+    """
+
+    def __init__(
+        self,
+        kind: str,
+        *,
+        a_x: np.ndarray,
+        a_y: np.ndarray,
+        l_pc: np.ndarray | float = 0.0,
+        m_pc: np.ndarray | float = 0.0,
+        baseline: str = "sqrt_power",
+        tabulated: bool = True,
+    ) -> None:
+        _check_kind(kind)
+        if baseline not in BASELINE_BEAMS:
+            raise ValueError(f"unknown baseline beam {baseline!r}; expected one of {BASELINE_BEAMS}")
+        a_x = np.asarray(a_x, dtype=float)
+        if a_x.ndim != 1:
+            raise ValueError(f"a_x must be 1-D (one radius per antenna), got shape {a_x.shape}")
+        self.a_x = _per_antenna("a_x", a_x, a_x.shape)
+        self.a_y = _per_antenna("a_y", a_y, a_x.shape)
+        self.l_pc = _per_antenna("l_pc", l_pc, a_x.shape)
+        self.m_pc = _per_antenna("m_pc", m_pc, a_x.shape)
+        if np.any(self.a_x <= 0) or np.any(self.a_y <= 0):
+            raise ValueError("aperture radii a_x, a_y must be positive (m)")
+        self.kind = kind
+        self.baseline = baseline
+        self.tabulated = bool(tabulated)
+
+    @property
+    def n_ant(self) -> int:
+        """Number of antennas."""
+        return self.a_x.size
+
+    def _rho(self, l: np.ndarray, m: np.ndarray) -> np.ndarray:
+        """``rho = sqrt(a_x^2 (l - l_pc)^2 + a_y^2 (m - m_pc)^2)``, m, shape (n_ant, n_src)."""
+        dl = self.a_x[:, None] * (l[None, :] - self.l_pc[:, None])
+        dm = self.a_y[:, None] * (m[None, :] - self.m_pc[:, None])
+        return np.sqrt(dl * dl + dm * dm)
+
+    def voltage(self, l: np.ndarray, m: np.ndarray, freqs: np.ndarray) -> np.ndarray:
+        """Each antenna's factor in ``Z`` towards each direction.
+
+        Parameters
+        ----------
+        l, m : array_like, shape (n_src,)
+            Direction cosines (east, north).
+        freqs : array_like, shape (n_freq,)
+            Frequencies, Hz.
+
+        Returns
+        -------
+        ndarray, shape (n_freq, n_ant, n_src), float64
+            ``|A_i|`` (``sqrt_power``) or ``A_i`` (``voltage``); 1 at the pointing centre.
+        """
+        l = np.atleast_1d(np.asarray(l, dtype=float))
+        m = np.atleast_1d(np.asarray(m, dtype=float))
+        freqs = np.atleast_1d(np.asarray(freqs, dtype=float))
+        if l.ndim != 1 or l.shape != m.shape:
+            raise ValueError(f"l and m must be 1-D of equal length, got {l.shape} and {m.shape}")
+        if freqs.ndim != 1 or np.any(~np.isfinite(freqs)) or np.any(freqs <= 0):
+            raise ValueError("freqs must be a 1-D array of finite, positive frequencies (Hz)")
+        pars = {"a_x": self.a_x, "a_y": self.a_y, "l_pc": self.l_pc, "m_pc": self.m_pc}
+        if not self.tabulated:
+            if self.baseline == "sqrt_power":
+                return np.sqrt(power_beam(self.kind, l, m, freqs, **pars))
+            return voltage_beam(self.kind, l, m, freqs, **pars)
+        rho = self._rho(l, m)
+        k = 2.0 * np.pi * freqs / C_LIGHT
+        x_max = float(k.max() * rho.max()) if rho.size else 0.0
+        n_nodes = 1 << max(10, int(np.ceil(np.log2(x_max / TABLE_STEP + 3.0))))
+        f_tab, d_tab = _profile_table(self.kind, n_nodes)
+        out = np.empty((freqs.size, self.n_ant, l.size))
+        _hermite_kernel(rho, k, f_tab, d_tab, self.baseline == "sqrt_power", out)
+        return out

@@ -24,17 +24,22 @@ conjugate of its group's (canonical-vector) visibility.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
+import scipy.linalg.blas
 import xarray as xr
 
 from nonred.antennas import AntennaErrors
-from nonred.beams import BEAM_KINDS, C_LIGHT, power_beam, voltage_beam
+from nonred.beams import BASELINE_BEAMS, BEAM_KINDS, C_LIGHT, AnalyticBeams, power_beam
 from nonred.layout import Layout
 from nonred.noise import add_noise
 from nonred.noise import noise_std as radiometer_noise_std
 
 __all__ = [
     "DEFAULT_CHUNK",
+    "DEFAULT_SOURCE_CHUNK",
+    "PRECISIONS",
+    "uniform_step",
     "check_sky",
     "simulate_visibilities",
     "simulate_redundant",
@@ -47,9 +52,11 @@ __all__ = [
 #: antennas), apart from the output itself.
 DEFAULT_CHUNK = 16
 
+#: Sources processed together (see :func:`simulate_visibilities` for the memory bound).
+DEFAULT_SOURCE_CHUNK = 1024
 
-#: How the beams of two antennas combine into a baseline beam.
-BASELINE_BEAMS = ("sqrt_power", "voltage")
+#: Floating-point precisions of the product.
+PRECISIONS = ("double", "single")
 
 
 def check_sky(lmn: np.ndarray, flux: np.ndarray, n_freq: int) -> tuple[np.ndarray, np.ndarray]:
@@ -101,10 +108,99 @@ def _check_freqs(freqs: np.ndarray) -> np.ndarray:
     return freqs
 
 
-def _check_chunk(chunk: int) -> int:
+def _check_chunk(chunk: int, *, name: str = "chunk") -> int:
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
-        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
+        raise ValueError(f"{name} must be a positive integer, got {chunk!r}")
     return int(chunk)
+
+
+def _check_precision(precision: str) -> str:
+    if precision not in PRECISIONS:
+        raise ValueError(f"unknown precision {precision!r}; expected one of {PRECISIONS}")
+    return precision
+
+
+def _check_baselines(ant1: np.ndarray, ant2: np.ndarray, n_ant: int) -> tuple[np.ndarray, np.ndarray]:
+    ant1 = np.asarray(ant1)
+    ant2 = np.asarray(ant2)
+    if ant1.shape != ant2.shape or ant1.ndim != 1:
+        raise ValueError(f"ant1 and ant2 must be 1-D of equal length, got {ant1.shape} and {ant2.shape}")
+    if not (np.issubdtype(ant1.dtype, np.integer) and np.issubdtype(ant2.dtype, np.integer)):
+        raise ValueError("ant1 and ant2 must be integer antenna indices")
+    if ant1.size and (min(ant1.min(), ant2.min()) < 0 or max(ant1.max(), ant2.max()) >= n_ant):
+        raise ValueError(f"antenna indices must lie in [0, {n_ant})")
+    return ant1.astype(np.int64), ant2.astype(np.int64)
+
+
+def _analytic_beams(beam: str | None, n_ant: int, baseline_beam: str, **pars: np.ndarray | None) -> AnalyticBeams:
+    """The :class:`~nonred.beams.AnalyticBeams` of the classic keywords, validated."""
+    if beam not in BEAM_KINDS:
+        raise ValueError(f"unknown beam kind {beam!r}; expected one of {BEAM_KINDS}")
+    checked = {}
+    for name, val in pars.items():
+        if val is None:
+            raise ValueError(f"beam={beam!r} needs {name}")
+        arr = np.asarray(val, dtype=float)
+        if arr.shape != (n_ant,):
+            raise ValueError(f"{name} must have shape ({n_ant},), got {arr.shape}")
+        checked[name] = arr
+    return AnalyticBeams(
+        beam,
+        a_x=checked["aperture_x"],
+        a_y=checked["aperture_y"],
+        l_pc=checked["pointing_l"],
+        m_pc=checked["pointing_m"],
+        baseline=baseline_beam,
+    )
+
+
+def uniform_step(freqs: np.ndarray) -> float | None:
+    """The channel spacing if ``freqs`` is a uniform grid to rounding, else None.
+
+    The grid counts as uniform when every channel lies within 4 ulp of
+    ``f_0 + i df`` with ``df = (f_last - f_0) / (n - 1)`` (``numpy.linspace``
+    grids do): the phase recurrence of :func:`simulate_visibilities` then
+    errs by less than ~1e-13 rad on a 1 km path at 200 MHz.
+    """
+    freqs = np.asarray(freqs, dtype=float)
+    if freqs.size < 2:
+        return None
+    df = (freqs[-1] - freqs[0]) / (freqs.size - 1)
+    model = freqs[0] + df * np.arange(freqs.size)
+    if df > 0 and np.all(np.abs(freqs - model) <= 4.0 * np.spacing(np.abs(freqs))):
+        return float(df)
+    return None
+
+
+@numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+def _fill_recurrence(amp, sqrt_flux, state, step, z):  # pragma: no cover - compiled
+    """``z[f, a, s] = amp[f, a, s] sqrt_flux[f, s] state[a, s]`` then ``state *= step``, channel by channel."""
+    n_chan, n_ant, n_src = amp.shape
+    for a in numba.prange(n_ant):
+        for f in range(n_chan):
+            for s in range(n_src):
+                e = state[a, s]
+                z[f, a, s] = (amp[f, a, s] * sqrt_flux[f, s]) * e
+                state[a, s] = e * step[a, s]
+
+
+def _gram_accumulate(z: np.ndarray, gram: np.ndarray, precision: str) -> None:
+    """``gram[f] += conj(Z_f) Z_f^T`` (lower triangle) for each channel ``f`` of ``z`` by BLAS ``herk``.
+
+    ``gram[f]`` is C-ordered, so its transpose is the Fortran matrix ``C``
+    that ``herk`` updates in place: ``C += A^H A`` with ``A = Z_f^T``
+    (``trans=2``), i.e. ``C[i, j] = sum_n conj(Z_in) Z_jn`` for ``i <= j``,
+    which is ``gram[f][j, i] = V_ji``. In single precision each chunk's
+    product is formed in complex64 and added to the complex128 ``gram``.
+    """
+    for f in range(z.shape[0]):
+        a = z[f].T  # (n_src, n_ant), Fortran-contiguous: no copy
+        if precision == "double":
+            c = scipy.linalg.blas.zherk(1.0, a, beta=1.0, c=gram[f].T, trans=2, overwrite_c=1)
+            if not np.shares_memory(c, gram[f]):  # pragma: no cover - f2py copied; keep the result
+                gram[f] = c.T
+        else:
+            gram[f] += scipy.linalg.blas.cherk(1.0, a, trans=2).T
 
 
 def simulate_visibilities(
@@ -113,17 +209,36 @@ def simulate_visibilities(
     lmn: np.ndarray,
     flux: np.ndarray,
     *,
-    beam: str,
-    aperture_x: np.ndarray,
-    aperture_y: np.ndarray,
-    pointing_l: np.ndarray,
-    pointing_m: np.ndarray,
+    beam: str | None = None,
+    aperture_x: np.ndarray | None = None,
+    aperture_y: np.ndarray | None = None,
+    pointing_l: np.ndarray | None = None,
+    pointing_m: np.ndarray | None = None,
     ant1: np.ndarray,
     ant2: np.ndarray,
     chunk: int = DEFAULT_CHUNK,
     baseline_beam: str = "sqrt_power",
+    beams=None,
+    source_chunk: int = DEFAULT_SOURCE_CHUNK,
+    precision: str = "double",
 ) -> np.ndarray:
     """True visibilities of every requested baseline, each antenna with its own beam.
+
+    ``Z_in(nu) = c_i(r_n, nu) sqrt(S_n(nu)) exp(+2 pi i nu x_i . r_n / c)``
+    and ``V = Z Z^H``, accumulated over blocks of ``source_chunk`` sources
+    and ``chunk`` channels with the Hermitian rank-k update (BLAS
+    ``zherk``/``cherk``: half the flops of ``zgemm``); the requested
+    baselines are then read from the triangle. On a uniform frequency grid
+    (:func:`uniform_step`) the fringe ``exp(i k x . r)`` is advanced from
+    channel to channel by one complex multiplication (two complex
+    exponentials per antenna and source for the whole band); otherwise it is
+    evaluated per channel.
+
+    Memory: besides the output (``16 n_freq n_bl`` bytes), the Gram matrices
+    ``16 n_freq n_ant^2`` bytes (164 MB for 320 antennas and 100 channels)
+    and per block ``n_ant source_chunk (8 chunk + w chunk + 40)`` bytes with
+    ``w = 16`` (double) or 8 (single): 126 MB for 320 antennas with the
+    defaults, whatever the number of sources.
 
     Parameters
     ----------
@@ -135,88 +250,113 @@ def simulate_visibilities(
         Source direction cosines, all above the horizon.
     flux : ndarray, shape (n_freq, n_src)
         Source flux densities, Jy.
-    beam : {"airy", "gaussian"}
-    aperture_x, aperture_y : ndarray, shape (n_ant,)
-        Aperture radii, m.
-    pointing_l, pointing_m : ndarray, shape (n_ant,)
-        Beam pointing centres, direction cosines.
+    beam : {"airy", "gaussian"}, optional
+        Analytic beam kind, with ``aperture_x``, ``aperture_y`` (m) and
+        ``pointing_l``, ``pointing_m`` (direction cosines), each shape
+        ``(n_ant,)``; or give ``beams`` instead.
+    aperture_x, aperture_y, pointing_l, pointing_m : ndarray, shape (n_ant,), optional
+        Per-antenna parameters of ``beam``.
     ant1, ant2 : ndarray of int, shape (n_bl,)
         Antennas of each baseline; the baseline vector is
         ``antpos[ant2] - antpos[ant1]``.
     chunk : int, optional
         Number of channels computed at once.
     baseline_beam : {"sqrt_power", "voltage"}, optional
-        How two antennas' beams combine: ``"sqrt_power"`` is the paper's
-        ``B_ij = sqrt(B_i B_j)`` (= ``|A_i A_j|``); ``"voltage"`` the signed
-        product ``A_i A_j`` of the amplitude patterns
+        With ``beam``: how two antennas' beams combine: ``"sqrt_power"`` is
+        the paper's ``B_ij = sqrt(B_i B_j)`` (= ``|A_i A_j|``); ``"voltage"``
+        the signed product ``A_i A_j`` of the amplitude patterns
         (:func:`nonred.beams.voltage_beam`). They differ only where the two
         patterns have opposite signs, i.e. near the nulls of unequal beams.
+    beams : object, optional
+        Any object with ``voltage(l, m, freqs) -> ndarray (n_freq, n_ant,
+        n_src)`` giving each antenna's real factor ``c_i`` in ``Z`` (e.g.
+        :class:`nonred.beams.AnalyticBeams`, whose ``baseline`` replaces
+        ``baseline_beam``). Exclusive with ``beam``.
+    source_chunk : int, optional
+        Number of sources per block.
+    precision : {"double", "single"}, optional
+        ``"single"`` forms ``Z`` and each block's product in complex64
+        (``cherk``), summing blocks in complex128; the fringe and beam are
+        computed in double. Its error relative to double is ~1e-7 of the
+        autocorrelation (zero-spacing) power; see
+        ``benchmarks/bench_simulate.py --diffuse`` for the measured values.
 
     Returns
     -------
     ndarray, shape (n_freq, n_bl), complex128
         Visibilities, Jy.
     """
-    if beam not in BEAM_KINDS:
-        raise ValueError(f"unknown beam kind {beam!r}; expected one of {BEAM_KINDS}")
     if baseline_beam not in BASELINE_BEAMS:
         raise ValueError(f"unknown baseline_beam {baseline_beam!r}; expected one of {BASELINE_BEAMS}")
     freqs = _check_freqs(freqs)
     chunk = _check_chunk(chunk)
+    source_chunk = _check_chunk(source_chunk, name="source_chunk")
+    precision = _check_precision(precision)
     antpos = np.asarray(antpos, dtype=float)
     if antpos.ndim != 2 or antpos.shape[1] != 3:
         raise ValueError(f"antpos must have shape (n_ant, 3), got {antpos.shape}")
     n_ant = antpos.shape[0]
-    ant_par = {}
-    for name, val in (
-        ("aperture_x", aperture_x),
-        ("aperture_y", aperture_y),
-        ("pointing_l", pointing_l),
-        ("pointing_m", pointing_m),
-    ):
-        arr = np.asarray(val, dtype=float)
-        if arr.shape != (n_ant,):
-            raise ValueError(f"{name} must have shape ({n_ant},), got {arr.shape}")
-        ant_par[name] = arr
-    ant1 = np.asarray(ant1)
-    ant2 = np.asarray(ant2)
-    if ant1.shape != ant2.shape or ant1.ndim != 1:
-        raise ValueError(f"ant1 and ant2 must be 1-D of equal length, got {ant1.shape} and {ant2.shape}")
-    if not (np.issubdtype(ant1.dtype, np.integer) and np.issubdtype(ant2.dtype, np.integer)):
-        raise ValueError("ant1 and ant2 must be integer antenna indices")
-    if ant1.size and (min(ant1.min(), ant2.min()) < 0 or max(ant1.max(), ant2.max()) >= n_ant):
-        raise ValueError(f"antenna indices must lie in [0, {n_ant})")
+    pars = {"aperture_x": aperture_x, "aperture_y": aperture_y, "pointing_l": pointing_l, "pointing_m": pointing_m}
+    if beams is None:
+        beams = _analytic_beams(beam, n_ant, baseline_beam, **pars)
+    elif beam is not None or any(v is not None for v in pars.values()):
+        raise ValueError("give either beams or beam (with its aperture and pointing arrays), not both")
+    elif not callable(getattr(beams, "voltage", None)):
+        raise ValueError("beams must have a method voltage(l, m, freqs) -> (n_freq, n_ant, n_src)")
+    ant1, ant2 = _check_baselines(ant1, ant2, n_ant)
     lmn, flux = check_sky(lmn, flux, freqs.size)
+    gram = _gram(antpos, freqs, lmn, flux, beams, chunk=chunk, source_chunk=source_chunk, precision=precision)
+    return _pick_baselines(gram, ant1, ant2)
 
-    n_freq = freqs.size
-    flat = ant1.astype(np.int64) * n_ant + ant2.astype(np.int64)
-    out = np.empty((n_freq, ant1.size), dtype=np.complex128)
-    # Geometric delay of each antenna towards each source, m.
-    path = antpos @ lmn.T  # (n_ant, n_src)
-    for c0 in range(0, n_freq, chunk):
-        f = freqs[c0 : c0 + chunk]
-        pattern = power_beam if baseline_beam == "sqrt_power" else voltage_beam
-        bm = pattern(
-            beam,
-            lmn[:, 0],
-            lmn[:, 1],
-            f,
-            a_x=ant_par["aperture_x"],
-            a_y=ant_par["aperture_y"],
-            l_pc=ant_par["pointing_l"],
-            m_pc=ant_par["pointing_m"],
-        )  # (nc, n_ant, n_src)
-        sqrt_flux = np.sqrt(flux[c0 : c0 + chunk, None, :])
-        # sqrt_power: Z = sqrt(B_i S), so (Z Z^H)_ij carries sqrt(B_i B_j);
-        # voltage: Z = A_i sqrt(S), so it carries the signed A_i A_j.
-        amp = (np.sqrt(bm) if baseline_beam == "sqrt_power" else bm) * sqrt_flux
-        phase = (2.0 * np.pi / C_LIGHT) * f[:, None, None] * path[None, :, :]
-        z = amp * np.exp(1j * phase)
-        # A contiguous Z^H lets matmul hand each channel to BLAS (zgemm);
-        # a strided view would fall back to a far slower loop.
-        z_h = np.ascontiguousarray(np.conj(np.swapaxes(z, 1, 2)))
-        gram = np.matmul(z, z_h)  # (nc, n_ant, n_ant)
-        out[c0 : c0 + chunk] = np.take(gram.reshape(f.size, n_ant * n_ant), flat, axis=1)
+
+def _gram(
+    antpos: np.ndarray,
+    freqs: np.ndarray,
+    lmn: np.ndarray,
+    flux: np.ndarray,
+    beams,
+    *,
+    chunk: int,
+    source_chunk: int,
+    precision: str,
+) -> np.ndarray:
+    """``gram[f][j, i] = V_ji`` for ``i <= j`` (lower triangles), shape (n_freq, n_ant, n_ant)."""
+    n_ant, n_freq, n_src = antpos.shape[0], freqs.size, lmn.shape[0]
+    gram = np.zeros((n_freq, n_ant, n_ant), dtype=np.complex128)
+    k = (2.0 * np.pi / C_LIGHT) * freqs
+    df = uniform_step(freqs)
+    ctype = np.complex128 if precision == "double" else np.complex64
+    for s0 in range(0, n_src, source_chunk):
+        src = lmn[s0 : s0 + source_chunk]
+        path = antpos @ src.T  # (n_ant, n_blk), m
+        if df is not None:
+            state = np.exp(1j * k[0] * path)
+            step = np.exp((2.0j * np.pi * df / C_LIGHT) * path)
+        for c0 in range(0, n_freq, chunk):
+            sl = slice(c0, c0 + chunk)
+            amp = np.asarray(beams.voltage(src[:, 0], src[:, 1], freqs[sl]), dtype=float)
+            if amp.shape != (k[sl].size, n_ant, src.shape[0]):
+                raise ValueError(
+                    f"beams.voltage returned shape {amp.shape}, expected (n_freq, n_ant, n_src) = "
+                    f"({k[sl].size}, {n_ant}, {src.shape[0]})"
+                )
+            sqrt_flux = np.sqrt(flux[sl, s0 : s0 + source_chunk])
+            z = np.empty(amp.shape, dtype=ctype)
+            if df is not None:
+                _fill_recurrence(amp, sqrt_flux, state, step, z)
+            else:
+                z[...] = amp * sqrt_flux[:, None, :] * np.exp(1j * k[sl, None, None] * path[None])
+            _gram_accumulate(z, gram[sl], precision)
+    return gram
+
+
+def _pick_baselines(gram: np.ndarray, ant1: np.ndarray, ant2: np.ndarray) -> np.ndarray:
+    """``V_{ant1, ant2}`` from the lower triangles of ``gram`` (conjugated where ``ant1 < ant2``)."""
+    n_freq, n_ant = gram.shape[0], gram.shape[1]
+    hi = np.maximum(ant1, ant2)
+    lo = np.minimum(ant1, ant2)
+    out = np.take(gram.reshape(n_freq, n_ant * n_ant), hi * n_ant + lo, axis=1)
+    np.conjugate(out, out=out, where=(ant1 < ant2)[None, :])
     return out
 
 
