@@ -197,3 +197,45 @@ def test_solid_angle_dense_2d_grid():
     n = np.sqrt(1.0 - ll**2 - mm**2)
     b = gaussian_power(ll, mm, f, a_x=6.0, a_y=6.0)
     assert np.sum(b**2 / n) * h * h == pytest.approx(omega_pp("gaussian", f)[0], rel=1e-6)
+
+
+@pytest.mark.parametrize("kind", ["airy", "gaussian"])
+@pytest.mark.parametrize("baseline", ["sqrt_power", "voltage"])
+def test_tabulated_beams_match_the_exact_profile_to_rounding(kind, baseline):
+    """Cubic Hermite table (h = 2^-10): below 2e-15 absolute of the exact pattern, sidelobes included."""
+    from nonred.beams import AnalyticBeams
+
+    rng = np.random.default_rng(8)
+    n_ant = 9
+    kw = dict(
+        a_x=rng.normal(6.0, 0.2, n_ant),
+        a_y=rng.normal(6.0, 0.2, n_ant),
+        l_pc=rng.normal(0.0, 0.02, n_ant),
+        m_pc=rng.normal(0.0, 0.02, n_ant),
+        baseline=baseline,
+    )
+    theta = np.arccos(rng.uniform(0.0, 1.0, 3000))
+    phi = rng.uniform(0.0, 2 * np.pi, 3000)
+    l, m = np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi)
+    freqs = np.linspace(100e6, 200e6, 7)
+    got = AnalyticBeams(kind, **kw).voltage(l, m, freqs)
+    exact = AnalyticBeams(kind, tabulated=False, **kw).voltage(l, m, freqs)
+    assert got.shape == (7, n_ant, 3000)
+    np.testing.assert_allclose(got, exact, rtol=0, atol=2e-15)
+    if baseline == "voltage" and kind == "airy":
+        assert got.min() < -0.01  # signed sidelobes
+    zenith = AnalyticBeams(kind, a_x=np.full(2, 6.0), a_y=np.full(2, 6.0)).voltage([0.0], [0.0], freqs)
+    np.testing.assert_array_equal(zenith, 1.0)
+
+
+def test_analytic_beams_check_their_parameters():
+    from nonred.beams import AnalyticBeams
+
+    with pytest.raises(ValueError, match="unknown beam kind"):
+        AnalyticBeams("dipole", a_x=[6.0], a_y=[6.0])
+    with pytest.raises(ValueError, match="unknown baseline"):
+        AnalyticBeams("airy", a_x=[6.0], a_y=[6.0], baseline="power")
+    with pytest.raises(ValueError, match="a_y must have shape"):
+        AnalyticBeams("airy", a_x=[6.0, 6.0], a_y=[6.0, 6.0, 6.0])
+    with pytest.raises(ValueError, match="positive"):
+        AnalyticBeams("airy", a_x=[6.0], a_y=[-6.0])

@@ -438,3 +438,91 @@ def test_noise_options_are_checked():
         _scenario(noise_std=np.ones(3), rng=np.random.default_rng(0))
     with pytest.raises(ValueError, match="does not follow from noise_sefd_jy"):
         _scenario(noise_std=0.1, rng=np.random.default_rng(0), noise_sefd_jy=1e4, noise_integration_s=10.0)
+
+
+def _full_product(antpos, freqs, lmn, flux, beams, ant1, ant2):
+    """Reference: Z Z^H with every source at once by a plain (zgemm) matmul, exact Bessel beams."""
+    amp = beams.voltage(lmn[:, 0], lmn[:, 1], freqs)
+    z = amp * np.sqrt(flux)[:, None, :] * np.exp(2j * np.pi * freqs[:, None, None] * (antpos @ lmn.T) / C_LIGHT)
+    gram = z @ np.conj(np.swapaxes(z, 1, 2))
+    return gram[:, ant1, ant2]
+
+
+@pytest.mark.parametrize("baseline", ["sqrt_power", "voltage"])
+def test_chunked_hermitian_product_matches_the_full_product(baseline):
+    from nonred.beams import AnalyticBeams
+
+    ants = draw_antennas(HEX3.n_ant, sigmas=parse_errors("fiducialx5", DEFAULT_LEVELS), seed=21)
+    lmn, flux = random_sky(300, FREQS, seed=22, max_theta_deg=89.0)
+    pos = HEX3.antpos + ants.dpos
+    kw = dict(a_x=ants.aperture_x, a_y=ants.aperture_y, l_pc=ants.pointing_l, m_pc=ants.pointing_m, baseline=baseline)
+    exact = AnalyticBeams("airy", tabulated=False, **kw)
+    ref = _full_product(pos, FREQS, lmn, flux, exact, HEX3.ant1, HEX3.ant2)
+    scale = np.abs(ref).max()
+    for source_chunk, chunk in ((300, 12), (7, 5), (64, 1)):
+        v = simulate_visibilities(
+            pos,
+            FREQS,
+            lmn,
+            flux,
+            beams=AnalyticBeams("airy", **kw),
+            ant1=HEX3.ant1,
+            ant2=HEX3.ant2,
+            source_chunk=source_chunk,
+            chunk=chunk,
+        )
+        np.testing.assert_allclose(v, ref, rtol=0, atol=1e-12 * scale)
+    # both orientations of a baseline, and the autocorrelations, from the one triangle
+    a1 = np.array([0, 5, 3, 3])
+    a2 = np.array([5, 0, 3, 7])
+    v = simulate_visibilities(pos, FREQS, lmn, flux, beams=exact, ant1=a1, ant2=a2)
+    np.testing.assert_allclose(v, _full_product(pos, FREQS, lmn, flux, exact, a1, a2), rtol=0, atol=1e-12 * scale)
+    # a non-uniform grid takes the direct fringe
+    freqs = np.array([140e6, 141e6, 150e6, 159.5e6])
+    v = simulate_visibilities(pos, freqs, lmn, flux[:4], beams=exact, ant1=HEX3.ant1, ant2=HEX3.ant2)
+    ref4 = _full_product(pos, freqs, lmn, flux[:4], exact, HEX3.ant1, HEX3.ant2)
+    np.testing.assert_allclose(v, ref4, rtol=0, atol=1e-12 * scale)
+
+
+def test_single_precision_error_is_below_its_stated_bound():
+    """Single precision: error below 3e-6 of the largest |V| (measured ~5e-7 on the full HERA core)."""
+    ants = draw_antennas(HEX3.n_ant, sigmas=parse_errors("fiducial", DEFAULT_LEVELS), seed=23)
+    lmn, flux = random_sky(2000, FREQS, seed=24, max_theta_deg=89.0)
+    ref = sim(HEX3, FREQS, lmn, flux, ants)
+    single = sim(HEX3, FREQS, lmn, flux, ants, precision="single")
+    err = np.abs(single - ref).max() / np.abs(ref).max()
+    assert 1e-10 < err < 3e-6
+
+
+def test_beams_object_reproduces_the_classic_keywords_and_is_checked():
+    from nonred.beams import AnalyticBeams
+
+    ants = draw_antennas(HEX3.n_ant, sigmas=parse_errors("fiducial", DEFAULT_LEVELS), seed=25)
+    lmn, flux = random_sky(30, FREQS, seed=26)
+    kw = dict(a_x=ants.aperture_x, a_y=ants.aperture_y, l_pc=ants.pointing_l, m_pc=ants.pointing_m)
+    for beam in ("airy", "gaussian"):
+        for baseline in ("sqrt_power", "voltage"):
+            old = sim(HEX3, FREQS, lmn, flux, ants, beam=beam, baseline_beam=baseline)
+            new = simulate_visibilities(
+                HEX3.antpos + ants.dpos,
+                FREQS,
+                lmn,
+                flux,
+                beams=AnalyticBeams(beam, baseline=baseline, **kw),
+                ant1=HEX3.ant1,
+                ant2=HEX3.ant2,
+            )
+            np.testing.assert_array_equal(new, old)
+    with pytest.raises(ValueError, match="not both"):
+        sim(HEX3, FREQS, lmn, flux, ants, beams=AnalyticBeams("airy", **kw))
+
+    class Wrong:
+        def voltage(self, l, m, freqs):
+            return np.ones((freqs.size, 3, l.size))
+
+    with pytest.raises(ValueError, match="beams.voltage returned shape"):
+        simulate_visibilities(HEX3.antpos, FREQS, lmn, flux, beams=Wrong(), ant1=HEX3.ant1, ant2=HEX3.ant2)
+    with pytest.raises(ValueError, match="precision"):
+        sim(HEX3, FREQS, lmn, flux, ants, precision="half")
+    with pytest.raises(ValueError, match="source_chunk"):
+        sim(HEX3, FREQS, lmn, flux, ants, source_chunk=0)
