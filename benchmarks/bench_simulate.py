@@ -7,12 +7,30 @@ if present, else a synthetic sky of 66 sources), an Airy beam and the
 fiducial errors; prints the wall time (first run and best of 3) and the
 peak memory; then prints, for each of the nine single-type scenarios, the
 median over frequency of the figure-2 ratio for group 0 (14.6 m).
+
+With ``--diffuse`` it instead times the simulator on the seeded synchrotron
+sky (:mod:`nonred.sky.diffuse`) at nside 32, 64 and 128 (pixels above the
+horizon; per-antenna Airy beams with the fiducial errors; 100 channels): our
+``simulate_visibilities`` in double and single precision, the floor of this
+machine (the Hermitian product's flops at the measured ``zherk``/``cherk``
+rate plus one pass of beam and fringe evaluation at their measured rate),
+and matvis (CPU) on the same antennas, beams (one pyuvdata ``AiryBeam`` per
+antenna, diameter ``2 a_x``), pixels and channels, run by the Python of a
+separate environment (``--matvis-python``, default
+``/work/side_matvis/bin/python``). Each case runs in its own process, so the
+peak memory (``ru_maxrss``) is that case's. Set ``OPENBLAS_NUM_THREADS`` and
+``NUMBA_NUM_THREADS`` (both 2 for ``-c2``) before running.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import resource
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -58,12 +76,212 @@ def synthetic_sky(freqs: np.ndarray, n_src: int = 66, seed: int = 0) -> tuple[np
     return lmn, s151 * (freqs[:, None] / REF_FREQ) ** alpha
 
 
+MATVIS_WORKER = """
+import json, resource, sys, time
+import numpy as np
+from astropy import units as u
+from astropy.coordinates import EarthLocation, Longitude
+from astropy.time import Time
+from pyuvdata.analytic_beam import AiryBeam
+from matvis import simulate_vis
+
+d = np.load(sys.argv[1])
+loc = EarthLocation.from_geodetic(lon=21.4283 * u.deg, lat=-30.722 * u.deg, height=1051.0 * u.m)
+t = Time("2000-01-01T12:00:00", scale="utc", location=loc)
+for _ in range(4):  # the time when the local sidereal time is the field's RA
+    lst = t.sidereal_time("mean").deg
+    t = t + (((d["ra0"] - lst + 180.0) % 360.0 - 180.0) / 360.0) * 0.99726958 * u.day
+ants = {i: p for i, p in enumerate(d["antpos"])}
+beams = [AiryBeam(diameter=float(2.0 * a)) for a in d["aperture_x"]]
+kw = dict(ants=ants, fluxes=d["flux"].T.copy(), ra=np.radians(d["ra"]), dec=np.radians(d["dec"]),
+          freqs=d["freqs"], times=Time([t.jd], format="jd", location=loc), beams=beams, telescope_loc=loc,
+          polarized=False, precision=int(sys.argv[2]), beam_idx=np.arange(len(beams)))
+t0 = time.perf_counter()
+vis = simulate_vis(**kw)
+wall = time.perf_counter() - t0
+print(json.dumps({"wall": wall, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+                  "shape": list(vis.shape)}))
+"""
+
+
+def diffuse_inputs(nside: int, layout, ants, freqs: np.ndarray, *, seed: int) -> dict[str, np.ndarray]:
+    """The synchrotron sky's pixels above the horizon and the array, as arrays for both simulators."""
+    from nonred.sky.diffuse import diffuse_dataset, field_pixels, synchrotron_map
+
+    temp, par = synchrotron_map(nside, freqs, rng=np.random.default_rng(seed))
+    ds = diffuse_dataset(temp, freqs, nside=nside, frame="galactic", model="synchrotron", params=par)
+    lmn, flux, pix = field_pixels(ds, freqs=freqs, ra0_deg=LST_DEG, lat_deg=LAT_DEG)
+    return {
+        "antpos": layout.antpos + ants.dpos,
+        "aperture_x": np.asarray(ants.aperture_x),
+        "aperture_y": np.asarray(ants.aperture_y),
+        "pointing_l": np.asarray(ants.pointing_l),
+        "pointing_m": np.asarray(ants.pointing_m),
+        "ant1": layout.ant1,
+        "ant2": layout.ant2,
+        "freqs": freqs,
+        "lmn": lmn,
+        "flux": flux,
+        "ra": ds["ra_deg"].values[pix],
+        "dec": ds["dec_deg"].values[pix],
+        "ra0": np.float64(LST_DEG),
+    }
+
+
+def _ours_worker(path: str, precision: str, repeat: int) -> None:
+    """Run our simulator on the saved inputs (in its own process); print JSON with time and peak memory."""
+    from nonred.simulate import simulate_visibilities
+
+    d = np.load(path)
+    kw = dict(
+        beam="airy",
+        aperture_x=d["aperture_x"],
+        aperture_y=d["aperture_y"],
+        pointing_l=d["pointing_l"],
+        pointing_m=d["pointing_m"],
+        ant1=d["ant1"],
+        ant2=d["ant2"],
+        precision=precision,
+    )
+    simulate_visibilities(d["antpos"], d["freqs"][:2], d["lmn"][:50], d["flux"][:2, :50], **kw)  # compile/load
+    walls = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        vis = simulate_visibilities(d["antpos"], d["freqs"], d["lmn"], d["flux"], **kw)
+        walls.append(time.perf_counter() - t0)
+    np.save(path.replace(".npz", f"_{precision}.npy"), vis)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    print(json.dumps({"wall": min(walls), "walls": walls, "peak_mb": peak}))
+
+
+def _floor(d: dict[str, np.ndarray], precision: str, *, repeat: int = 3) -> dict[str, float]:
+    """Hermitian-product flops at the measured herk rate plus one beam and fringe pass at their measured rate."""
+    import scipy.linalg.blas
+
+    from nonred.beams import AnalyticBeams
+    from nonred.simulate import DEFAULT_CHUNK, DEFAULT_SOURCE_CHUNK, _fill_recurrence
+
+    n_ant, n_src, n_freq = d["antpos"].shape[0], d["lmn"].shape[0], d["freqs"].size
+    ns, nc = min(DEFAULT_SOURCE_CHUNK, n_src), DEFAULT_CHUNK
+    ctype = np.complex128 if precision == "double" else np.complex64
+    herk = scipy.linalg.blas.zherk if precision == "double" else scipy.linalg.blas.cherk
+    rng = np.random.default_rng(0)
+    a = np.asfortranarray((rng.standard_normal((ns, n_ant)) + 1j * rng.standard_normal((ns, n_ant))).astype(ctype))
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        herk(1.0, a, trans=2)
+        best = min(best, time.perf_counter() - t0)
+    herk_rate = 4.0 * n_ant * (n_ant + 1) * ns / best
+    beams = AnalyticBeams("airy", a_x=d["aperture_x"], a_y=d["aperture_y"], l_pc=d["pointing_l"], m_pc=d["pointing_m"])
+    src = d["lmn"][:ns]
+    f = d["freqs"][:nc]
+    state = np.exp(1j * np.outer(np.ones(n_ant), np.ones(ns)))
+    step = state.copy()
+    sqrt_flux = np.sqrt(d["flux"][:nc, :ns])
+    z = np.empty((nc, n_ant, ns), ctype)
+    beams.voltage(src[:, 0], src[:, 1], f)
+    _fill_recurrence(beams.voltage(src[:, 0], src[:, 1], f), sqrt_flux, state, step, z)
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        amp = beams.voltage(src[:, 0], src[:, 1], f)
+        _fill_recurrence(amp, sqrt_flux, state, step, z)
+        best = min(best, time.perf_counter() - t0)
+    elem_rate = nc * n_ant * ns / best
+    flops = 4.0 * n_ant * (n_ant + 1) * n_src * n_freq
+    t_prod, t_beam = flops / herk_rate, n_freq * n_ant * n_src / elem_rate
+    return {"herk_gflops": herk_rate / 1e9, "elem_rate": elem_rate, "t_prod": t_prod, "t_beam": t_beam}
+
+
+def _run_json(cmd: list[str], *, timeout: float) -> dict:
+    try:
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
+    except subprocess.TimeoutExpired:
+        return {"error": f"timed out after {timeout:.0f} s"}
+    lines = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
+    if out.returncode != 0 or not lines:
+        return {"error": (out.stderr.strip().splitlines() or ["no output"])[-1]}
+    return json.loads(lines[-1])
+
+
+def diffuse_benchmark(args: argparse.Namespace) -> None:
+    """The ``--diffuse`` benchmark: ours (double, single), the floor and matvis, nside by nside."""
+    layout = build_layout(11, 14.6)
+    freqs = np.linspace(140e6, 160e6, 100)
+    ants = draw_antennas(layout.n_ant, sigmas=parse_errors("fiducial", DEFAULT_LEVELS), seed=args.seed)
+    threads = {k: os.environ.get(k, "unset") for k in ("OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")}
+    print(f"layout: {layout.n_ant} antennas, {layout.n_bl} baselines; {freqs.size} channels; threads {threads}")
+    here = Path(__file__).resolve()
+    with tempfile.TemporaryDirectory() as tmp:
+        worker = Path(tmp) / "matvis_worker.py"
+        worker.write_text(MATVIS_WORKER)
+        for nside in args.nside:
+            d = diffuse_inputs(nside, layout, ants, freqs, seed=args.seed)
+            path = str(Path(tmp) / f"inputs_{nside}.npz")
+            np.savez(path, **d)
+            n_src = d["lmn"].shape[0]
+            print(f"\nnside {nside}: {n_src} pixels above the horizon")
+            res = {}
+            for prec in ("double", "single"):
+                cmd = [sys.executable, str(here), "--ours-worker", path, prec, "--repeat", str(args.repeat)]
+                res[prec] = r = _run_json(cmd, timeout=args.timeout)
+                fl = _floor(d, prec)
+                line = f"  ours {prec:<6}: " + (
+                    f"{r['wall']:7.2f} s (best of {args.repeat}), peak {r['peak_mb']:6.0f} MB"
+                    if "wall" in r
+                    else r["error"]
+                )
+                floor = fl["t_prod"] + fl["t_beam"]
+                print(
+                    f"{line}; floor {floor:6.2f} s = product {fl['t_prod']:.2f} s at {fl['herk_gflops']:.1f} Gflop/s "
+                    f"+ beam/fringe {fl['t_beam']:.2f} s at {fl['elem_rate'] / 1e6:.0f} M/s"
+                    + (f"; ours/floor {r['wall'] / floor:.2f}" if "wall" in r else "")
+                    + f"  [load {os.getloadavg()[0]:.2f}]"
+                )
+            if "wall" in res["double"] and "wall" in res["single"]:
+                vd = np.load(path.replace(".npz", "_double.npy"))
+                vs = np.load(path.replace(".npz", "_single.npy"))
+                err = np.abs(vs - vd)
+                print(
+                    f"  single vs double: max |dV| / max |V| {err.max() / np.abs(vd).max():.2e}, "
+                    f"median |dV| / |V| {np.median(err / np.abs(vd)):.2e}"
+                )
+            if nside > args.matvis_max_nside:
+                print(f"  matvis: skipped (nside > --matvis-max-nside {args.matvis_max_nside})")
+                continue
+            for prec, name in ((2, "double"), (1, "single")):
+                if name not in args.matvis_precision:
+                    continue
+                r = _run_json([args.matvis_python, str(worker), path, str(prec)], timeout=args.timeout)
+                ours = res[name].get("wall")
+                print(
+                    f"  matvis {name:<6}: "
+                    + (f"{r['wall']:7.2f} s, peak {r['peak_mb']:6.0f} MB" if "wall" in r else r["error"])
+                    + (f"; matvis/ours {r['wall'] / ours:.1f}" if "wall" in r and ours else "")
+                    + f"  [load {os.getloadavg()[0]:.2f}]"
+                )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--catalog", type=Path, default=GLEAM, help="GLEAM CSV (name, ra_deg, dec_deg, ...)")
+    parser.add_argument("--diffuse", action="store_true", help="time the diffuse sky against the floor and matvis")
+    parser.add_argument("--nside", type=int, nargs="+", default=[32, 64, 128])
+    parser.add_argument("--matvis-python", default="/work/side_matvis/bin/python")
+    parser.add_argument("--matvis-max-nside", type=int, default=128)
+    parser.add_argument("--matvis-precision", nargs="+", default=["single", "double"])
+    parser.add_argument("--timeout", type=float, default=1800.0, help="per case, s")
+    parser.add_argument("--ours-worker", nargs=2, metavar=("NPZ", "PRECISION"), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.ours_worker:
+        _ours_worker(args.ours_worker[0], args.ours_worker[1], args.repeat)
+        return
+    if args.diffuse:
+        diffuse_benchmark(args)
+        return
 
     layout = build_layout(11, 14.6)
     freqs = np.linspace(140e6, 160e6, 100)
