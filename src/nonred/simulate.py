@@ -277,9 +277,12 @@ def simulate_visibilities(
     precision : {"double", "single"}, optional
         ``"single"`` forms ``Z`` and each block's product in complex64
         (``cherk``), summing blocks in complex128; the fringe and beam are
-        computed in double. Its error relative to double is ~1e-7 of the
-        autocorrelation (zero-spacing) power; see
-        ``benchmarks/bench_simulate.py --diffuse`` for the measured values.
+        computed in double. Measured on the full HERA core (320 antennas,
+        fiducial errors, 100 channels): the largest error is 3e-7 to 7e-7 of
+        the largest ``|V|`` (66 and 1,000 point sources; the nside-32 diffuse
+        sky), the median per-baseline relative error ~1e-6 (up to 3e-4 on
+        baselines whose visibility nearly cancels); tested below 3e-6 of the
+        largest ``|V|``. ``benchmarks/bench_simulate.py --diffuse`` prints it.
 
     Returns
     -------
