@@ -188,12 +188,24 @@ AccountingStoragePort=$DBD_PORT
 # connection to slurmdbd (AuthInfo above is for the other messages)
 AccountingStoragePass=$MUNGE_SOCK
 JobAcctGatherType=jobacct_gather/linux
+# keep the plugin's --comment (rule_<name>_wildcards_...) for sacct's Comment
+AccountingStoreFlags=job_comment
 JobAcctGatherFrequency=30
 JobCompType=jobcomp/none
 NodeName=$NODE NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem_mb State=UNKNOWN
 PartitionName=$PARTITION Nodes=$NODE Default=YES MaxTime=INFINITE State=UP
 EOF
     chmod 644 "$SLURM_CONF"
+
+    # snakemake-executor-plugin-slurm-jobstep (0.6.1) removes every SLURM_*
+    # variable but the job's identity before it calls `srun` inside the job,
+    # SLURM_CONF included; srun then looks for /etc/slurm/slurm.conf or a DNS
+    # SRV record and fails. Real clusters have /etc/slurm/slurm.conf; here an
+    # srun first on the jobs' PATH (`run` puts $STATE/bin there) sets it back.
+    install -d -m 755 "$STATE/bin"
+    printf '#!/bin/sh\n# written by tools/local_slurm.sh\nSLURM_CONF=%s exec %s "$@"\n' \
+        "$SLURM_CONF" "$(command -v srun)" >"$STATE/bin/srun"
+    chmod 755 "$STATE/bin/srun"
 }
 
 start_slurmdbd() {
@@ -262,7 +274,10 @@ run_target() {
     # sums the CPUs of group members run side by side; a request beyond the
     # node's CPUs would stay pending for ever). No account restriction: the
     # plugin finds the user's default account with sacctmgr.
-    (cd "$REPO" && PYTHONPATH=$REPO/src${PYTHONPATH:+:$PYTHONPATH} "$PYTHON" -m snakemake \
+    # sbatch --export=ALL hands this environment to the jobs: PYTHONPATH (this
+    # checkout's src/ first), PATH (the srun wrapper), SLURM_CONF; the jobs run
+    # the same interpreter ($PYTHON, Snakemake's sys.executable).
+    (cd "$REPO" && PATH=$STATE/bin:$PATH PYTHONPATH=$REPO/src${PYTHONPATH:+:$PYTHONPATH} "$PYTHON" -m snakemake \
         --profile workflow/profiles/slurm --configfile config/ci.yaml \
         --cores "$(nproc)" "${args[@]}") 2>&1 | tee "$STATE/log/snakemake_$target.log"
     log "target $target: $((SECONDS - t0)) s"
@@ -292,7 +307,7 @@ cmd_run() {
 summary() {
     local start=$1
     log "sacct: jobs since $start"
-    sacct -X -S "$start" -E now --format=JobID,JobName%10,Comment%45,Partition,Account,AllocCPUS,ReqMem,State,ExitCode,Elapsed
+    sacct -X -S "$start" -E now --format=JobID,Comment%64,Account,AllocCPUS,ReqMem,State,ExitCode,Elapsed
     log "job states"
     sacct -X -n -P -S "$start" -E now --format=State | sort | uniq -c
     local bad
