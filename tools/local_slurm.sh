@@ -347,6 +347,9 @@ cmd_stop() {
     stop_pidfile slurmdbd "$STATE/dbd/slurmdbd.pid"
     stop_pidfile mariadbd "$STATE/mariadb/mariadbd.pid"
     stop_pidfile munged "$STATE/munge/munged.pid"
+    local left
+    left=$(pgrep -x slurmstepd || true)
+    [[ -z $left ]] || log "warning: slurmstepd still running (pids $left); not ours to kill by name"
     log "stopped (state kept in $STATE; rm -rf it for a fresh cluster)"
 }
 
@@ -375,6 +378,7 @@ cmd_all() {
     cmd_install
     # stop on every exit, failed or not; SECONDS counts from the script's start
     trap on_exit EXIT
+    trap 'exit 130' INT TERM    # turn a signal into an exit, so on_exit runs
     cmd_start
     cmd_run
 }
