@@ -1,13 +1,14 @@
 # Two entry points that work on a fresh machine with only Python 3.11:
 #   make all   set up .venv and run the whole pipeline (snakemake -c2)
 #   make test  set up .venv and run the tests (ruff lint and format check, pytest, snakemake --lint)
+#   make test-fast  the unit tests only (pytest -m "not integration"), in an existing .venv
 #   make report  the browsable Snakemake report of the last run (results/report.zip)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 CORES  ?= 2
 
-.PHONY: all test install install-unpinned lock lint bench clean-results report study
+.PHONY: all test test-fast install install-unpinned lock lint bench clean-results report study
 
 all: install
 	$(BIN)/snakemake -c$(CORES)
@@ -25,6 +26,10 @@ test: install
 	$(BIN)/ruff format --check .
 	$(BIN)/pytest
 	$(BIN)/snakemake --lint
+
+# the unit tests only (no Snakemake runs): the loop while editing
+test-fast:
+	$(BIN)/pytest -m "not integration"
 
 # install: the locked versions of requirements.lock (every package pinned),
 # then nonred itself without dependencies. PINNED=0 (or `make

@@ -27,7 +27,7 @@ def context() -> ex.ExportContext:
 
 
 @pytest.fixture(scope="module")
-def small_layout():
+def hex3_split_layout():
     return build_layout(3, SEP, split=True)
 
 
@@ -78,7 +78,7 @@ def test_time_at_lst_other_ra(context):
 # ---------------------------------------------------------------- conventions
 
 
-def test_pipeline_sign_matches_pyuvdata_phasing(context, small_layout):
+def test_pipeline_sign_matches_pyuvdata_phasing(context, hex3_split_layout):
     """One point source: phasing the export to the source with pyuvdata makes every visibility real.
 
     The pipeline's V_ij = B S exp(-2 pi i nu b_ij . s / c) exported as conj(V)
@@ -86,7 +86,7 @@ def test_pipeline_sign_matches_pyuvdata_phasing(context, small_layout):
     phasing multiplies by exp(-2 pi i (w_new - w_old) / lambda), which then
     leaves B S. Without the conjugation the phases would be twice the fringe.
     """
-    layout = small_layout
+    layout = hex3_split_layout
     freqs = np.linspace(140e6, 160e6, 8)
     alt, az = np.deg2rad(80.0), np.deg2rad(60.0)  # 10 deg from zenith, east of north
     lmn = np.array([[np.cos(alt) * np.sin(az), np.cos(alt) * np.cos(az), np.sin(alt)]])
@@ -125,8 +125,8 @@ def test_pipeline_sign_matches_pyuvdata_phasing(context, small_layout):
     np.testing.assert_allclose(np.abs(data), np.abs(vis).T, rtol=1e-12)
 
 
-def test_uvw_is_pipeline_baseline_and_agrees_with_pyuvdata(context, small_layout):
-    layout = small_layout
+def test_uvw_is_pipeline_baseline_and_agrees_with_pyuvdata(context, hex3_split_layout):
+    layout = hex3_split_layout
     freqs = np.array([150e6])
     uvd = ex.vis_to_uvdata(_vis_dataset(layout, np.ones((1, layout.n_bl), complex), freqs), layout.antpos, context)
     np.testing.assert_array_equal(uvd.uvw_array, layout.bl_vector)
@@ -143,8 +143,8 @@ def test_uvw_is_pipeline_baseline_and_agrees_with_pyuvdata(context, small_layout
 # ---------------------------------------------------------------- round trips
 
 
-def test_uvh5_round_trip_exact(tmp_path, context, small_layout):
-    layout = small_layout
+def test_uvh5_round_trip_exact(tmp_path, context, hex3_split_layout):
+    layout = hex3_split_layout
     rng = np.random.default_rng([2019, 12])
     freqs = np.linspace(140e6, 160e6, 100)
     vis_obs = rng.normal(size=(freqs.size, layout.n_bl)) + 1j * rng.normal(size=(freqs.size, layout.n_bl))
@@ -167,8 +167,8 @@ def test_uvh5_round_trip_exact(tmp_path, context, small_layout):
     np.testing.assert_array_equal(raw.get_data(j, i, "ee")[0], vis_obs[:, 5])
 
 
-def test_calfits_round_trip_exact(tmp_path, context, small_layout):
-    layout = small_layout
+def test_calfits_round_trip_exact(tmp_path, context, hex3_split_layout):
+    layout = hex3_split_layout
     rng = np.random.default_rng([2019, 13])
     freqs = np.linspace(140e6, 160e6, 100)
     gain = _random_gains(rng, freqs, layout.n_ant)
@@ -185,10 +185,10 @@ def test_calfits_round_trip_exact(tmp_path, context, small_layout):
     np.testing.assert_array_equal(raw.gain_array[3, :, 0, 0], np.conj(gain[:, 3]))
 
 
-def test_failed_write_leaves_nothing(tmp_path, context, small_layout):
+def test_failed_write_leaves_nothing(tmp_path, context, hex3_split_layout):
     uvd = ex.vis_to_uvdata(
-        _vis_dataset(small_layout, np.ones((2, small_layout.n_bl), complex), np.array([150e6, 151e6])),
-        small_layout.antpos,
+        _vis_dataset(hex3_split_layout, np.ones((2, hex3_split_layout.n_bl), complex), np.array([150e6, 151e6])),
+        hex3_split_layout.antpos,
         context,
     )
     uvd.data_array = uvd.data_array[:, :1]  # inconsistent with Nfreqs: pyuvdata refuses to write

@@ -20,8 +20,8 @@ SEP = 14.6
 
 
 @pytest.fixture(scope="module")
-def hera():
-    return build_layout(11, SEP)
+def hera(hera_layout):
+    return hera_layout
 
 
 def test_antenna_counts():

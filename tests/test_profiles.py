@@ -54,6 +54,7 @@ def _dry_run(workdir: Path, profile: str, target: str) -> str:
     return out
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("target", TARGETS)
 def test_slurm_profile_dry_run(workdir, target):
     out = _dry_run(workdir, "slurm", target)
@@ -62,6 +63,7 @@ def test_slurm_profile_dry_run(workdir, target):
     assert "Group job setup" in out  # small jobs are batched into group jobs
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("target", TARGETS)
 def test_default_profile_dry_run(workdir, target):
     out = _dry_run(workdir, "default", target)
@@ -81,6 +83,7 @@ def _rules(workdir: Path) -> set[str]:
     return {line.strip() for line in proc.stdout.splitlines() if re.fullmatch(r"\s*[A-Za-z_][A-Za-z0-9_]*\s*", line)}
 
 
+@pytest.mark.integration
 def test_slurm_profile_names_only_existing_rules(workdir):
     prof = yaml.safe_load((PROFILES / "slurm" / "config.yaml").read_text())
     named = set(prof["set-resources"]) | set(prof["set-threads"]) | {g.split("=")[0] for g in prof["groups"]}

@@ -9,7 +9,6 @@ import xarray as xr
 from astropy.cosmology import WMAP9, Planck18
 
 from nonred import pspec
-from nonred.layout import build_layout
 
 FREQS = np.linspace(140e6, 160e6, 100)
 DNU = FREQS[1] - FREQS[0]
@@ -173,11 +172,6 @@ def test_length_bins_tolerance_and_order():
     assert blen.size == 4
     with pytest.raises(ValueError, match="positive"):
         pspec.length_bins(np.array([0.0, 14.6]))
-
-
-@pytest.fixture(scope="module")
-def small_layout():
-    return build_layout(4, 14.6)
 
 
 def test_cylindrical_power_bins_fold_and_normalise(small_layout):

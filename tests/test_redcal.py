@@ -13,16 +13,6 @@ from nonred.layout import build_layout, cutoff_group_mask, minimum_cutoff, therm
 FREQS = np.linspace(140e6, 160e6, 4)
 
 
-@pytest.fixture(scope="module")
-def lay33():
-    return build_layout(4, 14.6)
-
-
-@pytest.fixture(scope="module")
-def lay19():
-    return build_layout(3, 14.6, split=False)
-
-
 def _bl(layout):
     return dict(ant1=layout.ant1, ant2=layout.ant2, bl_group=layout.bl_group, bl_sign=layout.bl_sign)
 
@@ -70,25 +60,25 @@ def _flip_some(layout, vis_obs, rng, frac=0.4):
 # ---------------------------------------------------------------- lincal
 
 
-def test_lincal_recovers_redundant_gains_from_perturbed_start(lay33):
+def test_lincal_recovers_redundant_gains_from_perturbed_start(small_layout):
     rng = np.random.default_rng(11)
-    gt, vt = _truth(lay33, rng)
-    vo = rc.model_visibilities(gt, vt, **_bl(lay33))
-    res = _lincal(lay33, vo, _perturb(gt, rng, 0.1), _perturb(vt, rng, 0.1))
+    gt, vt = _truth(small_layout, rng)
+    vo = rc.model_visibilities(gt, vt, **_bl(small_layout))
+    res = _lincal(small_layout, vo, _perturb(gt, rng, 0.1), _perturb(vt, rng, 0.1))
     assert res.converged.all()
     assert res.n_iter.max() < 20
-    g, v = _fix(lay33, res.gain, res.vis, gt)
+    g, v = _fix(small_layout, res.gain, res.vis, gt)
     assert np.abs(g / gt - 1).max() < 1e-9
     assert np.abs(v / vt - 1).max() < 1e-9
     # exactly redundant data: chi^2 at rounding level
     assert np.all(res.chisq < 1e-20 * np.sum(np.abs(vo) ** 2, axis=1))
 
 
-def test_lincal_chisq_never_increases(lay33):
+def test_lincal_chisq_never_increases(small_layout):
     rng = np.random.default_rng(12)
-    gt, vt = _truth(lay33, rng)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(lay33)), rng, 0.2)  # non-redundant
-    res = _lincal(lay33, vo, _perturb(gt, rng, 0.3), _perturb(vt, rng, 0.3))
+    gt, vt = _truth(small_layout, rng)
+    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.2)  # non-redundant
+    res = _lincal(small_layout, vo, _perturb(gt, rng, 0.3), _perturb(vt, rng, 0.3))
     assert res.converged.all()
     hist = res.chisq_history
     for c in range(FREQS.size):
@@ -130,18 +120,18 @@ def _dense_gauss_newton(layout, vis_obs, weights, g0, v0, n_iter=60):
     return g, v, float(np.sum(weights * np.abs(vis_obs - m) ** 2))
 
 
-def test_lincal_matches_dense_least_squares_with_general_weights(lay19):
+def test_lincal_matches_dense_least_squares_with_general_weights(hex3_layout):
     rng = np.random.default_rng(13)
     freqs = FREQS[:2]
-    gt, vt = _truth(lay19, rng, freqs)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(lay19)), rng, 0.15)
-    w = rng.uniform(0.2, 3.0, (freqs.size, lay19.n_bl))
-    res = _lincal(lay19, vo, gt, vt, weights=w)
+    gt, vt = _truth(hex3_layout, rng, freqs)
+    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(hex3_layout)), rng, 0.15)
+    w = rng.uniform(0.2, 3.0, (freqs.size, hex3_layout.n_bl))
+    res = _lincal(hex3_layout, vo, gt, vt, weights=w)
     assert res.converged.all()
-    g, v = _fix(lay19, res.gain, res.vis, gt)
+    g, v = _fix(hex3_layout, res.gain, res.vis, gt)
     for c in range(freqs.size):
-        g_ref, v_ref, chi_ref = _dense_gauss_newton(lay19, vo[c], w[c], gt[c], vt[c])
-        g_ref, v_ref = _fix(lay19, g_ref[None], v_ref[None], gt[c : c + 1])
+        g_ref, v_ref, chi_ref = _dense_gauss_newton(hex3_layout, vo[c], w[c], gt[c], vt[c])
+        g_ref, v_ref = _fix(hex3_layout, g_ref[None], v_ref[None], gt[c : c + 1])
         assert np.abs(g[c] - g_ref[0]).max() < 1e-10
         assert np.abs(v[c] - v_ref[0]).max() < 1e-10 * np.abs(vt[c]).max()
         assert res.chisq[c] == pytest.approx(chi_ref, rel=1e-10)
@@ -149,23 +139,23 @@ def test_lincal_matches_dense_least_squares_with_general_weights(lay19):
         assert np.abs(g[c] / gt[c] - 1).max() > 1e-3
 
 
-def test_zero_weight_is_the_same_as_dropping_the_baseline(lay33):
+def test_zero_weight_is_the_same_as_dropping_the_baseline(small_layout):
     rng = np.random.default_rng(14)
-    gt, vt = _truth(lay33, rng)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(lay33)), rng, 0.1)
-    w = rng.uniform(0.5, 2.0, lay33.n_bl)
-    drop = rng.random(lay33.n_bl) < 0.2
+    gt, vt = _truth(small_layout, rng)
+    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.1)
+    w = rng.uniform(0.5, 2.0, small_layout.n_bl)
+    drop = rng.random(small_layout.n_bl) < 0.2
     w0 = np.where(drop, 0.0, w)
     g0, v0 = _perturb(gt, rng, 0.05), _perturb(vt, rng, 0.05)
-    full = _lincal(lay33, vo, g0, v0, weights=w0)
+    full = _lincal(small_layout, vo, g0, v0, weights=w0)
     keep = ~drop
     sub = rc.lincal(
         vo[:, keep],
-        ant1=lay33.ant1[keep],
-        ant2=lay33.ant2[keep],
-        bl_group=lay33.bl_group[keep],
-        bl_sign=lay33.bl_sign[keep],
-        antpos=lay33.antpos,
+        ant1=small_layout.ant1[keep],
+        ant2=small_layout.ant2[keep],
+        bl_group=small_layout.bl_group[keep],
+        bl_sign=small_layout.bl_sign[keep],
+        antpos=small_layout.antpos,
         gain0=g0,
         vis0=v0,
         weights=w[keep],
@@ -176,84 +166,84 @@ def test_zero_weight_is_the_same_as_dropping_the_baseline(lay33):
     np.testing.assert_allclose(full.chisq, sub.chisq, rtol=1e-12)
 
 
-def test_groups_of_zero_weight_keep_their_start(lay33):
+def test_groups_of_zero_weight_keep_their_start(small_layout):
     rng = np.random.default_rng(15)
-    gt, vt = _truth(lay33, rng)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(lay33)), rng, 0.1)
-    mask = cutoff_group_mask(lay33, 3.0)
+    gt, vt = _truth(small_layout, rng)
+    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.1)
+    mask = cutoff_group_mask(small_layout, 3.0)
     assert not mask.all()
     v0 = _perturb(vt, rng, 0.05)
-    res = _lincal(lay33, vo, gt, v0, weights=mask[lay33.bl_group].astype(float))
+    res = _lincal(small_layout, vo, gt, v0, weights=mask[small_layout.bl_group].astype(float))
     np.testing.assert_array_equal(res.vis[:, ~mask], v0[:, ~mask])
     assert np.all(res.vis[:, mask] != v0[:, mask])
     np.testing.assert_array_equal(res.group_used, np.broadcast_to(mask, res.group_used.shape))
 
 
-def test_negative_sign_baselines_are_equivalent(lay33):
+def test_negative_sign_baselines_are_equivalent(small_layout):
     rng = np.random.default_rng(16)
-    gt, vt = _truth(lay33, rng)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(lay33)), rng, 0.1)
-    flipped, data, flip = _flip_some(lay33, vo, rng)
+    gt, vt = _truth(small_layout, rng)
+    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.1)
+    flipped, data, flip = _flip_some(small_layout, vo, rng)
     assert flip.any() and (flipped.bl_sign < 0).any()
     # the flipped description models the flipped data identically
-    m1 = rc.model_visibilities(gt, vt, **_bl(lay33))
+    m1 = rc.model_visibilities(gt, vt, **_bl(small_layout))
     m2 = rc.model_visibilities(gt, vt, **_bl(flipped))
     np.testing.assert_allclose(np.where(flip, np.conj(m1), m1), m2, rtol=1e-14)
-    a = _lincal(lay33, vo, gt, vt)
+    a = _lincal(small_layout, vo, gt, vt)
     b = _lincal(flipped, data, gt, vt)
     np.testing.assert_allclose(a.gain, b.gain, atol=1e-12)
     np.testing.assert_allclose(a.vis, b.vis, atol=1e-12)
 
 
-def test_chunking_does_not_change_the_result(lay33):
+def test_chunking_does_not_change_the_result(small_layout):
     rng = np.random.default_rng(17)
-    gt, vt = _truth(lay33, rng)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(lay33)), rng, 0.1)
-    a = _lincal(lay33, vo, gt, vt, chunk=1)
-    b = _lincal(lay33, vo, gt, vt)
+    gt, vt = _truth(small_layout, rng)
+    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.1)
+    a = _lincal(small_layout, vo, gt, vt, chunk=1)
+    b = _lincal(small_layout, vo, gt, vt)
     np.testing.assert_allclose(a.gain, b.gain, atol=1e-13)
     np.testing.assert_array_equal(a.n_iter, b.n_iter)
 
 
-def test_max_iter_caps_and_reports(lay33):
+def test_max_iter_caps_and_reports(small_layout):
     rng = np.random.default_rng(18)
-    gt, vt = _truth(lay33, rng)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(lay33)), rng, 0.2)
-    res = _lincal(lay33, vo, _perturb(gt, rng, 0.2), _perturb(vt, rng, 0.2), max_iter=2)
+    gt, vt = _truth(small_layout, rng)
+    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.2)
+    res = _lincal(small_layout, vo, _perturb(gt, rng, 0.2), _perturb(vt, rng, 0.2), max_iter=2)
     assert np.all(res.n_iter == 2) and not res.converged.any()
     assert res.chisq_history.shape == (3, FREQS.size)
 
 
-def test_lincal_bad_input(lay33):
+def test_lincal_bad_input(small_layout):
     rng = np.random.default_rng(19)
-    gt, vt = _truth(lay33, rng)
-    vo = rc.model_visibilities(gt, vt, **_bl(lay33))
+    gt, vt = _truth(small_layout, rng)
+    vo = rc.model_visibilities(gt, vt, **_bl(small_layout))
     with pytest.raises(ValueError, match="non-negative"):
-        _lincal(lay33, vo, gt, vt, weights=-np.ones(lay33.n_bl))
+        _lincal(small_layout, vo, gt, vt, weights=-np.ones(small_layout.n_bl))
     with pytest.raises(ValueError, match="weights must have shape"):
-        _lincal(lay33, vo, gt, vt, weights=np.ones(lay33.n_bl - 1))
+        _lincal(small_layout, vo, gt, vt, weights=np.ones(small_layout.n_bl - 1))
     with pytest.raises(ValueError, match="gain0 must have shape"):
-        _lincal(lay33, vo, gt[:, :-1], vt)
+        _lincal(small_layout, vo, gt[:, :-1], vt)
     with pytest.raises(ValueError, match="zero gains"):
-        _lincal(lay33, vo, np.zeros_like(gt), vt)
-    lonely = (lay33.ant1 == 0) | (lay33.ant2 == 0)
+        _lincal(small_layout, vo, np.zeros_like(gt), vt)
+    lonely = (small_layout.ant1 == 0) | (small_layout.ant2 == 0)
     with pytest.raises(ValueError, match=r"antenna\(s\) \[0\]"):
-        _lincal(lay33, vo, gt, vt, weights=(~lonely).astype(float))
+        _lincal(small_layout, vo, gt, vt, weights=(~lonely).astype(float))
     # only the shortest group: far more than four degeneracies
     with pytest.raises(ValueError, match="singular beyond"):
-        _lincal(lay33, vo, gt, vt, weights=(lay33.bl_group <= 2).astype(float))
+        _lincal(small_layout, vo, gt, vt, weights=(small_layout.bl_group <= 2).astype(float))
 
 
 # ---------------------------------------------------------------- logcal
 
 
-def test_logcal_exact_on_redundant_data(lay33):
+def test_logcal_exact_on_redundant_data(small_layout):
     rng = np.random.default_rng(21)
-    gt, vt = _truth(lay33, rng, small_phase=True)
-    vo = rc.model_visibilities(gt, vt, **_bl(lay33))
-    flipped, data, _ = _flip_some(lay33, vo, rng)
-    kw = dict(n_ant=lay33.n_ant, n_group=lay33.n_group)
-    gl, vl = rc.logcal(vo, **_bl(lay33), antpos=lay33.antpos, **kw)
+    gt, vt = _truth(small_layout, rng, small_phase=True)
+    vo = rc.model_visibilities(gt, vt, **_bl(small_layout))
+    flipped, data, _ = _flip_some(small_layout, vo, rng)
+    kw = dict(n_ant=small_layout.n_ant, n_group=small_layout.n_group)
+    gl, vl = rc.logcal(vo, **_bl(small_layout), antpos=small_layout.antpos, **kw)
     ge, ve = rc.logcal(data, **_bl(flipped), **kw)  # eigendecomposition path, with s = -1
     np.testing.assert_allclose(gl, ge, atol=1e-12)
     np.testing.assert_allclose(vl, ve, atol=1e-12)
@@ -261,13 +251,13 @@ def test_logcal_exact_on_redundant_data(lay33):
     assert np.abs(np.log(np.abs(gl)).sum(axis=1)).max() < 1e-12
     phase = np.angle(gl)
     assert np.abs(phase.sum(axis=1)).max() < 1e-12
-    assert np.abs(phase @ (lay33.antpos[:, :2] - lay33.antpos[:, :2].mean(0))).max() < 1e-10
-    g, v = _fix(lay33, gl, vl, gt)
+    assert np.abs(phase @ (small_layout.antpos[:, :2] - small_layout.antpos[:, :2].mean(0))).max() < 1e-10
+    g, v = _fix(small_layout, gl, vl, gt)
     assert np.abs(g / gt - 1).max() < 1e-12
     assert np.abs(v / vt - 1).max() < 1e-12
 
 
-def test_thermal_noise_monte_carlo_matches_table2_formula(lay33):
+def test_thermal_noise_monte_carlo_matches_table2_formula(small_layout):
     """Equal S/N = 100 on every visibility; noise N per real component.
 
     Then Var(ln|V_obs|) = (N/S)^2, and the std of ln|g_i| over realisations,
@@ -276,28 +266,28 @@ def test_thermal_noise_monte_carlo_matches_table2_formula(lay33):
     rng = np.random.default_rng(22)
     n_real, snr = 60, 100.0
     freqs = np.linspace(140e6, 160e6, 4)
-    gt, vt = _truth(lay33, rng, freqs, small_phase=True)
+    gt, vt = _truth(small_layout, rng, freqs, small_phase=True)
     gt, vt = np.tile(gt, (n_real, 1)), np.tile(vt, (n_real, 1))  # realisations as channels
-    model = rc.model_visibilities(gt, vt, **_bl(lay33))
+    model = rc.model_visibilities(gt, vt, **_bl(small_layout))
     sigma = np.abs(model) / snr
     vo = model + sigma * (rng.normal(size=model.shape) + 1j * rng.normal(size=model.shape))
-    expected = thermal_gain_error(lay33, np.ones(lay33.n_group, bool)) / snr
-    kw = dict(n_ant=lay33.n_ant, n_group=lay33.n_group, antpos=lay33.antpos)
-    gl, vl = rc.logcal(vo, **_bl(lay33), **kw)
-    g_log, _ = _fix(lay33, gl, vl, gt)
-    res = _lincal(lay33, vo, gt, vt, weights=1.0 / sigma**2)
+    expected = thermal_gain_error(small_layout, np.ones(small_layout.n_group, bool)) / snr
+    kw = dict(n_ant=small_layout.n_ant, n_group=small_layout.n_group, antpos=small_layout.antpos)
+    gl, vl = rc.logcal(vo, **_bl(small_layout), **kw)
+    g_log, _ = _fix(small_layout, gl, vl, gt)
+    res = _lincal(small_layout, vo, gt, vt, weights=1.0 / sigma**2)
     assert res.converged.all()
-    g_lin, _ = _fix(lay33, res.gain, res.vis, gt)
+    g_lin, _ = _fix(small_layout, res.gain, res.vis, gt)
     for g in (g_log, g_lin):
         scatter = np.std(np.log(np.abs(g / gt)), axis=0)
         assert np.median(scatter) == pytest.approx(expected, rel=0.15)
     # with a cutoff (fewer baselines: larger errors), lincal with binary x noise weights
-    cut = minimum_cutoff(lay33)
-    mask = cutoff_group_mask(lay33, cut)
-    expected_cut = thermal_gain_error(lay33, mask) / snr
+    cut = minimum_cutoff(small_layout)
+    mask = cutoff_group_mask(small_layout, cut)
+    expected_cut = thermal_gain_error(small_layout, mask) / snr
     assert expected_cut > 1.2 * expected
-    res = _lincal(lay33, vo, gt, vt, weights=mask[lay33.bl_group] / sigma**2)
-    g_cut, _ = _fix(lay33, res.gain, res.vis, gt)
+    res = _lincal(small_layout, vo, gt, vt, weights=mask[small_layout.bl_group] / sigma**2)
+    g_cut, _ = _fix(small_layout, res.gain, res.vis, gt)
     scatter = np.std(np.log(np.abs(g_cut / gt)), axis=0)
     assert np.median(scatter) == pytest.approx(expected_cut, rel=0.15)
 
@@ -313,61 +303,61 @@ def _random_degeneracy(layout, rng, n_f):
     return eta, phi0, k
 
 
-def test_fix_degeneracies_removes_a_degenerate_transformation(lay33):
+def test_fix_degeneracies_removes_a_degenerate_transformation(small_layout):
     rng = np.random.default_rng(31)
-    gt, vt = _truth(lay33, rng)
-    eta, phi0, k = _random_degeneracy(lay33, rng, FREQS.size)
-    assert np.ptp(lay33.antpos[:, :2] @ k[:, :2].T, axis=0).max() > 1.0  # gradients of > 1 rad
-    g = gt * np.exp(eta[:, None] + 1j * (phi0[:, None] + k @ lay33.antpos.T))
-    v = vt * np.exp(-2 * eta[:, None] + 1j * (k @ lay33.group_vector.T))
+    gt, vt = _truth(small_layout, rng)
+    eta, phi0, k = _random_degeneracy(small_layout, rng, FREQS.size)
+    assert np.ptp(small_layout.antpos[:, :2] @ k[:, :2].T, axis=0).max() > 1.0  # gradients of > 1 rad
+    g = gt * np.exp(eta[:, None] + 1j * (phi0[:, None] + k @ small_layout.antpos.T))
+    v = vt * np.exp(-2 * eta[:, None] + 1j * (k @ small_layout.group_vector.T))
     # the transformed pair is an equally good solution
     np.testing.assert_allclose(
-        rc.model_visibilities(g, v, **_bl(lay33)), rc.model_visibilities(gt, vt, **_bl(lay33)), rtol=1e-12
+        rc.model_visibilities(g, v, **_bl(small_layout)), rc.model_visibilities(gt, vt, **_bl(small_layout)), rtol=1e-12
     )
-    gf, vf = _fix(lay33, g, v, gt)
+    gf, vf = _fix(small_layout, g, v, gt)
     assert np.abs(gf / gt - 1).max() < 1e-12
     assert np.abs(vf / vt - 1).max() < 1e-12
 
 
-def test_fix_degeneracies_keeps_model_visibilities(lay33):
+def test_fix_degeneracies_keeps_model_visibilities(small_layout):
     rng = np.random.default_rng(32)
-    gt, vt = _truth(lay33, rng)
+    gt, vt = _truth(small_layout, rng)
     g = _perturb(gt, rng, 0.3)
     v = _perturb(vt, rng, 0.3)
-    flipped, _, _ = _flip_some(lay33, np.zeros((1, lay33.n_bl)), rng)
-    gf, vf = _fix(lay33, g, v, gt)
-    for lay in (lay33, flipped):
+    flipped, _, _ = _flip_some(small_layout, np.zeros((1, small_layout.n_bl)), rng)
+    gf, vf = _fix(small_layout, g, v, gt)
+    for lay in (small_layout, flipped):
         before = rc.model_visibilities(g, v, **_bl(lay))
         after = rc.model_visibilities(gf, vf, **_bl(lay))
         np.testing.assert_allclose(after, before, rtol=1e-12)
     # the fixed gains have no degenerate component left relative to gt
     ratio = np.log(gf / gt)
     assert np.abs(ratio.real.mean(axis=1)).max() < 1e-12
-    design = np.column_stack([np.ones(lay33.n_ant), lay33.antpos[:, :2]])
+    design = np.column_stack([np.ones(small_layout.n_ant), small_layout.antpos[:, :2]])
     assert np.abs(design.T @ ratio.imag.T).max() < 1e-10
 
 
 # ---------------------------------------------------------------- calibrate
 
 
-def test_calibrate_cutoff_below_minimum_raises(lay33):
+def test_calibrate_cutoff_below_minimum_raises(small_layout):
     rng = np.random.default_rng(41)
-    gt, vt = _truth(lay33, rng)
-    vo = rc.model_visibilities(gt, vt, **_bl(lay33))
-    minimum = minimum_cutoff(lay33)
+    gt, vt = _truth(small_layout, rng)
+    vo = rc.model_visibilities(gt, vt, **_bl(small_layout))
+    minimum = minimum_cutoff(small_layout)
     with pytest.raises(ValueError, match=rf"minimum calibratable cutoff {minimum:.6g} x sep = .* m"):
-        rc.calibrate(vo, lay33, cutoff=minimum * 0.9, gain0=gt, vis0=vt, gain_ref=gt)
+        rc.calibrate(vo, small_layout, cutoff=minimum * 0.9, gain0=gt, vis0=vt, gain_ref=gt)
     with pytest.raises(ValueError, match="cutoff must be"):
-        rc.calibrate(vo, lay33, cutoff="seven", gain0=gt, vis0=vt, gain_ref=gt)
+        rc.calibrate(vo, small_layout, cutoff="seven", gain0=gt, vis0=vt, gain_ref=gt)
 
 
-def test_calibrate_fills_excluded_groups(lay33, monkeypatch):
+def test_calibrate_fills_excluded_groups(small_layout, monkeypatch):
     rng = np.random.default_rng(42)
-    gt, vt = _truth(lay33, rng)
-    flipped, _, flip = _flip_some(lay33, np.zeros((1, lay33.n_bl)), rng)
+    gt, vt = _truth(small_layout, rng)
+    flipped, _, flip = _flip_some(small_layout, np.zeros((1, small_layout.n_bl)), rng)
     # nonred.layout's rank test assumes bl_sign = +1; the flipped description
     # is the same array, so take its minimum cutoff from the original.
-    monkeypatch.setattr(rc.calibration, "minimum_cutoff", lambda layout: minimum_cutoff(lay33))
+    monkeypatch.setattr(rc.calibration, "minimum_cutoff", lambda layout: minimum_cutoff(small_layout))
     m = rc.model_visibilities(gt, vt, **_bl(flipped))
     cut = 3.0
     mask = cutoff_group_mask(flipped, cut)
@@ -399,12 +389,12 @@ def test_calibrate_fills_excluded_groups(lay33, monkeypatch):
     assert ds.attrs["cutoff"] == "none" and ds.attrs["n_group_used"] == flipped.n_group
 
 
-def test_calibrated_visibilities(lay33):
+def test_calibrated_visibilities(small_layout):
     rng = np.random.default_rng(43)
-    gt, vt = _truth(lay33, rng)
-    vo = rc.model_visibilities(gt, vt, **_bl(lay33))
-    cal = rc.calibrated_visibilities(vo, gt, lay33.ant1, lay33.ant2)
-    np.testing.assert_allclose(cal, vt[:, lay33.bl_group], rtol=1e-13)
+    gt, vt = _truth(small_layout, rng)
+    vo = rc.model_visibilities(gt, vt, **_bl(small_layout))
+    cal = rc.calibrated_visibilities(vo, gt, small_layout.ant1, small_layout.ant2)
+    np.testing.assert_allclose(cal, vt[:, small_layout.bl_group], rtol=1e-13)
 
 
 # ---------------------------------------------------------------- diagnostics
@@ -441,9 +431,9 @@ def test_gain_error_delay_fraction_known_answers():
         rc.gain_error_delay_fraction(g, g_true, freqs**1.01)
 
 
-def test_northwest_antenna(lay19):
-    i = rc.northwest_antenna(lay19.antpos)
-    np.testing.assert_allclose(lay19.antpos[i, :2], [-14.6, np.sqrt(3) * 14.6])
+def test_northwest_antenna(hex3_layout):
+    i = rc.northwest_antenna(hex3_layout.antpos)
+    np.testing.assert_allclose(hex3_layout.antpos[i, :2], [-14.6, np.sqrt(3) * 14.6])
     hera = build_layout(11, 14.6).antpos
     j = rc.northwest_antenna(hera)
     top = hera[:, 1] >= hera[:, 1].max() - 1e-6
@@ -453,19 +443,19 @@ def test_northwest_antenna(lay19):
 # ---------------------------------------------------------------- figures
 
 
-def test_gain_figures(lay19):
+def test_gain_figures(hex3_layout):
     import xarray as xr
 
     from nonred.plots.gains import fig03_gain_errors_by_array, fig10_gain_errors_by_cutoff
 
     rng = np.random.default_rng(51)
-    gt, _ = _truth(lay19, rng)
+    gt, _ = _truth(hex3_layout, rng)
     truth = xr.Dataset({"gain_true": (("freq", "ant"), gt)}, coords={"freq": FREQS})
     cals = {}
     for k, name in enumerate(("half", "hera", "double")):
         g = gt * (1 + 1e-3 * (k + 1) * np.exp(2j * np.pi * FREQS / 7e6))[:, None]
         cals[name] = xr.Dataset({"gain": (("freq", "ant"), g)}, attrs={"sep": 7.3 * 2**k, "cutoff": "none"})
-    ant = rc.northwest_antenna(lay19.antpos)
+    ant = rc.northwest_antenna(hex3_layout.antpos)
     fig = fig03_gain_errors_by_array(cals, {n: truth for n in cals}, antenna={n: ant for n in cals}, freqs=FREQS)
     top, bottom = fig.axes[:2]
     assert len(top.get_lines()) == 3 + 1  # three arrays and the zero line

@@ -6,14 +6,9 @@ import numpy as np
 import pytest
 
 from nonred import redcal as rc
-from nonred.layout import build_layout, cutoff_group_mask
+from nonred.layout import cutoff_group_mask
 from nonred.redcal import _gauss_newton as gn
 from nonred.redcal import linsys
-
-
-@pytest.fixture(scope="module")
-def lay33():
-    return build_layout(4, 14.6)
 
 
 def _plan(layout, mask=None):
@@ -25,18 +20,18 @@ def _plan(layout, mask=None):
 
 
 @pytest.mark.parametrize("sparse_cost", [0.0, 25.0, 1.0e9])
-def test_factor_normal_solves_the_dense_schur_complements(lay33, monkeypatch, sparse_cost):
+def test_factor_normal_solves_the_dense_schur_complements(small_layout, monkeypatch, sparse_cost):
     """Sparse/blocked assembly + in-place LAPACK factors = pinv of the scatter-add Schur complements."""
     monkeypatch.setattr(linsys, "SPARSE_COST", sparse_cost)
-    mask = cutoff_group_mask(lay33, 3.0)[lay33.bl_group]
-    plan, _ = _plan(lay33, mask)
+    mask = cutoff_group_mask(small_layout, 3.0)[small_layout.bl_group]
+    plan, _ = _plan(small_layout, mask)
     if sparse_cost == 0.0:  # every group scattered pair by pair
         assert plan.n_dense == 0 and plan.n_pairs > 0
     if sparse_cost == 1.0e9:  # every group in the BLAS Gram product
         assert plan.n_dense == plan.n_grp and plan.n_pairs == 0
     rng = np.random.default_rng(3)
     q = rng.uniform(0.1, 5.0, (3, plan.a.size))
-    bases = linsys.null_bases(lay33.antpos)
+    bases = linsys.null_bases(small_layout.antpos)
     s_plus, s_minus, _ = linsys.schur_pair(q, plan.a, plan.b, plan.grp, plan.n_ant, plan.n_grp)
     low_amp, low_ph = np.empty_like(s_plus), np.empty_like(s_minus)
     linsys.factor_normal(q, plan, bases, low_amp, low_ph)
@@ -49,23 +44,27 @@ def test_factor_normal_solves_the_dense_schur_complements(lay33, monkeypatch, sp
             np.testing.assert_allclose(x[c], expected, rtol=0, atol=1e-10 * np.abs(expected).max())
 
 
-def test_a_plan_needs_group_ordered_baselines(lay33):
-    keep = np.flatnonzero(cutoff_group_mask(lay33, 3.0)[lay33.bl_group])
-    used, grp = np.unique(lay33.bl_group[keep], return_inverse=True)
+def test_a_plan_needs_group_ordered_baselines(small_layout):
+    keep = np.flatnonzero(cutoff_group_mask(small_layout, 3.0)[small_layout.bl_group])
+    used, grp = np.unique(small_layout.bl_group[keep], return_inverse=True)
     order = np.argsort(grp, kind="stable")[::-1]
     with pytest.raises(ValueError, match="ordered by group"):
-        linsys.BaselinePlan.build(lay33.ant1[keep][order], lay33.ant2[keep][order], grp[order], lay33.n_ant, used.size)
+        linsys.BaselinePlan.build(
+            small_layout.ant1[keep][order], small_layout.ant2[keep][order], grp[order], small_layout.n_ant, used.size
+        )
     with pytest.raises(ValueError, match="needs a baseline"):
-        linsys.BaselinePlan.build(lay33.ant1[keep], lay33.ant2[keep], np.sort(grp), lay33.n_ant, used.size + 1)
+        linsys.BaselinePlan.build(
+            small_layout.ant1[keep], small_layout.ant2[keep], np.sort(grp), small_layout.n_ant, used.size + 1
+        )
 
 
-def test_factor_normal_reports_extra_null_directions(lay33):
-    mask = lay33.bl_group <= 2  # the shortest groups only: far more than the degeneracies
-    plan, _ = _plan(lay33, mask)
+def test_factor_normal_reports_extra_null_directions(small_layout):
+    mask = small_layout.bl_group <= 2  # the shortest groups only: far more than the degeneracies
+    plan, _ = _plan(small_layout, mask)
     q = np.ones((2, plan.a.size))
     out = np.empty((2, 2, plan.n_ant, plan.n_ant))
     with pytest.raises(ValueError, match="singular beyond"):
-        linsys.factor_normal(q, plan, linsys.null_bases(lay33.antpos), out[0], out[1])
+        linsys.factor_normal(q, plan, linsys.null_bases(small_layout.antpos), out[0], out[1])
 
 
 def _problem(layout, seed):
@@ -81,17 +80,17 @@ def _problem(layout, seed):
     return vo, gt, vt, bl
 
 
-def test_reusing_the_factorisation_reaches_the_gauss_newton_minimum(lay33, monkeypatch):
+def test_reusing_the_factorisation_reaches_the_gauss_newton_minimum(small_layout, monkeypatch):
     """Chord steps (default) and a new factorisation at every step converge to the same minimum."""
-    vo, gt, vt, bl = _problem(lay33, 5)
-    kw = dict(**bl, antpos=lay33.antpos, gain0=gt, vis0=vt)
+    vo, gt, vt, bl = _problem(small_layout, 5)
+    kw = dict(**bl, antpos=small_layout.antpos, gain0=gt, vis0=vt)
     chord = rc.lincal(vo, **kw)
     monkeypatch.setattr(gn, "REFRESH_ABOVE", 0.0)
     newton = rc.lincal(vo, **kw)
     assert chord.converged.all() and newton.converged.all()
     np.testing.assert_array_equal(newton.n_factor, newton.n_iter)  # rebuilt before every step
     assert np.all(chord.n_factor < chord.n_iter)
-    fix = dict(gain_ref=gt, antpos=lay33.antpos, group_vector=lay33.group_vector)
+    fix = dict(gain_ref=gt, antpos=small_layout.antpos, group_vector=small_layout.group_vector)
     g1, v1 = rc.fix_degeneracies(chord.gain, chord.vis, **fix)
     g2, v2 = rc.fix_degeneracies(newton.gain, newton.vis, **fix)
     assert np.abs(g1 - g2).max() < 1e-10
@@ -99,17 +98,17 @@ def test_reusing_the_factorisation_reaches_the_gauss_newton_minimum(lay33, monke
     np.testing.assert_allclose(chord.chisq, newton.chisq, rtol=1e-12)
 
 
-def test_a_stale_factorisation_still_converges(lay33, monkeypatch):
+def test_a_stale_factorisation_still_converges(small_layout, monkeypatch):
     """With the matrices never rebuilt after the first step, lincal still converges (more slowly)."""
-    vo, gt, vt, bl = _problem(lay33, 6)
-    kw = dict(**bl, antpos=lay33.antpos, gain0=gt, vis0=vt)
+    vo, gt, vt, bl = _problem(small_layout, 6)
+    kw = dict(**bl, antpos=small_layout.antpos, gain0=gt, vis0=vt)
     ref = rc.lincal(vo, **kw)
     monkeypatch.setattr(gn, "REFRESH_ABOVE", np.inf)
     monkeypatch.setattr(gn, "REFRESH_RATIO", np.inf)
     stale = rc.lincal(vo, **kw, max_iter=300)
     assert stale.converged.all()
     assert np.all(stale.n_factor == 1) and np.all(stale.n_iter >= ref.n_iter)
-    fix = dict(gain_ref=gt, antpos=lay33.antpos, group_vector=lay33.group_vector)
+    fix = dict(gain_ref=gt, antpos=small_layout.antpos, group_vector=small_layout.group_vector)
     g1, _ = rc.fix_degeneracies(stale.gain, stale.vis, **fix)
     g2, _ = rc.fix_degeneracies(ref.gain, ref.vis, **fix)
     assert np.abs(g1 - g2).max() < 1e-9

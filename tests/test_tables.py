@@ -7,8 +7,8 @@ from nonred.tables import cutoff_table, cutoff_table_latex, errors_table_latex
 
 
 @pytest.fixture(scope="module")
-def table():
-    return cutoff_table(build_layout(11, 14.6), [3, 6, 9, 12, 15])
+def table(hera_layout):
+    return cutoff_table(hera_layout, [3, 6, 9, 12, 15])
 
 
 def test_table2_rows(table):
