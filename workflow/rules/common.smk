@@ -1,5 +1,6 @@
 # Shared definitions: scenario lists, code inputs and input functions.
-from nonred.config import figure_scenarios, paper_scenarios, parse_axes, parse_field
+from nonred.config import figure_scenarios, paper_scenarios, parse_axes
+from nonred.names import parse_field
 
 SRC = Path(workflow.basedir) / "src" / "nonred"
 FIGS = figure_scenarios(config)

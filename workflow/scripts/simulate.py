@@ -3,9 +3,9 @@
 import numpy as np
 
 from nonred.antennas import add_gain_structure, draw_antennas, draw_gains, parse_errors
-from nonred.config import parse_field
 from nonred.io import read_dataset, write_dataset
 from nonred.layout import layout_from_dataset
+from nonred.names import parse_field
 from nonred.noise import noise_rng, noise_std
 from nonred.simulate import simulate_scenario
 from nonred.sky import field_sources, sky_label

@@ -2,10 +2,10 @@
 
 import pandas as pd
 
-from nonred.config import weighting_kind
 from nonred.io import read_dataset, write_csv
 from nonred.layout import layout_from_dataset
 from nonred.metrics import window_metrics
+from nonred.names import weighting_kind
 from nonred.pipeline import calibrate_vis, pspec_of
 from nonred.workflow import scenario_attrs, start
 

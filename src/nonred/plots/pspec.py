@@ -36,6 +36,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from nonred.metrics import signal_on_grid, window_mask
+from nonred.names import as_cutoff, weighting_label
 from nonred.plots.style import RC, new_figure
 
 __all__ = [
@@ -389,18 +390,16 @@ def fig08_array_sizes(half: xr.Dataset, hera: xr.Dataset, double: xr.Dataset, *,
 
 
 def _cut_value(key: str) -> float:
-    s = str(key)
-    if s in ("nocut", "none"):
-        return math.inf
     try:
-        return float(s.removeprefix("cut"))
+        cut = as_cutoff(key)
     except ValueError as exc:
         raise ValueError(f"cannot read a cutoff from {key!r}; use 'cut3', '6', 'nocut' or 'none'") from exc
+    return math.inf if cut is None else cut
 
 
 def _cut_title(key: str) -> str:
     v = _cut_value(key)
-    return "no cutoff" if math.isinf(v) else rf"{v:g}$\times$ cutoff"
+    return "no cutoff" if math.isinf(v) else rf"{weighting_label(v, style='scale')}$\times$ cutoff"
 
 
 def fig11_cutoffs(by_cut: Mapping[str, xr.Dataset], *, signal: xr.Dataset | None) -> Figure:

@@ -35,7 +35,8 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import FixedLocator, NullLocator
 
-from nonred.config import NO_NOISE, SMOOTH_GAINS, parse_field, parse_weighting
+from nonred.config import NO_NOISE, SMOOTH_GAINS
+from nonred.names import parse_field, parse_weighting
 from nonred.plots.style import RC, new_figure
 from nonred.study import (
     GROUP_COLUMNS,
