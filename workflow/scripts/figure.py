@@ -5,7 +5,10 @@ from nonred.plots.style import save_figure
 from nonred.workflow import start
 
 log, config_hash = start(snakemake)
-inputs = {kind: list(snakemake.input[kind]) for kind in snakemake.params.input_kinds}
+inputs = {
+    kind: [files] if isinstance(files, str) else list(files)
+    for kind, files in ((k, snakemake.input[k]) for k in snakemake.params.input_kinds)
+}
 fig, caption = make_figure(
     snakemake.params.figure, inputs, cutoffs=snakemake.params.cutoffs, sep=snakemake.params.get("sep")
 )
