@@ -181,3 +181,24 @@ def test_axes_examples():
         parse_axes("_gains-ripple3_noise-season", defaults=AXIS_DEFAULTS)  # out of order
     with pytest.raises(ConfigError, match="unknown axes"):
         format_axes({"beam": "airy"}, defaults=AXIS_DEFAULTS)
+
+
+# ------------------------------------------------------------------ old import paths
+
+
+def test_old_import_paths_still_work():
+    import importlib
+    import sys
+
+    from nonred import antennas, config, streams
+
+    assert config.parse_weighting is parse_weighting and config.ConfigError is ConfigError
+    assert antennas.parse_errors is names.parse_errors and antennas.stream_rng is streams.stream_rng
+    for old, new, attr in (
+        ("nonred.report", "nonred.manuscript", "paper_macros"),
+        ("nonred.redcal.cutoff", "nonred.redcal.calibration", "calibrate"),
+    ):
+        sys.modules.pop(old, None)
+        with pytest.warns(DeprecationWarning, match=new.rsplit(".", 1)[-1]):
+            module = importlib.import_module(old)
+        assert getattr(module, attr) is getattr(importlib.import_module(new), attr)
