@@ -56,6 +56,7 @@ properties:
       source: {enum: [synthetic, file], description: "file: read the catalogue at `path`; synthetic: draw a GLEAM-like catalogue from `synthetic_seed`."}
       path: {type: string, description: "Catalogue file (CSV, or VizieR VIII/100 or VIII/105), relative to the repository root; default the shipped GLEAM list."}
       min_flux: {$ref: "#/definitions/nonneg", description: "Keep sources brighter than this at 151 MHz, Jy (paper: 15)."}
+      bad_flux: {enum: [error, drop], default: error, description: "What to do with a catalogue row whose flux is missing or not positive: error (stop, naming the rows) or drop it."}
       synthetic_seed: {type: integer, minimum: 0, default: 0, description: "Seed of the synthetic catalogue (source synthetic only)."}
       ra0_deg: {type: number, minimum: 0, exclusiveMaximum: 360, description: "RA of the zenith (= LST) of the default field, deg (150: LST 10 h); the {field} axis overrides it per scenario."}
       lat_deg: {type: number, minimum: -90, maximum: 90, description: "Array latitude = Dec of the zenith, deg (HERA: -30.722)."}
@@ -183,7 +184,7 @@ properties:
       array: {type: string, description: "The array of every study scenario (a key of arrays)."}
       beam: {enum: [airy, gaussian], description: "The beam of every study scenario."}
       seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}, description: "Seeds of a slice that sets none."}
-      weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}, description: "Weightings of a slice that sets none (nocut, cutX, gaussX)."}
+      weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(?:nocut|(?:gauss|cut)(?:[1-9][0-9]{0,5}(?:\\.[0-9]{0,5}[1-9])?|0\\.[0-9]{0,5}[1-9]))$"}, description: "Weightings of a slice that sets none (nocut, cutX, gaussX)."}
       slices:
         description: "Slices by name: the axes varied together (an axis left out takes the paper's value)."
         type: object
@@ -197,7 +198,7 @@ properties:
             noise: {type: array, minItems: 1, items: {type: string}, description: "Noise levels (none or keys of noise.levels)."}
             fields: {type: array, minItems: 1, items: {type: string, pattern: "^lst[0-9]+(\\.[0-9]+)?h$"}, description: "Fields, lstHh."}
             gains: {type: array, minItems: 1, items: {type: string}, description: "Gain structures (smooth or keys of gain_structures)."}
-            weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}, description: "Weightings of this slice (default study.weightings)."}
+            weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(?:nocut|(?:gauss|cut)(?:[1-9][0-9]{0,5}(?:\\.[0-9]{0,5}[1-9])?|0\\.[0-9]{0,5}[1-9]))$"}, description: "Weightings of this slice (default study.weightings)."}
             seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}, description: "Seeds of this slice (default study.seeds)."}
   claims:
     description: "The paper's statements that rule claims tests (results/claims.csv); the thresholds are this project's."
@@ -246,7 +247,7 @@ properties:
         arrays: {type: array, minItems: 1, items: {type: string}, description: "Keys of arrays."}
         beams: {type: array, minItems: 1, items: {enum: [airy, gaussian]}, description: "Beams."}
         errors: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9.-]*$"}, description: "{errors} names."}
-        cuts: {type: array, minItems: 1, items: {type: string, pattern: "^(nocut|(cut|gauss)[0-9]+(\\.[0-9]+)?)$"}, description: "Weightings: nocut, cutX, gaussX."}
+        cuts: {type: array, minItems: 1, items: {type: string, pattern: "^(?:nocut|(?:gauss|cut)(?:[1-9][0-9]{0,5}(?:\\.[0-9]{0,5}[1-9])?|0\\.[0-9]{0,5}[1-9]))$"}, description: "Weightings: nocut, cutX, gaussX."}
         seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}, description: "Seeds of this entry (default: seeds)."}
         noise: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}, description: "Noise levels (none or keys of noise.levels)."}
         fields: {type: array, minItems: 1, items: {type: string, pattern: "^lst[0-9]+(\\.[0-9]+)?h$"}, description: "Fields, lstHh."}

@@ -16,7 +16,6 @@ compared.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -25,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from nonred.metrics import paper_field_rows
+from nonred.names import weighting_label, weighting_length, weighting_order
 
 __all__ = [
     "CLAIM_COLUMNS",
@@ -123,10 +123,10 @@ def table2_claim(cutoffs: pd.DataFrame, expected: Sequence[Mapping[str, Any]], *
 
 
 def _cutoff_key(cutoff: Any) -> str:
+    """The ``cutoff`` label of a row of cutoffs.csv (``minimum``, ``3``, ``2.5``, ``none``)."""
     if isinstance(cutoff, str):
         return cutoff
-    value = float(cutoff)
-    return str(int(value)) if value.is_integer() else f"{value:g}"
+    return weighting_label(float(cutoff), style="scale")
 
 
 # --------------------------------------------------------------------------
@@ -216,10 +216,6 @@ class _Window:
         return float(self.mean.loc[key, column])
 
 
-def _cut_number(cut: str) -> float:
-    return math.inf if cut == "nocut" else float(cut.removeprefix("cut"))
-
-
 def window_claims(window: pd.DataFrame, *, thresholds: Mapping[str, Any], cutoffs: Sequence[float]) -> list[Claim]:
     """The power-spectrum claims of Sec. 3 and 4, from ``window.csv``.
 
@@ -304,7 +300,7 @@ def _claim_short_cutoffs_recover(w: _Window, t: Mapping[str, Any]):
 
 
 def _claim_looser_worse(w: _Window, cuts: Sequence[str]):
-    looser = [c for c in cuts if _cut_number(c) >= 6] + ["nocut"]
+    looser = [c for c in cuts if weighting_length(c) >= 6] + ["nocut"]
     kw = dict(
         claim="looser_cutoffs_progressively_worse",
         source="Sec. 3.2, Fig. 11",
@@ -447,7 +443,7 @@ def gain_claims(gains: pd.DataFrame, *, thresholds: Mapping[str, Any]) -> list[C
         vals = [get(a, "nocut", "frac_high_delay") for a in ("half", "hera", "double")]
         return Claim(value=_fmts(vals), holds=bool(vals[0] < vals[1] < vals[2]), **arrays_kw)
 
-    cuts = sorted({c for a, c in mean.index if a == "hera"}, key=_cut_number)
+    cuts = sorted({c for a, c in mean.index if a == "hera"}, key=weighting_order)
     cuts_kw = dict(
         claim="gain_structure_grows_with_cutoff",
         source="Sec. 3.2, Fig. 10",
@@ -519,17 +515,17 @@ def evaluate_claims(
 
 
 def claims_table(claims: Sequence[Claim]) -> pd.DataFrame:
-    """The claims as the table of ``claims.csv`` (``holds`` as ``true``/``false``)."""
+    """The claims as the table of ``claims.csv`` (``holds`` as ``true``/``false``).
+
+    Statements are sentences with their commas; the CSV writer quotes the
+    fields that hold one, so read the file with a CSV reader
+    (``pandas.read_csv``, :mod:`csv`), not by splitting lines at commas.
+    """
     df = pd.DataFrame([asdict(c) for c in claims], columns=list(CLAIM_COLUMNS))
     for column in CLAIM_COLUMNS[:-1]:
-        df[column] = df[column].map(_comma_free)
+        df[column] = df[column].astype(str)
     df["holds"] = df["holds"].map(lambda b: "true" if b else "false")
     return df
-
-
-def _comma_free(text: str) -> str:
-    """Text without commas (``51,040`` -> ``51040``; list separators -> ``;``), so that naive CSV splitting works."""
-    return re.sub(r"(\d),(\d{3})\b", r"\1\2", str(text)).replace(", ", "; ").replace(",", ";")
 
 
 def claims_markdown(table: pd.DataFrame, *, title: str = "Claims of Orosz et al. (2019) tested on this run") -> str:
