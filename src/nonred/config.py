@@ -6,7 +6,8 @@ time. How file names spell scenarios (``{errors}``, ``{cut}``, the
 ``{axes}`` beyond the paper) is fixed in :mod:`nonred.names`; the names
 it defines are re-exported here, and this module adds what needs the
 config: the defaults of the axes (the paper's field comes from
-``sky.ra0_deg``), :class:`Scenario` and the lists of scenarios to run.
+``sky.ra0_deg``), :class:`Scenario` and the lists of scenarios to run
+(``docs/scenarios.md`` explains the names to users).
 """
 
 from __future__ import annotations
