@@ -100,7 +100,7 @@ def smoother_params(name):
 
 
 def post_params(wildcards):
-    """What was done after the gain solve (rule params): the smoother and the delay filter, or None each."""
+    """What was done after the gain solve, as rule params -- the smoother and the delay filter, or None each."""
     post = parse_post(wildcards.calaxes, wildcards.psaxes)
     smoothing = None if post["smoothing"] == "none" else smoother_params(post["smoothing"])
     filt = None
