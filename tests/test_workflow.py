@@ -73,7 +73,7 @@ def test_report_holds_every_figure_and_the_claims(run):
     with zipfile.ZipFile(run / "results" / "report.zip") as zf:
         names = zf.namelist()
     figures = sorted(p.name for p in (run / "results" / "figures").glob("*.png"))
-    assert len(figures) == 15
+    assert len(figures) == 16
     for name in figures + ["claims.csv", "cutoffs.csv", "window.csv", "optimum.csv"]:
         assert any(n.endswith("/" + name) for n in names), name
     captions = sorted((run / "results" / "report" / "captions").glob("fig*.rst"))
@@ -101,14 +101,16 @@ def test_reduced_study(run):
         "f_clean_lowk_1",
     ]:
         assert column in window.columns, column
-    # config/ci.yaml: levels 2 x 2 seeds x 4, noise 2 x 2 x 4, fields 2 x 2 x 4, gains 2 x 2 x 2 weightings
-    assert len(window) == 16 + 16 + 16 + 8
+    # config/ci.yaml: levels 2 x 2 seeds x 4, noise 2 x 2 x 4, fields 2 x 2 x 4, gains 2 x 2 x 2 weightings,
+    # practice 2 gains x 2 smoothings x 2 seeds x 2, filter 2 smoothings x 2 filters x 1 seed x 2
+    assert len(window) == 16 + 16 + 16 + 8 + 16 + 8
+    assert set(window["smoothing"]) == {"none", "dpss30"} and set(window["filter"]) == {"none", "dayenu"}
     assert set(window["noise"]) == {"none", "season"} and set(window["field"]) == {"lst4h", "lst10h"}
     assert window[["f_clean_1", "f_clean_lowk_1"]].apply(lambda c: c.between(0, 1)).all().all()
     optimum = pd.read_csv(run / "results" / "study" / "optimum.csv", keep_default_na=False)
-    assert set(optimum["slice"]) == {"levels", "noise", "fields", "gains"}
+    assert set(optimum["slice"]) == {"levels", "noise", "fields", "gains", "practice", "filter"}
     assert set(optimum["best_weighting"]) <= {"cut3", "cut6", "nocut", "gauss2"}
-    for name in ("fig13_weighting_curves", "fig14_optimum_vs_level", "fig15_optimum_fields_gains"):
+    for name in ("fig13_weighting_curves", "fig14_optimum_vs_level", "fig15_optimum_fields_gains", "fig16_practice"):
         assert (run / "results" / "figures" / f"{name}.png").stat().st_size > 5000
         assert "This run" in (run / "results" / "report" / "captions" / f"{name}.rst").read_text()
 

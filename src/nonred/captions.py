@@ -265,7 +265,7 @@ def _best_lines(optimum: pd.DataFrame, slice_name: str, metric: str, label: Call
 
 
 def study_captions(optimum: pd.DataFrame) -> dict[str, str]:
-    """Captions of the study figures (13-15), with this run's optima from ``optimum.csv``."""
+    """Captions of the study figures (13-16), with this run's optima from ``optimum.csv``."""
     lowk, whole = "f_clean_lowk_1", "f_clean_1"
     return {
         "fig13_weighting_curves": (
@@ -292,6 +292,24 @@ def study_captions(optimum: pd.DataFrame) -> dict[str, str]:
             + _best_lines(optimum, "fields", lowk, lambda r: str(r["field"]))
             + ". By gain structure: "
             + _best_lines(optimum, "gains", lowk, lambda r: f"{r['errors']} errors, {r['gains']} gains")
+            + ".\n"
+        ),
+        "fig16_practice": (
+            "Beyond the paper (its Sec. 5 names low-pass filtering of the solutions as future work): every weighting's "
+            "gain solution smoothed over frequency as HERA's pipeline does (hera_cal smooth_cal, DPSS least squares "
+            "after removing one delay per antenna; dpss10 keeps delays below 100 ns, dpss30 below 33 ns), for the "
+            "fiducial antenna errors, with and without a season of thermal noise, with smooth gains (solid) and with "
+            "a 300 ns cable reflection of amplitude 1e-3 that redcal follows but smoothing removes from the solution "
+            "(dashed); error bars are the scatter over seeds.\n\n"
+            "This run, best weighting for the low-k corner: "
+            + _best_lines(
+                optimum,
+                "practice",
+                lowk,
+                lambda r: f"{r['errors']} errors, noise {r['noise']}, {r['gains']} gains, smoothing {r['smoothing']}",
+            )
+            + ". With the delay filter (slice 'filter', low-k corner): "
+            + _best_lines(optimum, "filter", lowk, lambda r: f"smoothing {r['smoothing']}, filter {r['filter']}")
             + ".\n"
         ),
     }

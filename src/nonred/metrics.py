@@ -52,6 +52,8 @@ METRIC_COLUMNS = (
     "smoothing",
     "filter",
 )
+#: The post-calibration axes and their paper values, taken when a row does not give them.
+_POST_DEFAULTS = {"smoothing": "none", "filter": "none"}
 #: Columns :func:`metrics_table` derives from ``cut``.
 _DERIVED = ("weighting", "weighting_kind")
 #: The columns that name a scenario (its axes).
@@ -234,7 +236,8 @@ def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
         :func:`window_metrics`); other keys are ignored. ``weighting`` (the
         name, a copy of ``cut``, as in the study's tables) and
         ``weighting_kind`` (``uniform``, ``binary``, ``gaussian``) are
-        derived from ``cut``.
+        derived from ``cut``; ``smoothing`` and ``filter`` default to
+        ``none`` (the paper's raw solutions, no delay filter).
 
     Returns
     -------
@@ -244,7 +247,7 @@ def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
         (:func:`nonred.names.weighting_order`: effective length, binary
         before Gaussian, ``nocut`` last), index 0..n-1.
     """
-    rows = [dict(r) for r in rows]
+    rows = [{**_POST_DEFAULTS, **dict(r)} for r in rows]
     given = [c for c in METRIC_COLUMNS if c not in _DERIVED]
     for i, r in enumerate(rows):
         missing = [c for c in given if c not in r]
@@ -262,10 +265,13 @@ def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
         df[c] = df[c].astype(float)
     for c in ("array", "beam", "errors", "cut", "noise", "field", "gains", "weighting", "weighting_kind"):
         df[c] = df[c].astype(str)
+    for c in _POST_DEFAULTS:
+        df[c] = df[c].astype(str)
     order = df["cut"].map(weighting_order)
     df = df.assign(_len=order.map(lambda t: t[0]), _kind=order.map(lambda t: t[1]))
     df = df.sort_values(
-        ["array", "beam", "errors", "seed", "noise", "field", "gains", "_len", "_kind", "cut"], kind="mergesort"
+        ["array", "beam", "errors", "seed", "noise", "field", "gains", "_len", "_kind", "cut", "smoothing", "filter"],
+        kind="mergesort",
     )
     dup = df.duplicated(list(SCENARIO_COLUMNS))
     if dup.any():

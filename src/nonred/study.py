@@ -431,7 +431,14 @@ def _weighting_names(window: pd.DataFrame) -> pd.Series:
     raise ValueError("window has no column of weighting names ('weighting' or 'cut': nocut, cut<X>, gauss<X>)")
 
 
+#: Axes a window table may lack (written before they existed): their paper value.
+_OPTIONAL_AXES = {"smoothing": NO_SMOOTHING, "filter": NO_FILTER}
+
+
 def _check_window(window: pd.DataFrame, metrics: Sequence[str]) -> pd.DataFrame:
+    missing_axes = {c: v for c, v in _OPTIONAL_AXES.items() if c not in window.columns}
+    if missing_axes:
+        window = window.assign(**missing_axes)
     needed = list(GROUP_COLUMNS) + ["seed"] + list(metrics)
     missing = [c for c in needed if c not in window.columns]
     if missing:

@@ -198,6 +198,12 @@ def _fig15(inp, **_) -> tuple[Figure, str]:
     return fig15_optimum_fields_gains(inp["optimum"][0], inp["window"][0]), "fig15_optimum_fields_gains"
 
 
+def _fig16(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.practice import fig16_practice
+
+    return fig16_practice(inp["window"][0]), "fig16_practice"
+
+
 #: Figure name (as in ``results/figures/{name}.pdf``) -> builder: the paper's
 #: figures 1-12 and the study's 13-15 (inputs ``window`` and ``optimum``,
 #: the study's CSV tables). A builder takes the loaded inputs by kind and
@@ -218,6 +224,7 @@ FIGURES: dict[str, Callable[..., tuple[Figure, str]]] = {
     "fig13_weighting_curves": _fig13,
     "fig14_optimum_vs_level": _fig14,
     "fig15_optimum_fields_gains": _fig15,
+    "fig16_practice": _fig16,
 }
 
 

@@ -109,6 +109,7 @@ groups:
   - fig13_weighting_curves=summary
   - fig14_optimum_vs_level=summary
   - fig15_optimum_fields_gains=summary
+  - fig16_practice=summary
   - study_captions=summary
 group-components:
   - setup=10
