@@ -107,3 +107,17 @@ def test_fig16_draws_one_curve_per_smoothing_and_gains(config):
     assert [t.get_text() for t in ax.get_xticklabels()] == ["cut3", "nocut"]
     empty = fig16_practice(window[window["slice"] == "filter"])
     assert any("not run" in t.get_text() for ax in empty.axes for t in ax.texts)
+
+
+def test_manuscript_macros_stay_unique_with_the_new_axes(config):
+    import re
+
+    from nonred.manuscript import study_latex
+
+    macros, table = study_latex(optimum_table(_window(config)))
+    names = re.findall(r"\\newcommand\{\\(\w+)\}", macros)
+    assert len(names) == len(set(names)) > 0
+    assert "StudybestPracticeFiducialNoneLstOneZeroHSmoothSmoothDpssThreeZero" in names
+    # rows without smoothing or filter keep the macro names they had before these axes
+    assert "StudybestPracticeFiducialNoneLstOneZeroHSmooth" in names
+    assert "smooth; smooth dpss30" in table

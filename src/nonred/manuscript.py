@@ -125,7 +125,8 @@ def study_latex(optimum: pd.DataFrame, *, metric: str = "f_clean_lowk_1") -> tup
     Returns
     -------
     macros : str
-        ``\\studybest<Slice><Errors><Noise><Field><Gains>`` (the best weighting in words) and
+        ``\\studybest<Slice><Errors><Noise><Field><Gains>[Smooth<name>][Filt<name>]`` (the best weighting in words;
+        the smoothing and filter parts only where they are not ``none``) and
         ``\\studymean...`` (its clean fraction, per cent, mean and standard deviation over seeds), for ``metric``.
     table : str
         A ``longtable`` with one row per study point: slice, errors, noise, field, gains, the best weighting, its
@@ -144,14 +145,19 @@ def study_latex(optimum: pd.DataFrame, *, metric: str = "f_clean_lowk_1") -> tup
     ]
     for r in rows:
         key = (r["slice"], r["errors"], r["noise"], r["field"], r["gains"])
+        # the post-calibration axes name a macro only where they are not the paper's (old names stay)
+        post = [(tag, str(r.get(col, "none"))) for tag, col in (("smooth", "smoothing"), ("filt", "filter"))]
+        post = [(tag, value) for tag, value in post if value not in ("none", "nan", "")]
+        mkey = (*key, *(part for pair in post for part in pair))
         best = str(r["best_weighting"])
         mean = f"{100 * float(r['best_mean']):.1f}"
         std = float(r["best_std"])
         spread = f"{mean} $\\pm$ {100 * std:.1f}" if std == std else mean
-        macros.append(f"\\newcommand{{\\{macro_name('studybest', *key)}}}{{{_latex_escape(weighting_label(best))}}}")
-        macros.append(f"\\newcommand{{\\{macro_name('studymean', *key)}}}{{{spread}}}")
+        macros.append(f"\\newcommand{{\\{macro_name('studybest', *mkey)}}}{{{_latex_escape(weighting_label(best))}}}")
+        macros.append(f"\\newcommand{{\\{macro_name('studymean', *mkey)}}}{{{spread}}}")
         within = ", ".join(str(r["within_1sd"]).split(";"))
-        cells = [_latex_escape(str(c)) for c in (*key, best)]
+        gains = "; ".join([str(r["gains"])] + [f"{tag} {value}" for tag, value in post])
+        cells = [_latex_escape(str(c)) for c in (*key[:4], gains, best)]
         table.append(" & ".join([*cells, spread, _latex_escape(within)]) + r" \\")
     table += [r"\bottomrule", r"\end{longtable}"]
     return "\n".join(macros) + "\n", "\n".join(table) + "\n"
