@@ -121,3 +121,20 @@ def test_manuscript_macros_stay_unique_with_the_new_axes(config):
     # rows without smoothing or filter keep the macro names they had before these axes
     assert "StudybestPracticeFiducialNoneLstOneZeroHSmooth" in names
     assert "smooth; smooth dpss30" in table
+
+
+def test_manuscript_nocut_macros(config):
+    import re
+
+    from nonred.manuscript import study_latex
+
+    window = _window(config)
+    macros, _ = study_latex(optimum_table(window), window=window)
+    value = re.search(r"\\newcommand\{\\StudynocutPracticeFiducialNoneLstOneZeroHSmooth\}\{([0-9.]+)\}", macros)
+    expected = window[
+        (window["slice"] == "practice")
+        & (window["weighting"] == "nocut")
+        & (window["gains"] == "smooth")
+        & (window["smoothing"] == "none")
+    ]["f_clean_lowk_1"].mean()
+    assert value is not None and float(value.group(1)) == pytest.approx(100 * expected, abs=0.05)

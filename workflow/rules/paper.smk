@@ -27,13 +27,14 @@ rule paper:
 
 rule paper_numbers:
     input:
-        code=code("manuscript.py", "metrics.py"),
+        code=code("manuscript.py", "metrics.py", "study.py"),
         window="results/metrics/window.csv",
         cutoffs="results/tables/cutoffs.csv",
         catalog="results/sky/catalog.nc",
         claims="results/claims.csv",
-        vis=_files("vis", FIGS["fig06"][:1]),
+        vis=_files("vis", [sc for sc in FIGS["fig06"] if sc.errors == "none"]),
         optimum="results/study/optimum.csv",
+        study_window="results/study/window.csv",
     output:
         numbers="results/paper/numbers.tex",
         claims="results/paper/claims.tex",

@@ -19,6 +19,8 @@ write_text(
     f"% generated from results/claims.csv (config_sha256 {config_hash}); do not edit\n" + claims_latex(claims),
     snakemake.output.claims,
 )
-macros, table = study_latex(pd.read_csv(inp.optimum, keep_default_na=False))
+macros, table = study_latex(
+    pd.read_csv(inp.optimum, keep_default_na=False), window=pd.read_csv(inp.study_window, keep_default_na=False)
+)
 write_text(f"% config_sha256 {config_hash}\n" + macros, snakemake.output.study)
 write_text(f"% config_sha256 {config_hash}\n" + table, snakemake.output.study_table)
