@@ -208,6 +208,7 @@ properties:
       beam: {enum: [airy, gaussian], description: "The beam of every study scenario."}
       seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}, description: "Seeds of a slice that sets none."}
       weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(?:nocut|(?:gauss|cut)(?:[1-9][0-9]{0,5}(?:\\.[0-9]{0,5}[1-9])?|0\\.[0-9]{0,5}[1-9]))$"}, description: "Weightings of a slice that sets none (nocut, cutX, gaussX)."}
+      select: {type: array, minItems: 1, uniqueItems: true, items: {type: string}, description: "The slices to run, by name (default: every slice of study.slices); set it in an overlay."}
       slices:
         description: "Slices by name: the axes varied together (an axis left out takes the paper's value)."
         type: object

@@ -138,3 +138,12 @@ def test_manuscript_nocut_macros(config):
         & (window["smoothing"] == "none")
     ]["f_clean_lowk_1"].mean()
     assert value is not None and float(value.group(1)) == pytest.approx(100 * expected, abs=0.05)
+
+
+def test_select_runs_only_the_named_slices(config):
+    config["study"]["select"] = ["filter"]
+    plan = study_plan(config)
+    assert set(plan["slice"]) == {"filter"}
+    config["study"]["select"] = ["filter", "nosuch"]
+    with pytest.raises(ConfigError, match="nosuch"):
+        study_plan(config)

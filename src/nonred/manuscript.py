@@ -114,7 +114,8 @@ def claims_latex(claims: pd.DataFrame) -> str:
     for row in claims.to_dict("records"):
         cells = [_latex_escape(str(row[c])) for c in ("claim", "source", "value")]
         verdict = "yes" if str(row["holds"]) == "true" else r"\textbf{no}"
-        lines.append(" & ".join([rf"\texttt{{{cells[0]}}}", cells[1], cells[2], verdict]) + r" \\")
+        name = cells[0].replace(r"\_", r"\_\allowbreak{}")  # long snake_case names may break at underscores
+        lines.append(" & ".join([rf"\texttt{{{name}}}", cells[1], cells[2], verdict]) + r" \\")
     lines += [r"\bottomrule", r"\end{longtable}"]
     return "\n".join(lines) + "\n"
 

@@ -115,6 +115,8 @@ SLICE_AXES = ("errors", "noise", "fields", "gains", "smoothing", "filters", "wei
 TIE_TOLERANCE = 1e-12
 
 _STUDY_KEYS = ("array", "beam", "seeds", "weightings", "slices")
+#: Optional keys of the study section: ``select``, the slices to run (default: every slice defined).
+_STUDY_OPTIONAL = ("select",)
 _SLICE_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
 
@@ -224,7 +226,7 @@ def _study_section(config: Mapping[str, Any]) -> Mapping[str, Any]:
     study = config.get("study")
     if not isinstance(study, Mapping):
         raise ConfigError(f"study must be a mapping with keys {', '.join(_STUDY_KEYS)}, got {study!r}")
-    unknown = [k for k in study if k not in _STUDY_KEYS]
+    unknown = [k for k in study if k not in _STUDY_KEYS + _STUDY_OPTIONAL]
     if unknown:
         raise ConfigError(f"study.{unknown[0]} is not a study key (allowed: {', '.join(_STUDY_KEYS)})")
     missing = [k for k in _STUDY_KEYS if k not in study]
@@ -237,6 +239,19 @@ def _study_section(config: Mapping[str, Any]) -> Mapping[str, Any]:
     if not isinstance(study["slices"], Mapping) or not study["slices"]:
         raise ConfigError(f"study.slices must be a non-empty mapping of slice name -> axes, got {study['slices']!r}")
     return study
+
+
+def _selected_slices(study: Mapping[str, Any]) -> dict[str, Any]:
+    """The slices to run: ``study.select`` (names of ``study.slices``, in that order) or all of them."""
+    slices = dict(study["slices"])
+    select = study.get("select")
+    if select is None:
+        return slices
+    names = [str(n) for n in _list(select, "study.select")]
+    unknown = [n for n in names if n not in slices]
+    if unknown:
+        raise ConfigError(f"study.select: {unknown[0]!r} is not a slice of study.slices ({', '.join(slices)})")
+    return {n: slices[n] for n in names}
 
 
 def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
@@ -279,7 +294,7 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
         "filters": [NO_FILTER],
     }
     rows: list[dict[str, Any]] = []
-    for name, spec in study["slices"].items():
+    for name, spec in _selected_slices(study).items():
         key = f"study.slices.{name}"
         if not isinstance(name, str) or _SLICE_NAME.match(name) is None:
             raise ConfigError(f"{key}: a slice name must match {_SLICE_NAME.pattern}")
