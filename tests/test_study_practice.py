@@ -147,3 +147,18 @@ def test_select_runs_only_the_named_slices(config):
     config["study"]["select"] = ["filter", "nosuch"]
     with pytest.raises(ConfigError, match="nosuch"):
         study_plan(config)
+
+
+def test_slice_costs_split_shared_jobs():
+    from nonred.study import slice_costs
+
+    window = pd.DataFrame(
+        {"slice": ["a", "a", "b", "b", "b"], "vis_stem": ["v1", "v1", "v1", "v2", "v2"], "f_clean_1": 0.5}
+    )
+    costs = slice_costs(window, {"simulate": {"v1": 6.0, "v2": 2.0}, "study_vis": {"v1": 30.0}})
+    a, b = costs.set_index("slice").loc["a"], costs.set_index("slice").loc["b"]
+    # v1 has three rows (two of a, one of b): a pays 2/3 of it
+    assert a["simulate_s"] == pytest.approx(4.0) and a["study_vis_s"] == pytest.approx(20.0)
+    assert b["simulate_s"] == pytest.approx(2.0 + 2.0) and b["study_vis_s"] == pytest.approx(10.0)
+    assert b["missing"] == 1 and a["missing"] == 0
+    assert costs["total_s"].sum() == pytest.approx(6.0 + 2.0 + 30.0)

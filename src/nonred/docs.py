@@ -336,7 +336,51 @@ def results_markdown(results: Path) -> str:
         text = _read_text(results / "study" / name)
         lines += [f"### `results/study/{name}`", ""]
         lines += [_shift_headings(text, 3) if text else f"{NOT_RUN} (`make study`)", ""]
+    lines += _study_costs(results)
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _study_costs(results: Path) -> list[str]:
+    """The measured cost of each study slice (``nonred.study.slice_costs`` on the rules' benchmark files)."""
+    import pandas as pd
+
+    from nonred.study import slice_costs
+
+    lines = ["### Cost of each slice (`results/benchmarks/{vis,study}/*.tsv`)", ""]
+    path = results / "study" / "window.csv"
+    if not path.exists():
+        return lines + [f"{NOT_RUN} (`make study`)", ""]
+    window = pd.read_csv(path, keep_default_na=False)
+    if "vis_stem" not in window.columns:
+        return lines + [f"{NOT_RUN}: `results/study/window.csv` has no `vis_stem` column", ""]
+    seconds: dict[str, dict[str, float]] = {}
+    for job, folder in (("simulate", "vis"), ("study_vis", "study")):
+        seconds[job] = {}
+        for tsv in sorted((results / "benchmarks" / folder).glob("*.tsv")):
+            bench = pd.read_csv(tsv, sep="\t")
+            if "cpu_time" in bench.columns and len(bench):
+                seconds[job][tsv.stem] = float(bench["cpu_time"].iloc[-1])
+    costs = slice_costs(window, seconds)
+    lines += [
+        "CPU seconds of the jobs behind each slice (a vis file shared by slices is charged to each in "
+        "proportion to its rows; `missing`: jobs without a benchmark file). With `-c2` the wall time is "
+        "about half the sum, plus start-up.",
+        "",
+    ]
+    rows = [
+        {
+            "slice": str(r["slice"]),
+            "vis files": str(r["n_vis"]),
+            "rows": str(r["n_rows"]),
+            "simulate (CPU s)": f"{r['simulate_s']:.0f}",
+            "study_vis (CPU s)": f"{r['study_vis_s']:.0f}",
+            "total (CPU min)": f"{r['total_s'] / 60:.1f}",
+            "missing": str(r["missing"]),
+        }
+        for r in costs.to_dict("records")
+    ]
+    cols = ["slice", "vis files", "rows", "simulate (CPU s)", "study_vis (CPU s)", "total (CPU min)", "missing"]
+    return lines + _table(rows, cols) + [""]
 
 
 _SCENARIO_KEYS = ("array", "beam", "errors", "seed", "cut", "noise", "field", "gains")
