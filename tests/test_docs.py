@@ -60,14 +60,14 @@ def test_cli_check_passes_for_config(capsys):
 
 def test_results_page_says_not_run_for_absent_files(tmp_path):
     text = docs.results_markdown(tmp_path)
-    assert text.count(f"{docs.NOT_RUN} (") == 7
+    assert text.count(f"{docs.NOT_RUN} (") == 8  # every section, the study cost included
     (tmp_path / "claims.md").write_text("| claim | holds |\n|---|---|\n| table2 | True |\n")
     (tmp_path / "study").mkdir()
     (tmp_path / "study" / "optimum.md").write_text("# Optimum\n\nbest: cut4\n")
     text = docs.results_markdown(tmp_path)
     assert "| table2 | True |" in text
     assert "#### Optimum" in text and "best: cut4" in text
-    assert text.count(f"{docs.NOT_RUN} (") == 5
+    assert text.count(f"{docs.NOT_RUN} (") == 6
 
 
 def test_results_page_copies_csv_tables(tmp_path):
