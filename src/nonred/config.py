@@ -69,6 +69,9 @@ __all__ = [
     "paper_scenarios",
     "sweep_scenarios",
     "figure_scenarios",
+    "DIFFUSE_FIGURES",
+    "diffuse_scenarios",
+    "diffuse_params",
     "deep_merge",
 ]
 
@@ -83,6 +86,13 @@ SMOOTH_GAINS = "smooth"
 #: The paper's post-processing: gain solutions unsmoothed, no delay filter.
 NO_SMOOTHING = "none"
 NO_FILTER = "none"
+#: The paper's sky: point sources only, no diffuse emission (the ``{diffuse}`` axis).
+NO_DIFFUSE = "none"
+#: Models a config ``diffuse`` entry may name.
+DIFFUSE_MODELS = ("synchrotron", "file")
+#: Figures beyond the paper drawn on the point sources plus the diffuse sky
+#: (``figure_scenarios`` keys; target ``diffuse``, not part of ``paper_scenarios``).
+DIFFUSE_FIGURES = ("fig06d", "fig11d")
 
 
 def deep_merge(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
@@ -104,13 +114,14 @@ def default_field(config: Mapping[str, Any]) -> str:
     return format_field(float(config["sky"]["ra0_deg"]))
 
 
-def axes_suffix(*, noise: str, field: str, gains: str, config: Mapping[str, Any]) -> str:
+def axes_suffix(*, noise: str, field: str, gains: str, config: Mapping[str, Any], diffuse: str = NO_DIFFUSE) -> str:
     """The ``{axes}`` part of a file name: each axis not at the paper's default (:func:`nonred.names.format_axes`)."""
-    return format_axes({"noise": noise, "field": field, "gains": gains}, defaults=_axis_defaults(config))
+    values = {"noise": noise, "field": field, "gains": gains, "diffuse": diffuse}
+    return format_axes(values, defaults=_axis_defaults(config))
 
 
 def parse_axes(axes: str, config: Mapping[str, Any]) -> dict[str, str]:
-    """Inverse of :func:`axes_suffix`: ``{"noise", "field", "gains"}`` with defaults filled in."""
+    """Inverse of :func:`axes_suffix`: ``{"noise", "field", "gains", "diffuse"}`` with defaults filled in."""
     return _parse_axes(axes, defaults=_axis_defaults(config))
 
 
@@ -130,7 +141,7 @@ def parse_post(calaxes: str, psaxes: str = "") -> dict[str, str]:
 
 
 def _axis_defaults(config: Mapping[str, Any]) -> dict[str, str]:
-    return {"noise": NO_NOISE, "field": default_field(config), "gains": SMOOTH_GAINS}
+    return {"noise": NO_NOISE, "field": default_field(config), "gains": SMOOTH_GAINS, "diffuse": NO_DIFFUSE}
 
 
 def check_errors_name(errors: str, config: Mapping[str, Any] | None = None) -> str:
@@ -160,7 +171,9 @@ class Scenario:
 
     ``axes`` is the file-name suffix of the axes beyond the paper
     (:func:`axes_suffix`; empty for the paper's scenarios); ``noise``,
-    ``field`` and ``gains`` are their values with the defaults filled in.
+    ``field``, ``gains`` and ``diffuse`` are their values with the defaults
+    filled in (``diffuse``: a key of config ``diffuse``, or ``none`` for the
+    paper's point sources only).
     """
 
     array: str
@@ -174,6 +187,7 @@ class Scenario:
     axes: str = ""
     smoothing: str = NO_SMOOTHING
     filter: str = NO_FILTER
+    diffuse: str = NO_DIFFUSE
 
     def as_dict(self) -> dict[str, Any]:
         """The scenario's axes as a plain dict (``weighting`` is the name, as ``cut``; ``weighting_kind`` its kind)."""
@@ -190,6 +204,7 @@ class Scenario:
             "weighting_kind": weighting_kind(self.cut),
             "smoothing": self.smoothing,
             "filter": self.filter,
+            "diffuse": self.diffuse,
         }
 
     @property
@@ -221,11 +236,12 @@ def make_scenario(
     gains: str = SMOOTH_GAINS,
     smoothing: str = NO_SMOOTHING,
     filter: str = NO_FILTER,
+    diffuse: str = NO_DIFFUSE,
 ) -> Scenario:
     """A :class:`Scenario` with its file-name suffix worked out from the config's defaults."""
     field = default_field(config) if field is None else field
-    axes = axes_suffix(noise=noise, field=field, gains=gains, config=config)
-    return Scenario(array, beam, errors, int(seed), cut, noise, field, gains, axes, smoothing, filter)
+    axes = axes_suffix(noise=noise, field=field, gains=gains, config=config, diffuse=diffuse)
+    return Scenario(array, beam, errors, int(seed), cut, noise, field, gains, axes, smoothing, filter, diffuse)
 
 
 def _cuts(config: Mapping[str, Any]) -> list[str]:
@@ -260,12 +276,79 @@ def figure_scenarios(config: Mapping[str, Any], *, seed: int | None = None) -> d
             sc("hera", "airy", "fiducial", s, "nocut"),
             sc("hera", "airy", "fiducial", s, "cut6"),
         ],
+        # beyond the paper: Figs. 6 and 11 on the point sources plus the diffuse sky (target `diffuse`)
+        "fig06d": [
+            make_scenario(config, "hera", "airy", e, s, "nocut", diffuse=_figure_diffuse(config))
+            for e in ("none", "fiducial")
+        ],
+        "fig11d": [
+            make_scenario(config, "hera", "airy", "fiducial", s, c, diffuse=_figure_diffuse(config)) for c in cuts
+        ],
         # the claim on gain structure (paper Sec. 2.3): a 0.1 % ripple on otherwise perfect data
         "claims": [
             make_scenario(config, "hera", "airy", "none", s, "nocut", gains=name)
             for name in (config.get("claims") or {}).get("ripple_gains", [])
         ],
     }
+
+
+def _figure_diffuse(config: Mapping[str, Any]) -> str:
+    """The diffuse sky of the diffuse figures: config ``figure_diffuse`` (default: the first ``diffuse`` entry)."""
+    name = config.get("figure_diffuse")
+    if name is None:
+        name = next(iter(config.get("diffuse") or {}), "gsm")
+    return str(name)
+
+
+def diffuse_scenarios(config: Mapping[str, Any]) -> list[Scenario]:
+    """The scenarios of the diffuse figures (:data:`DIFFUSE_FIGURES`) and their point-source twins, sorted.
+
+    The twins (the same scenarios on the point sources only) are the paper's
+    and let the captions compare the two skies.
+    """
+    figs = figure_scenarios(config)
+    found: set[Scenario] = set()
+    for key in DIFFUSE_FIGURES:
+        for sc in figs[key]:
+            found.add(sc)
+            found.add(make_scenario(config, sc.array, sc.beam, sc.errors, sc.seed, sc.cut))
+    return sorted(found)
+
+
+def diffuse_params(config: Mapping[str, Any], name: str) -> dict[str, Any] | None:
+    """The config ``diffuse`` entry ``name`` with its name (None for ``none``: no diffuse sky).
+
+    Raises
+    ------
+    ConfigError
+        If ``name`` is not defined under ``diffuse``.
+    """
+    if name == NO_DIFFUSE:
+        return None
+    spec = (config.get("diffuse") or {}).get(name)
+    if spec is None:
+        raise ConfigError(
+            f"diffuse {name!r} is not defined under config 'diffuse' ({sorted(config.get('diffuse') or {})})"
+        )
+    return {"name": name, **spec}
+
+
+def _check_diffuse(config: Mapping[str, Any]) -> None:
+    for name, spec in (config.get("diffuse") or {}).items():
+        key = f"diffuse.{name}"
+        if name == NO_DIFFUSE or not isinstance(name, str) or not name.isalnum() or not name[:1].isalpha():
+            raise ConfigError(f"{key}: a diffuse sky name is lowercase letters and digits, not {NO_DIFFUSE!r}")
+        model = spec.get("model")
+        if model not in DIFFUSE_MODELS:
+            raise ConfigError(f"{key}.model must be one of {DIFFUSE_MODELS}, got {model!r}")
+        if model == "file" and not spec.get("path"):
+            raise ConfigError(f"{key}.path is required when {key}.model is 'file'")
+        if model == "synchrotron":
+            nside = spec.get("nside")
+            if isinstance(nside, bool) or not isinstance(nside, int) or nside < 1 or nside & (nside - 1):
+                raise ConfigError(f"{key}.nside must be a positive power of two, got {nside!r}")
+    if config.get("figure_diffuse") is not None and config["figure_diffuse"] not in (config.get("diffuse") or {}):
+        raise ConfigError(f"figure_diffuse {config['figure_diffuse']!r} is not defined under 'diffuse'")
 
 
 def sweep_scenarios(config: Mapping[str, Any]) -> list[Scenario]:
@@ -278,7 +361,8 @@ def sweep_scenarios(config: Mapping[str, Any]) -> list[Scenario]:
         gains = entry.get("gains", [SMOOTH_GAINS])
         smoothings = entry.get("smoothing", [NO_SMOOTHING])
         filters = entry.get("filters", [NO_FILTER])
-        for a, b, e, c, s, n, f, g, sm, fl in itertools.product(
+        diffuses = entry.get("diffuse", [NO_DIFFUSE])
+        for a, b, e, c, s, n, f, g, sm, fl, d in itertools.product(
             entry["arrays"],
             entry["beams"],
             entry["errors"],
@@ -289,17 +373,25 @@ def sweep_scenarios(config: Mapping[str, Any]) -> list[Scenario]:
             gains,
             smoothings,
             filters,
+            diffuses,
         ):
-            out.append(make_scenario(config, a, b, e, int(s), c, noise=n, field=f, gains=g, smoothing=sm, filter=fl))
+            out.append(
+                make_scenario(config, a, b, e, int(s), c, noise=n, field=f, gains=g, smoothing=sm, filter=fl, diffuse=d)
+            )
     return out
 
 
 def paper_scenarios(config: Mapping[str, Any]) -> list[Scenario]:
-    """Every scenario of window.csv: the figures' needs for every seed, plus sweeps (sorted, unique)."""
+    """Every scenario of window.csv: the figures' needs for every seed, plus sweeps (sorted, unique).
+
+    The diffuse figures (:data:`DIFFUSE_FIGURES`) are left out: they are
+    drawn by the target ``diffuse`` (:func:`diffuse_scenarios`).
+    """
     found: set[Scenario] = set()
     for seed in config["seeds"]:
-        for group in figure_scenarios(config, seed=int(seed)).values():
-            found.update(group)
+        for key, group in figure_scenarios(config, seed=int(seed)).items():
+            if key not in DIFFUSE_FIGURES:
+                found.update(group)
     found.update(sweep_scenarios(config))
     return sorted(found)
 
@@ -321,6 +413,8 @@ def _check_scenarios(config: Mapping[str, Any], scenarios: Iterable[Scenario]) -
             raise ConfigError(f"sweeps: smoothing {sc.smoothing!r} is not defined under 'smoothing'")
         if sc.filter != NO_FILTER and sc.filter not in (config.get("filters") or {}):
             raise ConfigError(f"sweeps: filter {sc.filter!r} is not defined under 'filters'")
+        if sc.diffuse != NO_DIFFUSE and sc.diffuse not in (config.get("diffuse") or {}):
+            raise ConfigError(f"sweeps: diffuse {sc.diffuse!r} is not defined under 'diffuse'")
 
 
 def check_config(config: Mapping[str, Any]) -> None:
@@ -330,7 +424,9 @@ def check_config(config: Mapping[str, Any]) -> None:
     - ``figure_seed`` one of ``seeds``;
     - every scenario of ``sweeps`` names a defined array and valid wildcards;
     - ``sky.path`` given when ``sky.source`` is ``file``;
-    - ``error_sets`` names that do not clash with the built-in ``{errors}`` grammar.
+    - ``error_sets`` names that do not clash with the built-in ``{errors}`` grammar;
+    - ``diffuse`` entries with a known model (a ``path`` for ``file``, a
+      power-of-two ``nside`` for ``synchrotron``) and ``figure_diffuse`` one of them.
     """
     f = config["frequency"]
     if not float(f["stop"]) > float(f["start"]):
@@ -346,6 +442,7 @@ def check_config(config: Mapping[str, Any]) -> None:
         check_error_sets(config.get("error_sets") or None)
     except ValueError as err:
         raise ConfigError(f"error_sets: {err}") from err
+    _check_diffuse(config)
     _check_scenarios(config, sweep_scenarios(config))
 
 

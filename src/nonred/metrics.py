@@ -51,11 +51,15 @@ METRIC_COLUMNS = (
     "weighting_kind",
     "smoothing",
     "filter",
+    "diffuse",
 )
 #: Columns :func:`metrics_table` derives from ``cut``.
 _DERIVED = ("weighting", "weighting_kind")
 #: The columns that name a scenario (its axes).
 SCENARIO_COLUMNS = ("array", "beam", "errors", "seed", "cut", "noise", "field", "gains", "smoothing", "filter")
+SCENARIO_COLUMNS += ("diffuse",)  # the sky's diffuse component (``none``: the paper's point sources)
+#: Columns a row may leave out, with the paper's value (rows written before the axis existed).
+_OPTIONAL = {"diffuse": "none"}
 
 
 def _check_pspec(pspec: xr.Dataset) -> None:
@@ -244,7 +248,7 @@ def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
         (:func:`nonred.names.weighting_order`: effective length, binary
         before Gaussian, ``nocut`` last), index 0..n-1.
     """
-    rows = [dict(r) for r in rows]
+    rows = [{**_OPTIONAL, **dict(r)} for r in rows]
     given = [c for c in METRIC_COLUMNS if c not in _DERIVED]
     for i, r in enumerate(rows):
         missing = [c for c in given if c not in r]
@@ -260,12 +264,13 @@ def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
     df["n_window"] = df["n_window"].astype(int)
     for c in ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1"):
         df[c] = df[c].astype(float)
-    for c in ("array", "beam", "errors", "cut", "noise", "field", "gains", "weighting", "weighting_kind"):
+    for c in ("array", "beam", "errors", "cut", "noise", "field", "gains", "weighting", "weighting_kind", "diffuse"):
         df[c] = df[c].astype(str)
     order = df["cut"].map(weighting_order)
     df = df.assign(_len=order.map(lambda t: t[0]), _kind=order.map(lambda t: t[1]))
     df = df.sort_values(
-        ["array", "beam", "errors", "seed", "noise", "field", "gains", "_len", "_kind", "cut"], kind="mergesort"
+        ["array", "beam", "errors", "seed", "noise", "field", "gains", "diffuse", "_len", "_kind", "cut"],
+        kind="mergesort",
     )
     dup = df.duplicated(list(SCENARIO_COLUMNS))
     if dup.any():
@@ -380,11 +385,17 @@ def paper_field_rows(window: pd.DataFrame) -> pd.DataFrame:
     """The rows of a window table in the paper's field (the field of its no-noise, smooth-gain rows).
 
     Rows with noise or gain structure stay (they are told apart by their own
-    columns); rows of other fields are dropped. A table without a ``field``
-    column is returned unchanged.
+    columns); rows of other fields are dropped, and so are rows whose sky
+    has a diffuse component (column ``diffuse`` other than ``none``: the
+    paper's sky is point sources only). A table without a ``field`` column
+    is returned unchanged.
     """
     if "field" not in window or window.empty:
         return window
+    if "diffuse" in window:
+        window = window[window["diffuse"].astype(str) == "none"]
+        if window.empty:
+            return window
     paper = window
     for column, value in (("noise", "none"), ("gains", "smooth")):
         if column in paper:

@@ -25,7 +25,8 @@ everywhere. Three grammars live here:
 ``{axes}``, the axes beyond the paper in a vis file's stem
     an ordered tuple of :class:`Axis` (:data:`VIS_AXES`): each writes
     ``_{marker}{value}`` into the name, and only when its value differs
-    from the default (``_noise-{name}``, ``_lst{H}h``, ``_gains-{name}``).
+    from the default (``_noise-{name}``, ``_lst{H}h``, ``_gains-{name}``,
+    ``_diffuse-{name}``).
     :func:`axes_pattern`, :func:`format_axes` and :func:`parse_axes` work
     on any such tuple.
 
@@ -593,6 +594,7 @@ VIS_AXES: tuple[Axis, ...] = (
     Axis("noise", "noise-", TOKEN_PATTERN, "none"),
     Axis("field", "", FIELD_PATTERN, None),
     Axis("gains", "gains-", TOKEN_PATTERN, "smooth"),
+    Axis("diffuse", "diffuse-", TOKEN_PATTERN, "none"),
 )
 
 

@@ -363,6 +363,23 @@ def _pick_baselines(gram: np.ndarray, ant1: np.ndarray, ant2: np.ndarray) -> np.
     return out
 
 
+@numba.njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+def _redundant_recurrence(weight, state, step, out):  # pragma: no cover - compiled
+    """``out[f, g] += sum_s weight[f, s] state[g, s] step[g, s]^f``: the fringe advanced channel by channel."""
+    n_freq, n_src = weight.shape
+    n_group = state.shape[0]
+    for g in numba.prange(n_group):
+        acc = np.zeros(n_freq, dtype=np.complex128)
+        for s in range(n_src):
+            e = state[g, s]
+            st = step[g, s]
+            for f in range(n_freq):
+                acc[f] += weight[f, s] * e
+                e = e * st
+        for f in range(n_freq):
+            out[f, g] += acc[f]
+
+
 def simulate_redundant(
     group_vector: np.ndarray,
     freqs: np.ndarray,
@@ -372,8 +389,22 @@ def simulate_redundant(
     beam: str,
     aperture: float = 6.0,
     chunk: int = DEFAULT_CHUNK,
+    source_chunk: int = DEFAULT_SOURCE_CHUNK,
+    method: str = "auto",
 ) -> np.ndarray:
     """Visibilities of ideal, identical antennas, one per baseline vector.
+
+    On a uniform frequency grid (:func:`uniform_step`) the fringe
+    ``exp(-i k b . r)`` of each group and source is advanced from channel to
+    channel by one complex multiplication in a compiled loop (two complex
+    exponentials per group and source for the whole band, then ``n_freq``
+    multiply-adds), over blocks of ``source_chunk`` sources (memory ``32
+    n_group source_chunk`` bytes: 50 MB for the 1,501 groups of the HERA
+    core). It equals the direct sum (``method="direct"``: one exponential
+    per group, source and channel) to ~1e-14 of the largest ``|V|`` over
+    100 channels. Measured on this machine (HERA core, 100 channels, one
+    thread): 126 GLEAM sources 0.05 s (direct 1.2 s); 6,000 diffuse pixels
+    ~1.5 s (direct ~60 s).
 
     Parameters
     ----------
@@ -387,7 +418,11 @@ def simulate_redundant(
     aperture : float, optional
         Nominal aperture radius, m; beams are circular and zenith-pointed.
     chunk : int, optional
-        Number of channels computed at once.
+        Number of channels computed at once by the direct sum.
+    source_chunk : int, optional
+        Sources per block of the recurrence.
+    method : {"auto", "recurrence", "direct"}, optional
+        ``auto``: the recurrence on a uniform grid, else the direct sum.
 
     Returns
     -------
@@ -402,7 +437,22 @@ def simulate_redundant(
     if group_vector.ndim != 2 or group_vector.shape[1] != 3:
         raise ValueError(f"group_vector must have shape (n_group, 3), got {group_vector.shape}")
     lmn, flux = check_sky(lmn, flux, freqs.size)
+    source_chunk = _check_chunk(source_chunk, name="source_chunk")
+    if method not in ("auto", "recurrence", "direct"):
+        raise ValueError(f"unknown method {method!r}; expected 'auto', 'recurrence' or 'direct'")
     bm = power_beam(beam, lmn[:, 0], lmn[:, 1], freqs, a_x=aperture, a_y=aperture)  # (n_freq, n_src)
+    df = uniform_step(freqs)
+    if method == "recurrence" and df is None:
+        raise ValueError("method='recurrence' needs a uniform frequency grid")
+    if method != "direct" and df is not None:
+        out = np.zeros((freqs.size, group_vector.shape[0]), dtype=np.complex128)
+        weight = np.ascontiguousarray(bm * flux)
+        for s0 in range(0, lmn.shape[0], source_chunk):
+            path = group_vector @ lmn[s0 : s0 + source_chunk].T  # (n_group, n_blk), m
+            state = np.exp((-2j * np.pi * freqs[0] / C_LIGHT) * path)
+            step = np.exp((-2j * np.pi * df / C_LIGHT) * path)
+            _redundant_recurrence(np.ascontiguousarray(weight[:, s0 : s0 + source_chunk]), state, step, out)
+        return out
     weight = (bm * flux).astype(np.complex128)
     path = group_vector @ lmn.T  # (n_group, n_src), m
     out = np.empty((freqs.size, group_vector.shape[0]), dtype=np.complex128)
@@ -460,6 +510,7 @@ def simulate_scenario(
     rng: np.random.Generator | None = None,
     noise_sefd_jy: float = 0.0,
     noise_integration_s: float = 0.0,
+    source_kind: np.ndarray | None = None,
 ) -> xr.Dataset:
     """Simulate one scenario: true, error-free and observed visibilities.
 
@@ -498,6 +549,10 @@ def simulate_scenario(
         recorded (0: not given). When both are given they must reproduce
         ``noise_std`` by :func:`nonred.noise.noise_std` with the channel
         width of ``freqs``.
+    source_kind : ndarray of int, shape (n_src,), optional
+        What each source is, stored as ``source_kind``: 0 a point source, 1
+        a pixel of a diffuse map (:func:`nonred.sky.diffuse.combine_sources`);
+        default all 0.
 
     Returns
     -------
@@ -505,8 +560,8 @@ def simulate_scenario(
         The ``results/vis`` contract of docs/design.md: ``vis_true``,
         ``vis_redundant``, ``vis_obs``, ``gain_true``, ``antpos_true``,
         ``aperture_x``, ``aperture_y``, ``pointing_l``, ``pointing_m``,
-        ``source_lmn``, ``source_flux``, ``ant1``, ``ant2``, ``bl_group``,
-        ``bl_sign``; dims ``freq`` (coordinate, Hz), ``bl``, ``ant``,
+        ``source_lmn``, ``source_flux``, ``source_kind``, ``ant1``, ``ant2``,
+        ``bl_group``, ``bl_sign``; dims ``freq`` (coordinate, Hz), ``bl``, ``ant``,
         ``group``, ``enu``, ``source``, ``lmn``. Attributes ``beam``,
         ``nominal_aperture_m``, ``baseline_beam``, ``noise_std`` (Jy),
         ``noise_sefd_jy``, ``noise_integration_s`` (0 without noise).
@@ -519,6 +574,9 @@ def simulate_scenario(
     if gains.shape != (freqs.size, layout.n_ant):
         raise ValueError(f"gains must have shape (n_freq, n_ant) = ({freqs.size}, {layout.n_ant}), got {gains.shape}")
     lmn, flux = check_sky(lmn, flux, freqs.size)
+    kind = np.zeros(lmn.shape[0], np.int8) if source_kind is None else np.asarray(source_kind).astype(np.int8)
+    if kind.shape != (lmn.shape[0],) or not np.all((kind == 0) | (kind == 1)):
+        raise ValueError(f"source_kind must be {lmn.shape[0]} values, each 0 (point) or 1 (pixel)")
     antpos_true = layout.antpos + antennas.dpos
     vis_true = simulate_visibilities(
         antpos_true,
@@ -563,6 +621,7 @@ def simulate_scenario(
             "pointing_m": ("ant", np.asarray(antennas.pointing_m, float), one),
             "source_lmn": (("source", "lmn"), lmn, one),
             "source_flux": (("freq", "source"), flux, {"units": "Jy"}),
+            "source_kind": ("source", kind, {"units": "1", "long_name": "0 point source, 1 diffuse-map pixel"}),
             "ant1": ("bl", layout.ant1, one),
             "ant2": ("bl", layout.ant2, one),
             "bl_group": ("bl", layout.bl_group, {"units": "1", "long_name": "index into group"}),

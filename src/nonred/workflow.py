@@ -55,13 +55,14 @@ def scenario_attrs(wildcards: Any, axes: dict[str, Any]) -> dict[str, Any]:
     wildcards : snakemake.io.Wildcards
         ``array, beam, errors, seed`` and, for cal and pspec files, ``cut``.
     axes : dict
-        The rule's ``params.axes`` (``noise``, ``field``, ``gains``; None
-        for the paper's no noise and smooth gains).
+        The rule's ``params.axes`` (``noise``, ``field``, ``gains``,
+        ``diffuse``; None for the paper's no noise, smooth gains and point
+        sources only).
 
     Returns
     -------
     dict
-        ``array, beam, errors, seed, noise, field, gains`` (and ``cut``,
+        ``array, beam, errors, seed, noise, field, gains, diffuse`` (and ``cut``,
         ``weighting``, its name again, ``weighting_kind``, ``smoothing`` and
         ``filter`` when the wildcards have a cut).
     """
@@ -75,6 +76,7 @@ def scenario_attrs(wildcards: Any, axes: dict[str, Any]) -> dict[str, Any]:
         "noise": axes["noise"]["name"] if axes.get("noise") else "none",
         "field": axes["field"],
         "gains": axes["gains"]["name"] if axes.get("gains") else "smooth",
+        "diffuse": axes["diffuse"]["name"] if axes.get("diffuse") else "none",
     }
     keys = wildcards.keys()
     if "cut" in keys:
