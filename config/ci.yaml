@@ -19,5 +19,9 @@ study:             # a handful of scenarios: two error levels, noise, a second f
     gains:  {errors: [none], gains: [smooth, ripple3], seeds: [1, 2], weightings: [cut3, nocut]}
     practice: {errors: [fiducial], gains: [smooth, cable], smoothing: [none, dpss30], seeds: [1, 2], weightings: [cut3, nocut]}
     filter: {errors: [fiducial], smoothing: [none, dpss30], filters: [none, dayenu], seeds: [1], weightings: [cut3, nocut]}
-sweeps:            # one smoothed and delay-filtered scenario, so that the smoother and the filter run in CI
+    diffuse: {errors: [fiducial], diffuse: [none, gsm], seeds: [1], weightings: [cut3, nocut]}
+diffuse:           # the diffuse sky at low resolution (768 pixels, ~380 above the horizon)
+  gsm: {nside: 8}
+sweeps:            # one smoothed and delay-filtered scenario, so that the smoother and the filter run in CI; one diffuse sky
   - {arrays: [hera], beams: [airy], errors: [fiducial], cuts: [cut3, nocut], smoothing: [none, dpss30], filters: [none, dayenu]}
+  - {arrays: [hera], beams: [airy], errors: [fiducial], cuts: [cut3, nocut], diffuse: [gsm]}

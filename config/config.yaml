@@ -68,6 +68,11 @@ noise:             # the {noise} axis ("_noise-<name>"): radiometer noise on vis
     stable: 1.07e+8               # gains stable over a season, solved once from 10^5 integrations of each night
                                   # (N = 0.0018 Jy: gain noise ~1e-4, where it competes with non-redundancy)
 
+diffuse:           # the {diffuse} axis ("_diffuse-<name>" in the vis stem; paper: none, point sources only)
+  gsm: {model: synchrotron, nside: 32, seed: 0}   # statistical Galactic synchrotron (nonred.sky.diffuse; parameters
+                                                  # and sources there); nside 32: ~6,100 pixels above the horizon
+  # mymap: {model: file, path: gsm2016_150MHz.fits, frame: galactic, unit: K, freq_hz: 150.0e+6, beta: -2.5}
+figure_diffuse: gsm          # the diffuse sky of fig06d / fig11d (`snakemake -c2 diffuse`)
 error_sets: {}     # name -> {position: m, beamsize: deg, pointing: deg}: extra {errors} names (missing types 0)
 #  e.g. tight: {position: 0.01, beamsize: 0.05, pointing: 0.1}
 
@@ -151,3 +156,5 @@ study:             # `snakemake -c2 study` (not in the default target): which we
     # the foreground delay filter (DAYENU) on and off, raw and smoothed solutions
     filter: {errors: [fiducial], smoothing: [none, dpss30], filters: [none, dayenu], seeds: [1, 2, 3],
              weightings: [cut2.31, cut3, cut4, cut6, cut9, nocut, gauss3]}
+    diffuse: {errors: [none, fiducial], diffuse: [none, gsm], seeds: [1, 2, 3],
+              weightings: [cut2.31, cut3, cut4, cut6, cut9, nocut, gauss3]}

@@ -187,6 +187,36 @@ properties:
         type: object
         propertyNames: {pattern: "^[a-z][a-z0-9]*$", not: {const: none}}
         additionalProperties: {$ref: "#/definitions/positive"}
+  diffuse:
+    description: "Diffuse skies by name (the {diffuse} axis, _diffuse-NAME in the vis stem; paper: none, point sources only): a statistical Galactic synchrotron model or a user's HEALPix FITS map."
+    type: object
+    propertyNames: {pattern: "^[a-z][a-z0-9]*$", not: {const: none}}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [model]
+      properties:
+        model: {enum: [synchrotron, file], description: "synchrotron: the seeded statistical model of nonred.sky.diffuse; file: a HEALPix FITS map or cube (e.g. written by pygdsm)."}
+        nside: {type: integer, minimum: 1, description: "synchrotron: HEALPix resolution (a power of two; pixels ~ 12 nside^2, about half above the horizon)."}
+        seed: {type: integer, minimum: 0, description: "synchrotron: seed of the random fields (stream 'diffuse'); the same sky for every scenario seed."}
+        lmax: {type: integer, minimum: 2, description: "synchrotron: largest multipole drawn (default 3 nside - 1)."}
+        t_mean_k: {type: number, description: "synchrotron: mean 150 MHz brightness temperature, K (Rogers & Bowman 2008: 237)."}
+        beta_mean: {type: number, description: "synchrotron: mean spectral index (Rogers & Bowman 2008: -2.5)."}
+        beta_sigma: {$ref: "#/definitions/nonneg", description: "synchrotron: rms of the spectral index over the sky (0.1)."}
+        cl_amplitude_k2: {$ref: "#/definitions/nonneg", description: "synchrotron: C_l at l = cl_ell_ref and cl_freq_ref_hz, K^2 (Santos, Cooray & Knox 2005: 700 mK^2)."}
+        cl_slope: {type: number, description: "synchrotron: C_l proportional to l^-cl_slope (2.4)."}
+        cl_ell_ref: {$ref: "#/definitions/positive", description: "synchrotron: reference multipole of the amplitude (1000)."}
+        cl_freq_ref_hz: {$ref: "#/definitions/positive", description: "synchrotron: reference frequency of the amplitude, Hz (130 MHz)."}
+        cl_alpha: {type: number, description: "synchrotron: frequency scaling of the C_l amplitude, (nu/nu_ref)^(2 alpha) (2.8)."}
+        ref_freq_hz: {$ref: "#/definitions/positive", description: "synchrotron: frequency of t_mean_k and of the spectral index, Hz (150 MHz)."}
+        path: {type: string, description: "file: the HEALPix FITS map (RING or NESTED; one column per frequency)."}
+        frame: {enum: [galactic, icrs], description: "file: frame of the map (default: the header's COORDSYS)."}
+        unit: {type: string, description: "file: K, mK, Jy/sr or MJy/sr (default: the header's TUNIT1)."}
+        freq_hz:
+          description: "file: frequency of each map column, Hz (default: the configured channels, one column each)."
+          oneOf: [{$ref: "#/definitions/positive"}, {type: array, minItems: 1, items: {$ref: "#/definitions/positive"}}]
+        beta: {type: number, description: "file: spectral index extending a single map to the channels (default -2.5)."}
+  figure_diffuse: {type: string, pattern: "^[a-z][a-z0-9]*$", description: "The diffuse sky (a key of diffuse) of the figures fig06d and fig11d (default: the first key of diffuse)."}
   error_sets:
     description: "Extra {errors} names, each with its own standard deviations (a type left out is 0)."
     type: object
@@ -223,6 +253,7 @@ properties:
             gains: {type: array, minItems: 1, items: {type: string}, description: "Gain structures (smooth or keys of gain_structures)."}
             smoothing: {type: array, minItems: 1, items: {type: string}, description: "Smoothers of the gain solutions (none or names of `smoothing`)."}
             filters: {type: array, minItems: 1, items: {type: string}, description: "Delay filters before the power spectrum (none or names of `filters`)."}
+            diffuse: {type: array, minItems: 1, items: {type: string}, description: "Diffuse skies added to the point sources (none or keys of `diffuse`)."}
             weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(?:nocut|(?:gauss|cut)(?:[1-9][0-9]{0,5}(?:\\.[0-9]{0,5}[1-9])?|0\\.[0-9]{0,5}[1-9]))$"}, description: "Weightings of this slice (default study.weightings)."}
             seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}, description: "Seeds of this slice (default study.seeds)."}
   claims:
@@ -279,3 +310,4 @@ properties:
         gains: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}, description: "Gain structures (smooth or keys of gain_structures)."}
         smoothing: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}, description: "Smoothers of the gain solutions (none or keys of smoothing)."}
         filters: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}, description: "Delay filters before the power spectrum (none or keys of filters)."}
+        diffuse: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9]*$"}, description: "Diffuse skies added to the point sources (none or keys of diffuse)."}

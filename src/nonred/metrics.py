@@ -59,7 +59,7 @@ _DERIVED = ("weighting", "weighting_kind")
 SCENARIO_COLUMNS = ("array", "beam", "errors", "seed", "cut", "noise", "field", "gains", "smoothing", "filter")
 SCENARIO_COLUMNS += ("diffuse",)  # the sky's diffuse component (``none``: the paper's point sources)
 #: Columns a row may leave out, with the paper's value (rows written before the axis existed).
-_OPTIONAL = {"diffuse": "none"}
+_OPTIONAL = {"smoothing": "none", "filter": "none", "diffuse": "none"}
 
 
 def _check_pspec(pspec: xr.Dataset) -> None:

@@ -26,6 +26,7 @@ STREAM: dict[str, int] = {
     "ripple": 5,
     "reflection": 6,
     "noise": 7,
+    "diffuse": 20,  # the statistical diffuse sky (seeded by its config entry, not the scenario)
 }
 
 

@@ -51,6 +51,7 @@ import pandas as pd
 
 from nonred.config import (
     BEAMS,
+    NO_DIFFUSE,
     NO_FILTER,
     NO_NOISE,
     NO_SMOOTHING,
@@ -87,10 +88,10 @@ __all__ = [
 #: Columns of :func:`study_plan`.
 PLAN_COLUMNS = (
     "slice", "array", "beam", "errors", "seed", "noise", "field", "gains", "weighting", "vis_stem", "stem",
-    "smoothing", "filter",
+    "smoothing", "filter", "diffuse",
 )  # fmt: skip
 #: The columns that name one point of a slice (the seeds and weightings vary within it).
-GROUP_COLUMNS = ("slice", "errors", "noise", "field", "gains", "smoothing", "filter")
+GROUP_COLUMNS = ("slice", "errors", "noise", "field", "gains", "smoothing", "filter", "diffuse")
 #: Columns of :func:`optimum_table`.
 OPTIMUM_COLUMNS = GROUP_COLUMNS + (
     "metric",
@@ -105,12 +106,12 @@ OPTIMUM_COLUMNS = GROUP_COLUMNS + (
 #: The leading columns of results/study/window.csv (one row per scenario and slice).
 WINDOW_COLUMNS = (
     "slice", "array", "beam", "errors", "seed", "weighting", "noise", "field", "gains",
-    "n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1", "smoothing", "filter",
+    "n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1", "smoothing", "filter", "diffuse",
 )  # fmt: skip
 #: The clean fractions of window.csv the study ranks weightings by.
 METRICS = ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1")
 #: Keys a slice may give: the axes it varies and the lists it overrides.
-SLICE_AXES = ("errors", "noise", "fields", "gains", "smoothing", "filters", "weightings", "seeds")
+SLICE_AXES = ("errors", "noise", "fields", "gains", "smoothing", "filters", "weightings", "seeds", "diffuse")
 #: Two means closer than this (absolute, clean fractions) count as a tie.
 TIE_TOLERANCE = 1e-12
 
@@ -217,6 +218,8 @@ def _check_axis(config: Mapping[str, Any], axis: str, values: list[Any], key: st
             raise ConfigError(f"{key}: smoothing {v!r} is neither {NO_SMOOTHING!r} nor defined under 'smoothing'")
         elif axis == "filters" and v != NO_FILTER and v not in (config.get("filters") or {}):
             raise ConfigError(f"{key}: filter {v!r} is neither {NO_FILTER!r} nor defined under 'filters'")
+        elif axis == "diffuse" and v != NO_DIFFUSE and v not in (config.get("diffuse") or {}):
+            raise ConfigError(f"{key}: diffuse {v!r} is neither {NO_DIFFUSE!r} nor defined under 'diffuse'")
     return values
 
 
@@ -277,6 +280,7 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
         "gains": [SMOOTH_GAINS],
         "smoothing": [NO_SMOOTHING],
         "filters": [NO_FILTER],
+        "diffuse": [NO_DIFFUSE],
     }
     rows: list[dict[str, Any]] = []
     for name, spec in study["slices"].items():
@@ -294,13 +298,14 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
             axes[axis] = _check_axis(config, axis, values, f"{key}.{axis}")
         s_seeds = _seeds(spec["seeds"], f"{key}.seeds") if "seeds" in spec else seeds
         s_weightings = _weightings(spec["weightings"], f"{key}.weightings") if "weightings" in spec else weightings
-        for errors, noise, field, gains, smoothing, filt, seed, weighting in itertools.product(
+        for errors, noise, field, gains, smoothing, filt, diffuse, seed, weighting in itertools.product(
             axes["errors"],
             axes["noise"],
             axes["fields"],
             axes["gains"],
             axes["smoothing"],
             axes["filters"],
+            axes["diffuse"],
             s_seeds,
             s_weightings,
         ):
@@ -316,6 +321,7 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
                 gains=gains,
                 smoothing=smoothing,
                 filter=filt,
+                diffuse=diffuse,
             )
             rows.append(
                 {
@@ -332,6 +338,7 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
                     "stem": sc.stem,
                     "smoothing": smoothing,
                     "filter": filt,
+                    "diffuse": diffuse,
                 }
             )
     plan = pd.DataFrame(rows, columns=list(PLAN_COLUMNS))
@@ -407,7 +414,7 @@ def study_window(plan: pd.DataFrame, rows: Mapping[str, pd.DataFrame]) -> pd.Dat
     """
     computed = pd.concat([frame.assign(vis_stem=stem) for stem, frame in rows.items()], ignore_index=True)
     computed = computed.drop(columns=["config_sha256"], errors="ignore")
-    for col, default in (("smoothing", NO_SMOOTHING), ("filter", NO_FILTER)):
+    for col, default in (("smoothing", NO_SMOOTHING), ("filter", NO_FILTER), ("diffuse", NO_DIFFUSE)):
         if col not in computed.columns:  # rows of a job that ran before these axes existed
             computed[col] = default
     keys = plan[["slice", "vis_stem", "weighting", "smoothing", "filter", "stem"]]
@@ -431,7 +438,15 @@ def _weighting_names(window: pd.DataFrame) -> pd.Series:
     raise ValueError("window has no column of weighting names ('weighting' or 'cut': nocut, cut<X>, gauss<X>)")
 
 
+#: Axes a window table may lack (written before they existed): their paper value.
+_OPTIONAL_AXES = {"smoothing": NO_SMOOTHING, "filter": NO_FILTER}
+_OPTIONAL_AXES["diffuse"] = NO_DIFFUSE  # the diffuse sky (none: the paper's point sources)
+
+
 def _check_window(window: pd.DataFrame, metrics: Sequence[str]) -> pd.DataFrame:
+    missing_axes = {c: v for c, v in _OPTIONAL_AXES.items() if c not in window.columns}
+    if missing_axes:
+        window = window.assign(**missing_axes)
     needed = list(GROUP_COLUMNS) + ["seed"] + list(metrics)
     missing = [c for c in needed if c not in window.columns]
     if missing:

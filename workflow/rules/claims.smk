@@ -80,7 +80,7 @@ rule captions:
         claims="results/claims.csv",
         vis=_files("vis", FIGS["fig05"]),  # the error-free HERA core (airy, no cutoff)
     output:
-        figures=[f"results/report/captions/{name}.rst" for name in FIGURE_INPUTS],
+        figures=[f"results/report/captions/{name}.rst" for name in PAPER_FIGURES],
         claims="results/report/captions/claims.rst",
     params:
         seed=config["figure_seed"],

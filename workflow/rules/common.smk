@@ -1,5 +1,6 @@
 # Shared definitions: scenario lists, code inputs and input functions.
 from nonred.config import figure_scenarios, paper_scenarios, parse_axes, parse_post
+from nonred.config import DIFFUSE_FIGURES, diffuse_params, diffuse_scenarios
 from nonred.names import parse_field
 
 SRC = Path(workflow.basedir) / "src" / "nonred"
@@ -26,6 +27,19 @@ def code(*modules):
 def sky_inputs(wildcards):
     extra = [config["sky"]["path"]] if config["sky"]["source"] == "file" else []
     return code("sky") + extra
+
+
+def diffuse_sky_inputs(wildcards):
+    """Code of the diffuse sky, and the user's map for a ``file`` model."""
+    spec = diffuse_params(config, wildcards.diffuse)
+    extra = [spec["path"]] if spec["model"] == "file" else []
+    return code("sky", "streams.py") + extra
+
+
+def diffuse_input(wildcards):
+    """The diffuse sky file a vis stem needs (``_diffuse-{name}``), or nothing."""
+    name = parse_axes(wildcards.axes, config)["diffuse"]
+    return [] if name == "none" else [f"results/sky/diffuse-{name}.nc"]
 
 
 def signal_inputs(wildcards):
@@ -57,7 +71,13 @@ FIGURE_INPUTS = {
     "fig10_gain_errors_cutoffs": {"vis": _files("vis", FIGS["fig10"]), "cal": _files("cal", FIGS["fig10"])},
     "fig11_cutoffs": {"pspec": _files("pspec", FIGS["fig11"]), "signal": SIGNAL},
     "fig12_cutoff_comparison": {"pspec": _files("pspec", FIGS["fig12"]), "signal": SIGNAL},
+    # beyond the paper: Figs. 6 and 11 on GLEAM plus the diffuse sky (target `diffuse`, not `all`)
+    "fig06d_fiducial_diffuse": {"pspec": _files("pspec", FIGS["fig06d"]), "signal": SIGNAL},
+    "fig11d_cutoffs_diffuse": {"pspec": _files("pspec", FIGS["fig11d"]), "signal": SIGNAL},
 }
+#: The figures of the default target (the paper's); the diffuse ones are drawn by target `diffuse`.
+DIFFUSE_FIGURE_NAMES = [n for n in FIGURE_INPUTS if n.split("_")[0] in DIFFUSE_FIGURES]
+PAPER_FIGURES = [n for n in FIGURE_INPUTS if n not in DIFFUSE_FIGURE_NAMES]
 
 
 def _gain_scenarios():
@@ -82,7 +102,8 @@ def axis_params(wildcards):
     structure = None
     if axes["gains"] != "smooth":
         structure = {"name": axes["gains"], **config["gain_structures"][axes["gains"]]}
-    return {"noise": noise, "field": axes["field"], "gains": structure}
+    diffuse = None if axes["diffuse"] == "none" else diffuse_params(config, axes["diffuse"])
+    return {"noise": noise, "field": axes["field"], "gains": structure, "diffuse": diffuse}
 
 
 def export_field(wildcards):

@@ -34,4 +34,4 @@ for _name, _inputs in FIGURE_INPUTS.items():
 
 rule figures:
     input:
-        [f"results/figures/{name}.{ext}" for name in FIGURE_INPUTS for ext in ("pdf", "png")],
+        [f"results/figures/{name}.{ext}" for name in PAPER_FIGURES for ext in ("pdf", "png")],

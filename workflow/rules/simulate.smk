@@ -6,6 +6,7 @@ rule simulate:
         code=code("sky", "layout.py", "antennas.py", "streams.py", "beams.py", "simulate.py", "noise.py", "config.py"),
         layout="results/layout/{array}.nc",
         catalog="results/sky/catalog.nc",
+        diffuse=diffuse_input,
     output:
         "results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
     params:

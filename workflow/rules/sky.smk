@@ -19,3 +19,25 @@ rule sky:
         "../envs/nonred.yaml"
     script:
         "../scripts/sky.py"
+
+
+# The diffuse Galactic sky of one config `diffuse` entry, on the configured channels (issue 19).
+rule diffuse_sky:
+    input:
+        diffuse_sky_inputs,
+    output:
+        "results/sky/diffuse-{diffuse}.nc",
+    params:
+        spec=lambda wc: diffuse_params(config, wc.diffuse),
+        frequency=config["frequency"],
+    log:
+        "results/logs/sky/diffuse-{diffuse}.log",
+    benchmark:
+        "results/benchmarks/sky/diffuse-{diffuse}.tsv"
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    conda:
+        "../envs/nonred.yaml"
+    script:
+        "../scripts/diffuse_sky.py"

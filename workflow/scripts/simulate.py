@@ -9,6 +9,7 @@ from nonred.names import parse_field
 from nonred.noise import noise_rng, noise_std
 from nonred.simulate import simulate_scenario
 from nonred.sky import field_sources, sky_label
+from nonred.sky.diffuse import with_diffuse
 from nonred.workflow import scenario_attrs, start
 
 log, config_hash = start(snakemake)
@@ -19,6 +20,13 @@ layout = layout_from_dataset(read_dataset(snakemake.input.layout))
 catalog = read_dataset(snakemake.input.catalog)
 lmn, flux, names = field_sources(catalog, freqs=freqs, ra0_deg=parse_field(p.axes["field"]), lat_deg=p.lat_deg)
 log.info("field %s: %d of %d sources above the horizon", p.axes["field"], lmn.shape[0], catalog.sizes["source"])
+n_points = lmn.shape[0]
+diffuse = read_dataset(snakemake.input.diffuse[0]) if p.axes.get("diffuse") else None
+lmn, flux, kind, diffuse_attrs = with_diffuse(
+    lmn, flux, diffuse, freqs=freqs, ra0_deg=parse_field(p.axes["field"]), lat_deg=p.lat_deg
+)
+if diffuse is not None:
+    log.info("diffuse %s: %d pixels above the horizon", diffuse_attrs["diffuse"], diffuse_attrs["n_diffuse_pixels"])
 antennas = draw_antennas(
     layout.n_ant,
     sigmas=parse_errors(wc.errors, p.levels, sets=p.error_sets or None),
@@ -57,6 +65,7 @@ ds = simulate_scenario(
     gains=gains,
     nominal_aperture=float(p.beam["aperture"]),
     baseline_beam=p.beam.get("baseline", "sqrt_power"),
+    source_kind=kind,
     **noise,
 )
 if structure:
@@ -69,6 +78,12 @@ if structure:
 ds.attrs.update(
     **scenario_attrs(wc, p.axes),
     sky_origin=str(catalog.attrs.get("origin", "")),
-    sky_label=sky_label(catalog, n_above=lmn.shape[0]),
+    sky_label=sky_label(catalog, n_above=n_points),
+    **{k: v for k, v in diffuse_attrs.items() if k != "diffuse"},
 )
+if diffuse is not None:
+    ds.attrs["sky_label"] += (
+        f" + diffuse {diffuse_attrs['diffuse_model']} (nside {diffuse_attrs['diffuse_nside']}, "
+        f"{diffuse_attrs['n_diffuse_pixels']} pixels above the horizon)"
+    )
 write_dataset(ds, snakemake.output[0], config_hash=config_hash)

@@ -78,6 +78,9 @@ __all__ = [
     "diffuse_dataset",
     "field_pixels",
     "combine_sources",
+    "DIFFUSE_KEYS",
+    "diffuse_sky",
+    "with_diffuse",
 ]
 
 #: Parameters of :func:`synchrotron_map` and their sources (see the module docstring).
@@ -510,3 +513,131 @@ def combine_sources(
         raise ValueError("each flux array needs one column per direction")
     kind = np.concatenate([np.zeros(point_lmn.shape[0], np.int8), np.ones(pixel_lmn.shape[0], np.int8)])
     return np.vstack([point_lmn, pixel_lmn]), np.hstack([point_flux, pixel_flux]), kind
+
+
+#: Keys of a config ``diffuse`` entry besides the model's parameters, per model.
+DIFFUSE_KEYS: dict[str, tuple[str, ...]] = {
+    "synchrotron": ("model", "nside", "seed", "lmax"),
+    "file": ("model", "path", "frame", "unit", "freq_hz", "beta"),
+}
+
+
+def diffuse_sky(spec: dict, freqs) -> xr.Dataset:
+    """The diffuse sky a config ``diffuse`` entry describes, on the simulation's channels.
+
+    Parameters
+    ----------
+    spec : dict
+        ``{model: synchrotron, nside, seed, lmax (optional), **params}``:
+        :func:`synchrotron_map` with ``rng = nonred.streams.stream_rng(seed,
+        "diffuse")`` and ``params`` overriding :data:`SYNCHROTRON_DEFAULTS`;
+        or ``{model: file, path, frame (optional), unit (optional), freq_hz
+        (optional), beta (optional)}``: a HEALPix FITS map or cube read by
+        :func:`read_healpix_fits`. ``freq_hz`` is the frequency of each map
+        column (Hz; default: the channels themselves, one column each); a
+        single map is extended to the channels as the power law ``(nu /
+        freq_hz)^beta`` (``beta`` default -2.5), several columns are
+        interpolated per pixel linearly in ``log T`` against ``log nu``.
+        A ``name`` key is ignored.
+    freqs : array_like, shape (n_freq,)
+        Channels, Hz.
+
+    Returns
+    -------
+    xarray.Dataset
+        :func:`diffuse_dataset`, with ``model`` the model (``synchrotron`` or
+        ``file``) and the parameters as ``param_*`` attributes (the file's
+        path as ``param_path``).
+
+    Raises
+    ------
+    ValueError
+        For an unknown model or key, or a map whose columns do not match ``freq_hz``.
+    """
+    from nonred.streams import stream_rng
+
+    spec = {k: v for k, v in dict(spec).items() if k != "name"}
+    model = spec.get("model")
+    if model not in DIFFUSE_KEYS:
+        raise ValueError(f"diffuse model must be one of {tuple(DIFFUSE_KEYS)}, got {model!r}")
+    freqs = _check_freqs(freqs)
+    if model == "synchrotron":
+        params = {k: v for k, v in spec.items() if k not in DIFFUSE_KEYS[model]}
+        nside = _check_nside(spec.get("nside"))
+        seed = int(spec.get("seed", 0))
+        temperature, used = synchrotron_map(
+            nside, freqs, rng=stream_rng(seed, "diffuse"), lmax=spec.get("lmax"), **params
+        )
+        return diffuse_dataset(
+            temperature, freqs, nside=nside, frame="galactic", model=model, params={"seed": seed, **used}
+        )
+    unknown = sorted(set(spec) - set(DIFFUSE_KEYS[model]))
+    if unknown:
+        raise ValueError(f"diffuse file: unknown keys {unknown}; allowed {DIFFUSE_KEYS[model]}")
+    map_freqs = freqs if spec.get("freq_hz") is None else np.atleast_1d(np.asarray(spec["freq_hz"], dtype=float))
+    maps, frame, nside = read_healpix_fits(
+        spec["path"], freqs=map_freqs, frame=spec.get("frame"), unit=spec.get("unit")
+    )
+    beta = float(spec.get("beta", -2.5))
+    if map_freqs.size == 1:
+        temperature = maps[0][None, :] * (freqs[:, None] / map_freqs[0]) ** beta
+    elif map_freqs.shape == freqs.shape and np.allclose(map_freqs, freqs, rtol=1e-12, atol=0):
+        temperature = maps
+    else:
+        order = np.argsort(map_freqs)
+        logf, logt = np.log(map_freqs[order]), np.log(np.maximum(maps[order], 1e-300))
+        x = np.log(freqs)
+        idx = np.clip(np.searchsorted(logf, x) - 1, 0, logf.size - 2)
+        w = ((x - logf[idx]) / (logf[idx + 1] - logf[idx]))[:, None]
+        temperature = np.exp((1 - w) * logt[idx] + w * logt[idx + 1])
+    params = {"path": str(spec["path"]), "beta": beta, "map_freqs_hz": ",".join(f"{f:.6g}" for f in map_freqs)}
+    return diffuse_dataset(temperature, freqs, nside=nside, frame=frame, model=model, params=params)
+
+
+def with_diffuse(
+    point_lmn: np.ndarray,
+    point_flux: np.ndarray,
+    diffuse: xr.Dataset | None,
+    *,
+    freqs,
+    ra0_deg: float = FIELD_RA_DEG,
+    lat_deg: float = HERA_LAT_DEG,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+    """The sky a scenario simulates: its point sources, then the diffuse pixels above the horizon.
+
+    Parameters
+    ----------
+    point_lmn : ndarray, shape (n_point, 3)
+    point_flux : ndarray, shape (n_freq, n_point), Jy
+    diffuse : xarray.Dataset or None
+        ``results/sky/diffuse-{name}.nc`` (:func:`diffuse_dataset`); None: points only.
+    freqs : array_like, shape (n_freq,)
+        Channels, Hz.
+    ra0_deg, lat_deg : float, optional
+        Zenith RA and latitude, deg.
+
+    Returns
+    -------
+    lmn, flux, kind
+        As :func:`combine_sources` (``kind`` all 0 without ``diffuse``).
+    attrs : dict
+        Attributes for the vis file: ``diffuse`` (the name, ``none``),
+        ``diffuse_model``, ``diffuse_nside`` (0 without), ``n_point_sources``,
+        ``n_diffuse_pixels`` (above the horizon).
+    """
+    point_lmn = np.asarray(point_lmn, float).reshape(-1, 3)
+    point_flux = np.asarray(point_flux, float)
+    if diffuse is None:
+        kind = np.zeros(point_lmn.shape[0], np.int8)
+        attrs = {"diffuse": "none", "diffuse_model": "none", "diffuse_nside": 0}
+        return point_lmn, point_flux, kind, attrs | {"n_point_sources": point_lmn.shape[0], "n_diffuse_pixels": 0}
+    pix_lmn, pix_flux, _ = field_pixels(diffuse, freqs=freqs, ra0_deg=ra0_deg, lat_deg=lat_deg)
+    lmn, flux, kind = combine_sources(point_lmn, point_flux, pix_lmn, pix_flux)
+    attrs = {
+        "diffuse": str(diffuse.attrs.get("diffuse", diffuse.attrs.get("model", ""))),
+        "diffuse_model": str(diffuse.attrs["model"]),
+        "diffuse_nside": int(diffuse.attrs["nside"]),
+        "n_point_sources": point_lmn.shape[0],
+        "n_diffuse_pixels": pix_lmn.shape[0],
+    }
+    return lmn, flux, kind, attrs

@@ -1,0 +1,23 @@
+"""Rule `diffuse_sky`: a HEALPix diffuse sky (statistical synchrotron or a user's FITS map) on the channels."""
+
+import numpy as np
+
+from nonred.io import write_dataset
+from nonred.sky.diffuse import diffuse_sky
+from nonred.workflow import start
+
+log, config_hash = start(snakemake)
+p = snakemake.params
+freqs = np.linspace(float(p.frequency["start"]), float(p.frequency["stop"]), int(p.frequency["n_chan"]))
+ds = diffuse_sky(p.spec, freqs)
+ds.attrs["diffuse"] = snakemake.wildcards.diffuse
+log.info(
+    "diffuse %s: model %s, nside %d, %d pixels, mean %.1f K at %.1f MHz",
+    snakemake.wildcards.diffuse,
+    ds.attrs["model"],
+    ds.attrs["nside"],
+    ds.sizes["pixel"],
+    float(ds["temperature_k"].isel(freq=freqs.size // 2).mean()),
+    freqs[freqs.size // 2] / 1e6,
+)
+write_dataset(ds, snakemake.output[0], config_hash=config_hash)
