@@ -52,6 +52,7 @@ include: "workflow/rules/claims.smk"
 include: "workflow/rules/study.smk"
 include: "workflow/rules/paper.smk"
 include: "workflow/rules/export.smk"
+include: "workflow/rules/diffuse.smk"
 
 
 rule all:

@@ -20,6 +20,7 @@ from nonred.metrics import paper_field_rows
 from nonred.names import weighting_kind, weighting_order
 
 __all__ = ["ReportTables", "PAPER_TEXT", "figure_captions", "table_caption", "captions_from_files", "study_captions"]
+__all__ += ["diffuse_captions"]
 
 #: What the paper shows in each figure (our words; figure numbers as in the paper).
 PAPER_TEXT: dict[str, str] = {
@@ -286,6 +287,18 @@ def study_captions(optimum: pd.DataFrame) -> dict[str, str]:
             + _best_lines(optimum, "levels", whole, lambda r: str(r["errors"]))
             + ".\n"
         ),
+        "fig18_diffuse": (
+            "Beyond the paper (its Sec. 5: the sky model lacks diffuse Galactic emission): the weighting study on the "
+            "GLEAM point sources alone (solid) and with a statistical Galactic synchrotron sky added (dashed; 237 K "
+            "at 150 MHz, spectral index -2.5, angular spectrum of Santos, Cooray & Knox 2005), without antenna errors "
+            "and with the fiducial ones. The diffuse sky is brightest on the shortest baselines, the ones a short "
+            "cutoff calibrates on: does calibrating on them still win when they see the Galaxy?\n\n"
+            "This run, best weighting for the low-k corner: "
+            + _best_lines(optimum, "diffuse", lowk, lambda r: f"{r['errors']} errors, diffuse {r['diffuse']}")
+            + ". Whole window: "
+            + _best_lines(optimum, "diffuse", whole, lambda r: f"{r['errors']} errors, diffuse {r['diffuse']}")
+            + ".\n"
+        ),
         "fig15_optimum_fields_gains": (
             "How the answer depends on the field (LST of the zenith) and on spectral structure in the gains.\n\n"
             "This run, low-k corner, by field: "
@@ -294,4 +307,52 @@ def study_captions(optimum: pd.DataFrame) -> dict[str, str]:
             + _best_lines(optimum, "gains", lowk, lambda r: f"{r['errors']} errors, {r['gains']} gains")
             + ".\n"
         ),
+    }
+
+
+def diffuse_captions(window: pd.DataFrame, *, seed: int) -> dict[str, str]:
+    """Captions of fig06d and fig11d: Figs. 6 and 11 on GLEAM plus the diffuse sky, against GLEAM alone.
+
+    Parameters
+    ----------
+    window : pandas.DataFrame
+        ``results/metrics/window_diffuse.csv``: the diffuse figures' scenarios
+        and their point-source twins (column ``diffuse``).
+    seed : int
+        The figure seed.
+
+    Returns
+    -------
+    dict
+        ``fig06d_fiducial_diffuse`` and ``fig11d_cutoffs_diffuse`` -> caption text.
+    """
+    w = window[(window["seed"] == int(seed)) & (window["array"] == "hera") & (window["beam"] == "airy")]
+    skies = [d for d in dict.fromkeys(w["diffuse"].astype(str)) if d != "none"]
+    sky = skies[0] if skies else "none"
+
+    def pct(errors: str, cut: str, diffuse: str, column: str) -> str:
+        sel = w[(w["errors"] == errors) & (w["cut"] == cut) & (w["diffuse"].astype(str) == diffuse)]
+        return f"{100 * float(sel[column].iloc[0]):.0f} %" if len(sel) else "n/a"
+
+    def pair(errors: str, cut: str) -> str:
+        return (
+            f"{pct(errors, cut, sky, 'f_clean_1')} of the window, {pct(errors, cut, sky, 'f_clean_lowk_1')} of the "
+            f"low-k corner (GLEAM alone: {pct(errors, cut, 'none', 'f_clean_1')}, "
+            f"{pct(errors, cut, 'none', 'f_clean_lowk_1')})"
+        )
+
+    cuts = sorted({c for c in w["cut"].astype(str) if weighting_kind(c) == "binary"}, key=weighting_order)
+    intro = (
+        f"Beyond the paper: its Fig. {{n}} with the diffuse Galactic sky '{sky}' added to the GLEAM point sources "
+        "(a statistical synchrotron map, each HEALPix pixel above the horizon simulated as a source at its centre). "
+    )
+    return {
+        "fig06d_fiducial_diffuse": intro.format(n=6)
+        + "No errors, fiducial errors with every baseline, and their difference.\n\n"
+        + f"This run, clean: no errors {pair('none', 'nocut')}; fiducial errors {pair('fiducial', 'nocut')}.\n",
+        "fig11d_cutoffs_diffuse": intro.format(n=11)
+        + "Fiducial errors calibrated with each cutoff and without.\n\n"
+        + "This run, clean: "
+        + "; ".join(f"{c} {pair('fiducial', c)}" for c in [*cuts, "nocut"])
+        + ".\n",
     }

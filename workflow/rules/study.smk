@@ -6,6 +6,7 @@ from nonred.study import study_plan, study_vis_tasks
 STUDY_PLAN = study_plan(config)
 STUDY_VIS = study_vis_tasks(STUDY_PLAN)
 STUDY_FIGURES = ["fig13_weighting_curves", "fig14_optimum_vs_level", "fig15_optimum_fields_gains"]
+STUDY_FIGURES += ["fig18_diffuse"]  # the diffuse Galactic sky (slice `diffuse`)
 
 
 rule study_vis:
@@ -69,7 +70,7 @@ for _name in STUDY_FIGURES:
             _name
         input:
             code=code("study.py", "config.py", "plots/__init__.py", "plots/style.py", "plots/make.py",
-                      "plots/study.py"),
+                      "plots/study.py", "plots/diffuse.py"),
             window="results/study/window.csv",
             optimum="results/study/optimum.csv",
         output:

@@ -198,6 +198,22 @@ def _fig15(inp, **_) -> tuple[Figure, str]:
     return fig15_optimum_fields_gains(inp["optimum"][0], inp["window"][0]), "fig15_optimum_fields_gains"
 
 
+def _fig06d(inp, **_) -> tuple[Figure, str]:
+    fig, _caption = _fig06(inp)
+    return fig, "As Fig. 6 on GLEAM plus the diffuse Galactic sky: no errors, fiducial errors, their difference."
+
+
+def _fig11d(inp, **_) -> tuple[Figure, str]:
+    fig, _caption = _fig11(inp)
+    return fig, "As Fig. 11 on GLEAM plus the diffuse Galactic sky: fiducial errors with each cutoff."
+
+
+def _fig18(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.diffuse import fig18_diffuse
+
+    return fig18_diffuse(inp["window"][0]), "fig18_diffuse"
+
+
 #: Figure name (as in ``results/figures/{name}.pdf``) -> builder: the paper's
 #: figures 1-12 and the study's 13-15 (inputs ``window`` and ``optimum``,
 #: the study's CSV tables). A builder takes the loaded inputs by kind and
@@ -218,6 +234,10 @@ FIGURES: dict[str, Callable[..., tuple[Figure, str]]] = {
     "fig13_weighting_curves": _fig13,
     "fig14_optimum_vs_level": _fig14,
     "fig15_optimum_fields_gains": _fig15,
+    # beyond the paper: the diffuse Galactic sky (target `diffuse`; fig18 in target `study`)
+    "fig06d_fiducial_diffuse": _fig06d,
+    "fig11d_cutoffs_diffuse": _fig11d,
+    "fig18_diffuse": _fig18,
 }
 
 
