@@ -164,6 +164,9 @@ def test_metrics_table_columns_and_order():
         "gains",
         "weighting",
         "weighting_kind",
+        "smoothing",
+        "filter",
+        "diffuse",
     ]
     assert list(df["weighting"]) == list(df["cut"])  # the name, as in results/study/window.csv
     assert list(df["weighting_kind"][2:]) == ["binary", "binary", "uniform", "binary"]

@@ -200,6 +200,7 @@ def test_scenario_dataset_contract():
         "pointing_m": (("ant",), "1"),
         "source_lmn": (("source", "lmn"), "1"),
         "source_flux": (("freq", "source"), "Jy"),
+        "source_kind": (("source",), "1"),
         "ant1": (("bl",), "1"),
         "ant2": (("bl",), "1"),
         "bl_group": (("bl",), "1"),
