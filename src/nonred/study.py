@@ -18,8 +18,9 @@ space, each varying a few axes around the paper's scenario:
         gains:  {gains: [smooth, ripple4], weightings: [cut3, nocut]}
 
 An axis a slice leaves out takes the paper's value (errors ``fiducial``,
-noise ``none``, the field of ``sky.ra0_deg``, gains ``smooth``); a slice
-may override ``weightings`` and ``seeds``.
+noise ``none``, the field of ``sky.ra0_deg``, gains ``smooth``, diffuse
+``none``: point sources only); a slice may override ``weightings`` and
+``seeds``.
 
 :func:`study_plan` expands the section into one row per calibrated
 scenario, :func:`study_vis_weightings` groups them by vis file (one job per
