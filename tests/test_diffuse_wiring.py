@@ -286,3 +286,13 @@ def test_diffuse_captions_compare_with_gleam_alone():
         in caps["fig06d_fiducial_diffuse"]
     )
     assert "cut3 60 %" in caps["fig11d_cutoffs_diffuse"] and "'gsm'" in caps["fig11d_cutoffs_diffuse"]
+
+
+def test_study_captions_read_one_seed_std_from_csv(tmp_path):
+    """optimum.csv is read with keep_default_na=False: a single seed's std (NaN) comes back as an empty string."""
+    window = _study_window()
+    opt = optimum_table(window[window["seed"] == 1])
+    path = tmp_path / "optimum.csv"
+    opt.to_csv(path, index=False)
+    text = study_captions(pd.read_csv(path, keep_default_na=False))["fig18_diffuse"]
+    assert "± nan" in text

@@ -254,12 +254,17 @@ def captions_from_files(paths: Mapping[str, str], *, seed: int, sky: str = "") -
     )
 
 
+def _num(value: object) -> float:
+    """A number of optimum.csv read with ``keep_default_na=False`` (an empty cell, one seed's std, is NaN)."""
+    return float(pd.to_numeric(value, errors="coerce"))
+
+
 def _best_lines(optimum: pd.DataFrame, slice_name: str, metric: str, label: Callable[[dict], str]) -> str:
     rows = optimum[(optimum["slice"] == slice_name) & (optimum["metric"] == metric)].to_dict("records")
     if not rows:
         return f"(slice '{slice_name}' not run)"
     return "; ".join(
-        f"{label(r)}: {r['best_weighting']} ({r['best_mean']:.3f} ± {r['best_std']:.3f}; within 1 sd: "
+        f"{label(r)}: {r['best_weighting']} ({_num(r['best_mean']):.3f} ± {_num(r['best_std']):.3f}; within 1 sd: "
         f"{str(r['within_1sd']).replace(';', ', ')})"
         for r in rows
     )
