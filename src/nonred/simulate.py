@@ -402,9 +402,10 @@ def simulate_redundant(
     n_group source_chunk`` bytes: 50 MB for the 1,501 groups of the HERA
     core). It equals the direct sum (``method="direct"``: one exponential
     per group, source and channel) to ~1e-14 of the largest ``|V|`` over
-    100 channels. Measured on this machine (HERA core, 100 channels, one
-    thread): 126 GLEAM sources 0.05 s (direct 1.2 s); 6,000 diffuse pixels
-    ~1.5 s (direct ~60 s).
+    100 channels. Measured on this machine (HERA core, 100 channels, load
+    ~1): the 66 GLEAM sources above the horizon 0.06 s (direct 0.63 s); the
+    6,144 pixels of an nside-32 map above the horizon 3.9 s (direct ~65 s,
+    from 10.5 s per 1,000).
 
     Parameters
     ----------
