@@ -9,7 +9,8 @@ STUDY_FIGURES = [
     "fig13_weighting_curves",
     "fig14_optimum_vs_level",
     "fig15_optimum_fields_gains",
-    "fig16_practice",
+    "fig16_practice",  # HERA's practice: smoothed solutions, the delay filter (slices practice, filter)
+    "fig18_diffuse",  # the diffuse Galactic sky (slice diffuse)
 ]
 
 
@@ -74,7 +75,7 @@ for _name in STUDY_FIGURES:
             _name
         input:
             code=code("study.py", "config.py", "plots/__init__.py", "plots/style.py", "plots/make.py",
-                      "plots/study.py", "plots/practice.py"),
+                      "plots/study.py", "plots/practice.py", "plots/diffuse.py"),
             window="results/study/window.csv",
             optimum="results/study/optimum.csv",
         output:
