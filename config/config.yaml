@@ -32,6 +32,16 @@ errors:                      # Table 1: standard deviations per antenna and per 
   beamsize: {low: 0.02,  fiducial: 0.1,  high: 0.5}   # deg of FWHM at ref_freq
   pointing: {low: 0.04,  fiducial: 0.2,  high: 1.0}   # deg
 
+poly_errors:                 # beam poly: per-antenna perturbations (hera_sim PerturbedPolyBeam), a table like Table 1
+  # Choudhuri, Bull & Garsden 2021 (arXiv:2101.02684) perturb with sigma 0.01 or 0.02 (main-lobe scale, stretches),
+  # rotation Gaussian 10 deg or uniform in [0, 360) deg, sidelobes perturb_scale 0.05 or 0.2; the other levels are
+  # ours (0.05: 2.5x their larger value; 5 deg; 0.1: hera_sim's default). nonred.polybeam.PERTURBATION_LEVELS.
+  mainlobe: {low: 0.01, fiducial: 0.02, high: 0.05}        # sigma of mainlobe_scale about 1
+  stretch:  {low: 0.01, fiducial: 0.02, high: 0.05}        # sigma of xstretch, ystretch about 1 (each)
+  rotation: {low: 5.0,  fiducial: 10.0, high: uniform}     # deg; acts only on a stretched beam
+  sidelobe: {low: 0.05, fiducial: 0.1,  high: 0.2}         # perturb_scale (coefficients standard normal)
+poly_outlier: {antenna: 0, stretch: 1.1}   # an error set with outlier: true stretches this antenna by 1.1 (Choudhuri et al.)
+
 gains:
   amp_sigma: 0.2             # std of gamma in g = exp(gamma + 2 pi i tau nu)
   delay_sigma: 0.5e-9        # std of tau, s
@@ -68,7 +78,9 @@ noise:             # the {noise} axis ("_noise-<name>"): radiometer noise on vis
     stable: 1.07e+8               # gains stable over a season, solved once from 10^5 integrations of each night
                                   # (N = 0.0018 Jy: gain noise ~1e-4, where it competes with non-redundancy)
 
-error_sets: {}     # name -> {position: m, beamsize: deg, pointing: deg}: extra {errors} names (missing types 0)
+error_sets:        # name -> {position: m, beamsize: deg, pointing: deg}: extra {errors} names (missing types 0)
+  # beam poly: its fiducial set plus the outlier antenna of poly_outlier (the study slice `beams`)
+  polyoutlier: {position: 0.02, mainlobe: 0.02, stretch: 0.02, rotation: 10.0, sidelobe: 0.1, outlier: true}
 #  e.g. tight: {position: 0.01, beamsize: 0.05, pointing: 0.1}
 
 seeds: [1]                   # antenna errors and gains; every seed runs the whole study

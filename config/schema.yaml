@@ -16,6 +16,19 @@ definitions:
       low: {$ref: "#/definitions/nonneg", description: "Standard deviation at the low level (Table 1)."}
       fiducial: {$ref: "#/definitions/nonneg", description: "Standard deviation at the fiducial level (Table 1)."}
       high: {$ref: "#/definitions/nonneg", description: "Standard deviation at the high level (Table 1)."}
+  polylevel:
+    oneOf:
+      - {$ref: "#/definitions/nonneg"}
+      - {const: uniform}
+    description: "A standard deviation, or uniform (rotation only: uniform in [0, 360) deg)."
+  polylevels:
+    type: object
+    additionalProperties: false
+    required: [low, fiducial, high]
+    properties:
+      low: {$ref: "#/definitions/polylevel", description: "The low level."}
+      fiducial: {$ref: "#/definitions/polylevel", description: "The fiducial level."}
+      high: {$ref: "#/definitions/polylevel", description: "The high level."}
   cutlist:
     type: array
     items: {$ref: "#/definitions/positive"}
@@ -78,6 +91,23 @@ properties:
       position: {$ref: "#/definitions/levels", description: "Position errors dx, dy, m."}
       beamsize: {$ref: "#/definitions/levels", description: "Beam-size errors: deg of FWHM at beam.ref_freq, along x and along y."}
       pointing: {$ref: "#/definitions/levels", description: "Pointing errors, deg (l, m offsets of the beam centre)."}
+  poly_errors:
+    description: "Levels of the poly beam's per-antenna perturbations (hera_sim PerturbedPolyBeam; Choudhuri, Bull & Garsden 2021), a table like Table 1 for beam poly."
+    type: object
+    additionalProperties: false
+    required: [mainlobe, stretch, rotation, sidelobe]
+    properties:
+      mainlobe: {$ref: "#/definitions/polylevels", description: "Standard deviation of mainlobe_scale about 1."}
+      stretch: {$ref: "#/definitions/polylevels", description: "Standard deviation of xstretch and of ystretch about 1 (independent)."}
+      rotation: {$ref: "#/definitions/polylevels", description: "Standard deviation of the rotation of the stretched axes, deg, or uniform in [0, 360) deg."}
+      sidelobe: {$ref: "#/definitions/polylevels", description: "perturb_scale of the sidelobe modulation (coefficients standard normal), in [0, 1)."}
+  poly_outlier:
+    description: "The outlier antenna of an error set with outlier true (beam poly): its xstretch and ystretch are set to stretch."
+    type: object
+    additionalProperties: false
+    properties:
+      antenna: {type: integer, minimum: 0, default: 0, description: "Index of the outlier antenna."}
+      stretch: {$ref: "#/definitions/positive", default: 1.1, description: "Its stretch along both axes (1.1: Choudhuri et al. 2021)."}
   gains:
     description: "The true antenna gains g = exp(gamma + 2 pi i tau nu)."
     type: object
@@ -198,6 +228,11 @@ properties:
         position: {$ref: "#/definitions/nonneg", description: "Position errors, m."}
         beamsize: {$ref: "#/definitions/nonneg", description: "Beam-size errors, deg of FWHM."}
         pointing: {$ref: "#/definitions/nonneg", description: "Pointing errors, deg."}
+        mainlobe: {$ref: "#/definitions/nonneg", description: "Poly beam: standard deviation of mainlobe_scale."}
+        stretch: {$ref: "#/definitions/nonneg", description: "Poly beam: standard deviation of each stretch."}
+        rotation: {$ref: "#/definitions/nonneg", description: "Poly beam: standard deviation of the rotation, deg."}
+        sidelobe: {$ref: "#/definitions/nonneg", description: "Poly beam: perturb_scale of the sidelobes."}
+        outlier: {type: boolean, description: "Poly beam: the outlier antenna of poly_outlier (default false)."}
   study:
     description: "The study (snakemake study, not in the default target): which weighting is best, over slices of the axes."
     type: object
@@ -205,7 +240,7 @@ properties:
     required: [array, beam, seeds, weightings, slices]
     properties:
       array: {type: string, description: "The array of every study scenario (a key of arrays)."}
-      beam: {enum: [airy, gaussian], description: "The beam of every study scenario."}
+      beam: {enum: [airy, gaussian, poly], description: "The beam of every study scenario (a slice may set beams)."}
       seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}, description: "Seeds of a slice that sets none."}
       weightings: {type: array, minItems: 1, items: {type: string, pattern: "^(?:nocut|(?:gauss|cut)(?:[1-9][0-9]{0,5}(?:\\.[0-9]{0,5}[1-9])?|0\\.[0-9]{0,5}[1-9]))$"}, description: "Weightings of a slice that sets none (nocut, cutX, gaussX)."}
       slices:
@@ -218,6 +253,7 @@ properties:
           additionalProperties: false
           properties:
             errors: {type: array, minItems: 1, items: {type: string}, description: "{errors} names."}
+            beams: {type: array, minItems: 1, uniqueItems: true, items: {enum: [airy, gaussian, poly]}, description: "Beams (default study.beam); crossed with errors, keeping the names whose error types apply to the beam."}
             noise: {type: array, minItems: 1, items: {type: string}, description: "Noise levels (none or keys of noise.levels)."}
             fields: {type: array, minItems: 1, items: {type: string, pattern: "^lst[0-9]+(\\.[0-9]+)?h$"}, description: "Fields, lstHh."}
             gains: {type: array, minItems: 1, items: {type: string}, description: "Gain structures (smooth or keys of gain_structures)."}
@@ -270,7 +306,7 @@ properties:
       required: [arrays, beams, errors, cuts]
       properties:
         arrays: {type: array, minItems: 1, items: {type: string}, description: "Keys of arrays."}
-        beams: {type: array, minItems: 1, items: {enum: [airy, gaussian]}, description: "Beams."}
+        beams: {type: array, minItems: 1, items: {enum: [airy, gaussian, poly]}, description: "Beams."}
         errors: {type: array, minItems: 1, items: {type: string, pattern: "^[a-z][a-z0-9.-]*$"}, description: "{errors} names."}
         cuts: {type: array, minItems: 1, items: {type: string, pattern: "^(?:nocut|(?:gauss|cut)(?:[1-9][0-9]{0,5}(?:\\.[0-9]{0,5}[1-9])?|0\\.[0-9]{0,5}[1-9]))$"}, description: "Weightings: nocut, cutX, gaussX."}
         seeds: {type: array, minItems: 1, uniqueItems: true, items: {type: integer, minimum: 0}, description: "Seeds of this entry (default: seeds)."}

@@ -295,7 +295,9 @@ def test_bad_set_contents():
     with pytest.raises(ValueError, match="non-negative"):
         check_error_sets({"x": {"position": float("nan")}})
     assert check_error_sets(None) == {}
-    assert check_error_sets({"x": {}}) == {"x": {t: 0.0 for t in ERROR_TYPES}}
+    from nonred.names import ALL_ERROR_TYPES, OUTLIER_KEY
+
+    assert check_error_sets({"x": {}}) == {"x": {t: 0.0 for t in (*ALL_ERROR_TYPES, OUTLIER_KEY)}}
 
 
 ACCEPTED = (

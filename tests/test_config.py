@@ -99,11 +99,12 @@ def test_scenarios(config):
     assert [sc.cut for sc in figs["fig11"]] == ["cut3", "cut6", "cut9", "cut12", "cut15", "nocut"]
     allsc = paper_scenarios(config)
     assert len(allsc) == len(set(allsc))
-    # 9 error grid + none x2 beams + half/double + 5 cuts + fiducial nocut + the ripple claim's scenario
-    assert len(allsc) == 9 + 2 + 2 + 5 + 1 + 1
+    # 9 error grid + none x3 beams (Fig. 4: gaussian, airy, poly) + half/double + 5 cuts + fiducial nocut
+    # + the ripple claim's scenario
+    assert len(allsc) == 9 + 3 + 2 + 5 + 1 + 1
     ripple = [sc for sc in allsc if sc.gains != "smooth"]
     assert [sc.stem for sc in ripple] == ["hera_airy_none_s1_gains-ripple3_nocut"]
     config["seeds"] = [1, 2]
     config["sweeps"] = [{"arrays": ["hera"], "beams": ["airy"], "errors": ["fiducial"], "cuts": ["cut4", "cut5"]}]
-    assert len(paper_scenarios(config)) == 2 * 20 + 4
+    assert len(paper_scenarios(config)) == 2 * 21 + 4
     assert Scenario("hera", "airy", "fiducial", 2, "cut4").stem == "hera_airy_fiducial_s2_cut4"

@@ -125,21 +125,90 @@ def test_one_order_and_one_label():
 # ------------------------------------------------------------------ errors and fields
 
 
+def _beam_of(name):
+    """The beam a built-in errors name applies to: poly if it names a poly type, else airy."""
+    return "poly" if name.partition("-")[0] in names.POLY_ERROR_TYPES else "airy"
+
+
 @given(st.from_regex(rf"\A{names.ERRORS_PATTERN}\Z"))
 def test_every_errors_name_the_wildcard_accepts_parses(name):
-    sigmas = names.parse_errors(name)
-    assert set(sigmas) == set(names.ERROR_TYPES)
+    beam = _beam_of(name)
+    sigmas = names.parse_errors(name, beam=beam)
+    assert set(sigmas) - {names.OUTLIER_KEY} == set(names.beam_error_types(beam))
+    if beam == "airy":
+        assert set(sigmas) == set(names.ERROR_TYPES)
+        assert sigmas == names.parse_errors(name)  # the paper's call, without a beam, is unchanged
 
 
-@given(st.text(alphabet="abcdefghilnoprstuwxz0123456789.-", max_size=20))
+@given(st.text(alphabet="abcdefghilmnoprstuwxz0123456789.-", max_size=20))
 def test_errors_wildcard_and_parser_agree(text):
     accepted = re.fullmatch(names.ERRORS_PATTERN, text) is not None
     try:
-        names.parse_errors(text)
+        names.parse_errors(text, beam=_beam_of(text))
         parsed = True
     except ValueError:
         parsed = False
     assert accepted == parsed
+
+
+@given(
+    st.sampled_from(names.ALL_ERROR_TYPES),
+    st.sampled_from(("airy", "gaussian", "poly")),
+    st.sampled_from(("low", "fiducial", "high", "fiducialx2", "fiducialx0.5")),
+)
+def test_an_error_type_of_another_beam_stops_naming_it(typ, beam, level):
+    name = f"{typ}-{level}"
+    if typ in names.beam_error_types(beam):
+        sigmas = names.parse_errors(name, beam=beam)
+        assert [t for t, v in sigmas.items() if v != 0.0] == [typ]
+    else:
+        with pytest.raises(ConfigError, match=rf"{typ}.*does not apply to beam '{beam}'|{typ}.*do not apply"):
+            names.parse_errors(name, beam=beam)
+
+
+def test_poly_fiducial_is_positions_and_the_four_perturbations():
+    sig = names.parse_errors("fiducial", beam="poly")
+    assert sig == {
+        "position": 0.02,
+        "mainlobe": 0.02,
+        "stretch": 0.02,
+        "rotation": 10.0,
+        "sidelobe": 0.1,
+        names.OUTLIER_KEY: 0.0,
+    }
+    assert names.parse_errors("rotation-high", beam="poly")["rotation"] == "uniform"
+    assert names.parse_errors("fiducialx2", beam="poly")["stretch"] == pytest.approx(0.04, abs=0)
+    with pytest.raises(ValueError, match="cannot be scaled"):
+        names.parse_errors(
+            "rotation-fiducialx2",
+            beam="poly",
+            poly_levels={
+                **names.DEFAULT_POLY_LEVELS,
+                "rotation": {"low": 5.0, "fiducial": "uniform", "high": "uniform"},
+            },
+        )
+
+
+def test_default_poly_levels_are_the_librarys():
+    from nonred.polybeam import PERTURBATION_LEVELS
+
+    assert names.DEFAULT_POLY_LEVELS == PERTURBATION_LEVELS
+
+
+def test_error_sets_with_poly_types_and_the_outlier():
+    sets = {"polyout": {"position": 0.02, "stretch": 0.02, "outlier": True}, "tight": {"position": 0.01}}
+    sig = names.parse_errors("polyout", beam="poly", sets=sets)
+    assert sig["outlier"] == 1.0 and sig["stretch"] == 0.02 and sig["mainlobe"] == 0.0
+    assert names.parse_errors("tight", beam="poly", sets=sets)["position"] == 0.01
+    assert names.parse_errors("tight", sets=sets) == {"position": 0.01, "beamsize": 0.0, "pointing": 0.0}
+    with pytest.raises(ConfigError, match="stretch, outlier, which do not apply to beam 'airy'"):
+        names.parse_errors("polyout", beam="airy", sets=sets)
+    with pytest.raises(ConfigError, match="beamsize"):
+        names.parse_errors("x", beam="poly", sets={"x": {"beamsize": 0.1}})
+    with pytest.raises(ValueError, match="outlier in error set 'bad' must be 0 or 1"):
+        names.check_error_sets({"bad": {"outlier": 2}})
+    with pytest.raises(ValueError, match="clashes"):
+        names.check_error_sets({"mainlobe": {"position": 0.1}})
 
 
 @given(st.from_regex(rf"\A{FIELD_PATTERN}\Z").filter(lambda f: float(f[3:-1]) < 24))

@@ -74,6 +74,7 @@ __all__ = [
     "standard_deviates",
     "stream_rng",
     "draw_antennas",
+    "draw_scenario_antennas",
     "draw_gains",
     "gain_ripple",
     "cable_reflection",
@@ -208,6 +209,85 @@ def draw_antennas(
         pointing_l=np.sin(offset[:, 0]),
         pointing_m=np.sin(offset[:, 1]),
     )
+
+
+def draw_scenario_antennas(
+    n_ant: int,
+    *,
+    sigmas: Mapping[str, float | str],
+    beam: str,
+    seed: int,
+    nominal_aperture: float = 6.0,
+    ref_freq: float = 150e6,
+    outlier_antenna: int = 0,
+    outlier_stretch: float = 1.1,
+):
+    """The antennas of a scenario for any beam: :func:`draw_antennas`, and the poly beams for ``beam="poly"``.
+
+    Parameters
+    ----------
+    n_ant : int
+        Number of antennas.
+    sigmas : mapping
+        :func:`nonred.names.parse_errors` of the scenario's ``{errors}`` with
+        the same ``beam``: Table 1's types for ``airy`` / ``gaussian``;
+        ``position``, ``mainlobe``, ``stretch``, ``rotation``, ``sidelobe``
+        and ``outlier`` (0 or 1) for ``poly``.
+    beam : {"airy", "gaussian", "poly"}
+    seed : int
+        Scenario seed. Positions come from the ``position`` stream as for
+        the Airy beam (so one seed moves the antennas alike for every beam);
+        the poly perturbations from the ``polybeam`` stream
+        (:func:`nonred.polybeam.draw_poly_perturbations`, fixed draw order).
+    nominal_aperture, ref_freq : float, optional
+        As in :func:`draw_antennas` (the poly beam ignores them).
+    outlier_antenna : int, optional
+        Antenna made the outlier when ``sigmas["outlier"]`` is 1 (config ``poly_outlier``).
+    outlier_stretch : float, optional
+        Its stretch along both axes.
+
+    Returns
+    -------
+    antennas : AntennaErrors
+        Positions (and, for the Airy-like beams, apertures and pointings;
+        nominal for ``poly``).
+    poly : nonred.polybeam.PolyBeams or None
+        The per-antenna poly beams (``beam="poly"``), else None.
+
+    Raises
+    ------
+    ValueError
+        If ``sigmas`` does not have the types of ``beam``, or the outlier antenna is not in the array.
+    """
+    if beam != "poly":
+        return draw_antennas(
+            n_ant, sigmas=sigmas, seed=seed, nominal_aperture=nominal_aperture, ref_freq=ref_freq
+        ), None
+    from nonred.names import POLY_ERROR_TYPES
+    from nonred.polybeam import draw_poly_perturbations
+
+    expected = {"position", *POLY_ERROR_TYPES}
+    if not expected <= set(sigmas) or set(sigmas) - expected - {"outlier"}:
+        raise ValueError(
+            f"sigmas of beam poly must have the types {sorted(expected)} (and outlier), got {sorted(sigmas)}"
+        )
+    flat = {"position": float(sigmas["position"]), "beamsize": 0.0, "pointing": 0.0}
+    antennas = draw_antennas(n_ant, sigmas=flat, seed=seed, nominal_aperture=nominal_aperture, ref_freq=ref_freq)
+    outlier = int(outlier_antenna) if float(sigmas.get("outlier", 0.0)) else None
+    if outlier is not None and not 0 <= outlier < n_ant:
+        raise ValueError(f"poly_outlier.antenna {outlier} is not an antenna of this array (0 to {n_ant - 1})")
+    rotation = sigmas["rotation"]
+    poly = draw_poly_perturbations(
+        int(n_ant),
+        mainlobe=float(sigmas["mainlobe"]),
+        stretch=float(sigmas["stretch"]),
+        rotation=rotation if isinstance(rotation, str) else float(rotation),
+        sidelobe=float(sigmas["sidelobe"]),
+        outlier=outlier,
+        outlier_stretch=float(outlier_stretch),
+        rng=stream_rng(seed, "polybeam"),
+    )
+    return antennas, poly
 
 
 def draw_gains(

@@ -50,6 +50,14 @@ PAPER_TEXT: dict[str, str] = {
     "fig12_cutoff_comparison": "Fig. 12: no errors, fiducial errors without a cutoff and with the 6x cutoff, and "
     "the differences; the cutoff keeps the window clean by confining the calibration error to the wedge, not by "
     "removing it.",
+    # beyond the paper (issue 18): Figs. 2 and 7 for HERA's fitted beam and its per-antenna perturbations
+    "fig02p_redundancy_scatter_poly": "Beyond the paper: Fig. 2 for HERA's fitted voltage beam (Fagnoni et al. 2019, "
+    "hera_sim's PolyBeam), each antenna perturbed as in Choudhuri, Bull & Garsden (2021): main-lobe width, stretch, "
+    "rotation of the stretched axes and sidelobe ripple, one type per panel at low, fiducial and high levels "
+    "(config poly_errors). A rotation turns only a stretched beam, so rotation alone leaves the array redundant "
+    "and its panel empty: a null test.",
+    "fig07p_error_grid_poly": "Beyond the paper: Fig. 7 for the poly beam's perturbations, one type per column and "
+    "level per row, every baseline calibrated (no cutoff); the rotation column equals the no-error spectrum.",
 }
 
 _FIG_NUMBER = re.compile(r"fig(\d\d)_")
@@ -136,9 +144,14 @@ def _run_fig03(t: ReportTables) -> str:
 
 
 def _run_fig04(t: ReportTables) -> str:
+    poly = (
+        f"; HERA poly beam {_pair(t, beam='poly', errors='none')}"
+        if t.clean(beam="poly", errors="none") != "n/a"
+        else ""
+    )
     return (
         f"This run, clean (foregrounds below the signal): Gaussian {_pair(t, beam='gaussian', errors='none')}; "
-        f"Airy {_pair(t, errors='none')}."
+        f"Airy {_pair(t, errors='none')}{poly}."
     )
 
 
@@ -183,6 +196,21 @@ def _run_fig12(t: ReportTables) -> str:
     )
 
 
+def _run_poly_grid(t: ReportTables) -> str:
+    from nonred.names import POLY_ERROR_TYPES
+
+    parts = [
+        f"{e} {t.clean(beam='poly', errors=e)}"
+        for e in (f"{k}-{lvl}" for k in POLY_ERROR_TYPES for lvl in ("low", "fiducial", "high"))
+    ]
+    if all(p.endswith("n/a") for p in parts):
+        return (
+            "These scenarios are drawn by target poly and are not rows of window.csv; add a sweep with beams [poly] "
+            "and these errors for their clean fractions."
+        )
+    return "This run, clean fraction of the window: " + ", ".join(parts) + "."
+
+
 _RUN: dict[str, Callable[[ReportTables], str]] = {
     "fig01_layout": _run_fig01,
     "fig02_redundancy_scatter": _run_fig02,
@@ -196,11 +224,16 @@ _RUN: dict[str, Callable[[ReportTables], str]] = {
     "fig10_gain_errors_cutoffs": _run_fig10,
     "fig11_cutoffs": _run_fig11,
     "fig12_cutoff_comparison": _run_fig12,
+    "fig02p_redundancy_scatter_poly": _run_poly_grid,
+    "fig07p_error_grid_poly": _run_poly_grid,
 }
 
 
 def _claims_for(name: str, claims: pd.DataFrame) -> str:
-    number = int(_FIG_NUMBER.match(name).group(1))
+    match = _FIG_NUMBER.match(name)
+    if match is None:  # figures beyond the paper (fig02p_...) test none of its claims
+        return ""
+    number = int(match.group(1))
     rows = [r for r in claims.to_dict("records") if re.search(rf"Fig\. {number}\b", str(r["source"]))]
     if not rows:
         return ""

@@ -25,6 +25,7 @@ from nonred.names import (
     CAL_AXES_PATTERN,
     ERROR_TYPES,
     LEVELS,
+    POLY_ERROR_TYPES,
     PSPEC_AXES,
     PSPEC_AXES_PATTERN,
     WEIGHTING_PATTERN,
@@ -66,6 +67,9 @@ __all__ = [
     "parse_post",
     "CUT_PATTERN",
     "check_errors_name",
+    "errors_kwargs",
+    "scenario_sigmas",
+    "EXTRA_FIGURES",
     "paper_scenarios",
     "sweep_scenarios",
     "figure_scenarios",
@@ -74,7 +78,7 @@ __all__ = [
 
 # The grammars of the names live in nonred.names; these are their names here.
 ERROR_LEVELS = LEVELS
-BEAMS = ("airy", "gaussian")
+BEAMS = ("airy", "gaussian", "poly")
 #: Regular expression of the ``{cut}`` wildcard (the weighting).
 CUT_PATTERN = WEIGHTING_PATTERN
 #: The paper's values of the new axes: no noise, smooth gains.
@@ -133,19 +137,38 @@ def _axis_defaults(config: Mapping[str, Any]) -> dict[str, str]:
     return {"noise": NO_NOISE, "field": default_field(config), "gains": SMOOTH_GAINS}
 
 
-def check_errors_name(errors: str, config: Mapping[str, Any] | None = None) -> str:
+def errors_kwargs(config: Mapping[str, Any], beam: str | None = None) -> dict[str, Any]:
+    """Keyword arguments of :func:`nonred.names.parse_errors` from the config: levels, sets, beam, poly levels."""
+    return {
+        "levels": config["errors"],
+        "sets": config.get("error_sets") or None,
+        "beam": beam,
+        "poly_levels": config.get("poly_errors") or None,
+    }
+
+
+def check_errors_name(errors: str, config: Mapping[str, Any] | None = None, *, beam: str | None = None) -> str:
     """Validate an ``{errors}`` wildcard (by :func:`nonred.names.parse_errors`); returns it unchanged.
 
-    With ``config``, its ``errors`` levels and ``error_sets`` are used.
+    With ``config``, its ``errors`` levels, ``poly_errors`` and ``error_sets`` are used; with
+    ``beam``, the name must ask only for error types of that beam (None: the paper's types).
     """
-    kwargs: dict[str, Any] = {}
+    kwargs: dict[str, Any] = {"beam": beam}
     if config is not None:
-        kwargs = {"levels": config["errors"], "sets": config.get("error_sets") or None}
+        kwargs = errors_kwargs(config, beam)
     try:
         parse_errors(errors, **kwargs)
     except ValueError as err:
         raise ConfigError(str(err)) from err
     return errors
+
+
+def scenario_sigmas(config: Mapping[str, Any], errors: str, beam: str) -> dict[str, Any]:
+    """The error sigmas of an ``{errors}`` name for ``beam`` (:func:`nonred.names.parse_errors`), as ConfigError."""
+    try:
+        return parse_errors(errors, **errors_kwargs(config, beam))
+    except ValueError as err:
+        raise ConfigError(str(err)) from err
 
 
 def frequencies(config: Mapping[str, Any]) -> np.ndarray:
@@ -238,6 +261,7 @@ def figure_scenarios(config: Mapping[str, Any], *, seed: int | None = None) -> d
     Figures are drawn for ``figure_seed`` unless ``seed`` is given.
     """
     s = int(config["figure_seed"] if seed is None else seed)
+    poly_grid = [f"{t}-{lvl}" for t in POLY_ERROR_TYPES for lvl in ERROR_LEVELS]
 
     def sc(*args: Any) -> Scenario:
         return make_scenario(config, *args)
@@ -248,7 +272,7 @@ def figure_scenarios(config: Mapping[str, Any], *, seed: int | None = None) -> d
     return {
         "fig02": [sc("hera", "airy", e, s, "nocut") for e in grid],
         "fig03": [sc(a, "airy", "fiducial", s, "nocut") for a in sizes],
-        "fig04": [sc("hera", b, "none", s, "nocut") for b in ("gaussian", "airy")],
+        "fig04": [sc("hera", b, "none", s, "nocut") for b in ("gaussian", "airy", "poly")],
         "fig05": [sc("hera", "airy", "none", s, "nocut")],
         "fig06": [sc("hera", "airy", e, s, "nocut") for e in ("none", "fiducial")],
         "fig07": [sc("hera", "airy", e, s, "nocut") for e in grid],
@@ -260,6 +284,9 @@ def figure_scenarios(config: Mapping[str, Any], *, seed: int | None = None) -> d
             sc("hera", "airy", "fiducial", s, "nocut"),
             sc("hera", "airy", "fiducial", s, "cut6"),
         ],
+        # beyond the paper: Figs. 2 and 7 for the poly beam's perturbations (target `poly`, not in window.csv)
+        "fig02p": [sc("hera", "poly", e, s, "nocut") for e in poly_grid],
+        "fig07p": [sc("hera", "poly", e, s, "nocut") for e in poly_grid],
         # the claim on gain structure (paper Sec. 2.3): a 0.1 % ripple on otherwise perfect data
         "claims": [
             make_scenario(config, "hera", "airy", "none", s, "nocut", gains=name)
@@ -294,12 +321,20 @@ def sweep_scenarios(config: Mapping[str, Any]) -> list[Scenario]:
     return out
 
 
+#: Figures beyond the paper whose scenarios are not part of window.csv (they are built by target ``poly``).
+EXTRA_FIGURES = ("fig02p", "fig07p")
+
+
 def paper_scenarios(config: Mapping[str, Any]) -> list[Scenario]:
-    """Every scenario of window.csv: the figures' needs for every seed, plus sweeps (sorted, unique)."""
+    """Every scenario of window.csv: the figures' needs for every seed, plus sweeps (sorted, unique).
+
+    The scenarios of :data:`EXTRA_FIGURES` are left out.
+    """
     found: set[Scenario] = set()
     for seed in config["seeds"]:
-        for group in figure_scenarios(config, seed=int(seed)).values():
-            found.update(group)
+        for name, group in figure_scenarios(config, seed=int(seed)).items():
+            if name not in EXTRA_FIGURES:
+                found.update(group)
     found.update(sweep_scenarios(config))
     return sorted(found)
 
@@ -310,7 +345,10 @@ def _check_scenarios(config: Mapping[str, Any], scenarios: Iterable[Scenario]) -
             raise ConfigError(f"sweeps: array {sc.array!r} is not defined under 'arrays' ({sorted(config['arrays'])})")
         if sc.beam not in BEAMS:
             raise ConfigError(f"sweeps: beam {sc.beam!r} is not one of {BEAMS}")
-        check_errors_name(sc.errors, config)
+        try:
+            check_errors_name(sc.errors, config, beam=sc.beam)
+        except ConfigError as err:
+            raise ConfigError(f"sweeps: {err}") from err
         parse_weighting(sc.cut)
         if sc.noise != NO_NOISE and sc.noise not in (config.get("noise") or {}).get("levels", {}):
             raise ConfigError(f"sweeps: noise {sc.noise!r} is not defined under 'noise.levels'")
@@ -346,7 +384,34 @@ def check_config(config: Mapping[str, Any]) -> None:
         check_error_sets(config.get("error_sets") or None)
     except ValueError as err:
         raise ConfigError(f"error_sets: {err}") from err
+    _check_poly(config)
     _check_scenarios(config, sweep_scenarios(config))
+
+
+def _check_poly(config: Mapping[str, Any]) -> None:
+    """``poly_errors`` complete, non-negative and sidelobes below 1; ``poly_outlier`` a valid index and stretch.
+
+    Whether the outlier antenna exists in an array is checked when the antennas are drawn.
+    """
+    from nonred.names import DEFAULT_POLY_LEVELS
+
+    levels = config.get("poly_errors") or DEFAULT_POLY_LEVELS
+    try:
+        parse_errors("fiducial", config["errors"], beam="poly", poly_levels=levels)
+    except ValueError as err:
+        raise ConfigError(f"poly_errors: {err}") from err
+    for lv in ERROR_LEVELS:
+        if not float(levels["sidelobe"][lv]) < 1.0:
+            raise ConfigError(
+                f"poly_errors.sidelobe.{lv} must be below 1 (perturb_scale), got {levels['sidelobe'][lv]}"
+            )
+    outlier = config.get("poly_outlier") or {}
+    if outlier:
+        ant, stretch = int(outlier.get("antenna", 0)), float(outlier.get("stretch", 1.1))
+        if not (np.isfinite(stretch) and stretch > 0):
+            raise ConfigError(f"poly_outlier.stretch must be positive, got {stretch!r}")
+        if ant < 0:
+            raise ConfigError(f"poly_outlier.antenna must be a non-negative antenna index, got {ant}")
 
 
 def check_cutoffs(config: Mapping[str, Any]) -> dict[str, float]:

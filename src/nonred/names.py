@@ -85,8 +85,13 @@ __all__ = [
     "weighting_label",
     # errors
     "ERROR_TYPES",
+    "POLY_ERROR_TYPES",
+    "ALL_ERROR_TYPES",
+    "OUTLIER_KEY",
+    "beam_error_types",
     "LEVELS",
     "DEFAULT_LEVELS",
+    "DEFAULT_POLY_LEVELS",
     "FACTOR_PATTERN",
     "SET_NAME_PATTERN",
     "ERRORS_PATTERN",
@@ -337,6 +342,42 @@ def weighting_label(weighting: str | float | None, *, style: str = "words") -> s
 #: Kinds of antenna-to-antenna variation.
 ERROR_TYPES: tuple[str, ...] = ("position", "beamsize", "pointing")
 
+#: Per-antenna perturbations of the poly beam (hera_sim ``PerturbedPolyBeam``;
+#: Choudhuri, Bull & Garsden 2021): main-lobe width, stretch (each axis),
+#: rotation of the stretched axes and the sidelobe modulation.
+POLY_ERROR_TYPES: tuple[str, ...] = ("mainlobe", "stretch", "rotation", "sidelobe")
+
+#: Every error type the ``{errors}`` grammar knows.
+ALL_ERROR_TYPES: tuple[str, ...] = ERROR_TYPES + POLY_ERROR_TYPES
+
+#: The key of an error set that turns on the outlier antenna (0 or 1; config ``poly_outlier``).
+OUTLIER_KEY = "outlier"
+
+#: The error types that apply to each beam: the Airy-like beams take Table 1's
+#: types, the poly beam positions and its four perturbations.
+_BEAM_TYPES: dict[str, tuple[str, ...]] = {
+    "airy": ERROR_TYPES,
+    "gaussian": ERROR_TYPES,
+    "poly": ("position",) + POLY_ERROR_TYPES,
+}
+
+
+def beam_error_types(beam: str | None) -> tuple[str, ...]:
+    """The error types that apply to ``beam`` (None: the paper's, as for ``airy``).
+
+    Raises
+    ------
+    ConfigError
+        For a beam without error types.
+    """
+    if beam is None:
+        return ERROR_TYPES
+    try:
+        return _BEAM_TYPES[str(beam)]
+    except KeyError:
+        raise ConfigError(f"beam {beam!r} has no error types; expected one of {tuple(_BEAM_TYPES)}") from None
+
+
 #: Error levels of Table 1.
 LEVELS: tuple[str, ...] = ("low", "fiducial", "high")
 
@@ -348,13 +389,24 @@ DEFAULT_LEVELS: dict[str, dict[str, float]] = {
     "pointing": {"low": 0.04, "fiducial": 0.2, "high": 1.0},
 }
 
+#: Levels of the poly-beam perturbations, as :data:`nonred.polybeam.PERTURBATION_LEVELS`
+#: (kept equal by the tests; sources there): ``mainlobe`` and ``stretch`` the standard
+#: deviation about 1, ``rotation`` in deg or ``"uniform"`` in [0, 360) deg,
+#: ``sidelobe`` the ``perturb_scale``.
+DEFAULT_POLY_LEVELS: dict[str, dict[str, float | str]] = {
+    "mainlobe": {"low": 0.01, "fiducial": 0.02, "high": 0.05},
+    "stretch": {"low": 0.01, "fiducial": 0.02, "high": 0.05},
+    "rotation": {"low": 5.0, "fiducial": 10.0, "high": "uniform"},
+    "sidelobe": {"low": 0.05, "fiducial": 0.1, "high": 0.2},
+}
+
 #: A scale factor of the fiducial set (the canonical decimal).
 FACTOR_PATTERN = DECIMAL_PATTERN
 
 #: The name of a config error set.
 SET_NAME_PATTERN = TOKEN_PATTERN
 
-_TYPE_ALT = "|".join(ERROR_TYPES)
+_TYPE_ALT = "|".join(ALL_ERROR_TYPES)
 _LEVEL_ALT = "|".join(LEVELS)
 _BUILTIN_PATTERN = (
     rf"(?:none|fiducial|(?:{_TYPE_ALT})-(?:{_LEVEL_ALT})"
@@ -368,15 +420,18 @@ _SCALED = re.compile(rf"(?:(?P<type>{_TYPE_ALT})-)?fiducialx(?P<factor>.*)")
 ERRORS_PATTERN: str = _BUILTIN_PATTERN
 
 
-def _check_levels(levels: Mapping[str, Mapping[str, float]]) -> None:
-    for t in ERROR_TYPES:
+def _check_levels(levels: Mapping[str, Mapping[str, float | str]], types: Sequence[str] = ERROR_TYPES) -> None:
+    for t in types:
         if t not in levels:
-            raise ValueError(f"error levels lack the type {t!r}; expected types {ERROR_TYPES}")
+            raise ValueError(f"error levels lack the type {t!r}; expected types {tuple(types)}")
         for lv in LEVELS:
             if lv not in levels[t]:
                 raise ValueError(f"error levels of {t!r} lack the level {lv!r}; expected levels {LEVELS}")
-            if not float(levels[t][lv]) >= 0:
-                raise ValueError(f"sigma of {t}-{lv} must be non-negative, got {levels[t][lv]!r}")
+            value = levels[t][lv]
+            if t == "rotation" and value == "uniform":
+                continue
+            if not float(value) >= 0:
+                raise ValueError(f"sigma of {t}-{lv} must be non-negative, got {value!r}")
 
 
 def _builtin(name: str) -> bool:
@@ -389,21 +444,26 @@ def check_error_sets(sets: Mapping[str, Mapping[str, float]] | None) -> dict[str
     Parameters
     ----------
     sets : mapping or None
-        ``{name: {type: sigma}}``; types from :data:`ERROR_TYPES` (position
-        in m, beam size in deg of FWHM, pointing in deg), missing ones are
-        0. ``None`` means no sets.
+        ``{name: {type: sigma}}``; types from :data:`ALL_ERROR_TYPES`
+        (position in m, beam size in deg of FWHM, pointing in deg; the poly
+        beam's ``mainlobe`` and ``stretch`` dimensionless, ``rotation`` in
+        deg, ``sidelobe`` the ``perturb_scale``), missing ones are 0; and
+        optionally :data:`OUTLIER_KEY` (0 or 1: the outlier antenna of
+        config ``poly_outlier``, poly beam only). ``None`` means no sets.
 
     Returns
     -------
     dict
-        ``{name: {type: sigma}}`` with every type present, as floats.
+        ``{name: {type: sigma}}`` with every type of :data:`ALL_ERROR_TYPES`
+        and :data:`OUTLIER_KEY` present, as floats.
 
     Raises
     ------
     ValueError
         If a name is not of the form :data:`SET_NAME_PATTERN`, clashes with
         the built-in grammar (or is an error type or a level), names an
-        unknown type, or a sigma is negative or not finite.
+        unknown type, a sigma is negative or not finite, or ``outlier`` is
+        neither 0 nor 1.
     """
     if sets is None:
         return {}
@@ -411,7 +471,7 @@ def check_error_sets(sets: Mapping[str, Mapping[str, float]] | None) -> dict[str
         raise ValueError(f"error sets must be a mapping name -> {{type: sigma}}, got {type(sets).__name__}")
     out: dict[str, dict[str, float]] = {}
     for name, sig in sets.items():
-        if isinstance(name, str) and (_builtin(name) or name in ERROR_TYPES or name in LEVELS):
+        if isinstance(name, str) and (_builtin(name) or name in ALL_ERROR_TYPES or name in LEVELS):
             raise ValueError(
                 f"error set name {name!r} clashes with the built-in errors grammar "
                 "('none', 'fiducial', '{type}-{level}', 'fiducialx{F}', '{type}-fiducialx{F}', "
@@ -424,15 +484,23 @@ def check_error_sets(sets: Mapping[str, Mapping[str, float]] | None) -> dict[str
             )
         if not isinstance(sig, Mapping):
             raise ValueError(f"error set {name!r} must map error types to sigmas, got {sig!r}")
-        unknown = sorted(set(sig) - set(ERROR_TYPES))
+        unknown = sorted(set(sig) - set(ALL_ERROR_TYPES) - {OUTLIER_KEY})
         if unknown:
-            raise ValueError(f"error set {name!r} has unknown types {unknown}; expected some of {ERROR_TYPES}")
+            raise ValueError(
+                f"error set {name!r} has unknown types {unknown}; expected some of {ALL_ERROR_TYPES + (OUTLIER_KEY,)}"
+            )
         full = {}
-        for t in ERROR_TYPES:
+        for t in ALL_ERROR_TYPES:
             val = float(sig.get(t, 0.0))
             if not (np.isfinite(val) and val >= 0):
                 raise ValueError(f"sigma of {t} in error set {name!r} must be finite and non-negative, got {val!r}")
             full[t] = val
+        flag = sig.get(OUTLIER_KEY, 0)
+        if isinstance(flag, bool):
+            flag = int(flag)
+        if flag not in (0, 1):
+            raise ValueError(f"{OUTLIER_KEY} in error set {name!r} must be 0 or 1 (false or true), got {flag!r}")
+        full[OUTLIER_KEY] = float(flag)
         out[name] = full
     return out
 
@@ -457,20 +525,35 @@ def errors_pattern(sets: Mapping[str, Mapping[str, float]] | None = None) -> str
     return "(?:" + _BUILTIN_PATTERN + "|" + "|".join(re.escape(n) for n in names) + ")"
 
 
+def _foreign(name: str, found: Sequence[str], beam: str | None, types: Sequence[str]) -> ConfigError:
+    return ConfigError(
+        f"errors {name!r} asks for {', '.join(found)}, which do not apply to beam {beam or 'airy'!r} "
+        f"(its error types: {', '.join(types)}"
+        + (
+            "; beamsize and pointing are Airy/Gaussian errors"
+            if "mainlobe" in types
+            else "; the poly beam's are " + ", ".join(POLY_ERROR_TYPES) + " and the outlier"
+        )
+        + ")"
+    )
+
+
 def parse_errors(
     name: str,
     levels: Mapping[str, Mapping[str, float]] = DEFAULT_LEVELS,
     *,
     sets: Mapping[str, Mapping[str, float]] | None = None,
-) -> dict[str, float]:
+    beam: str | None = None,
+    poly_levels: Mapping[str, Mapping[str, float | str]] | None = None,
+) -> dict[str, float | str]:
     """Standard deviation of each error type for an ``{errors}`` wildcard value.
 
     Parameters
     ----------
     name : str
-        ``"none"`` (no errors), ``"fiducial"`` (all three types at their
-        fiducial level), ``"{type}-{level}"`` (that type only), with type
-        in :data:`ERROR_TYPES` and level in :data:`LEVELS`;
+        ``"none"`` (no errors), ``"fiducial"`` (every type of the beam at
+        its fiducial level), ``"{type}-{level}"`` (that type only), with
+        type in :data:`ALL_ERROR_TYPES` and level in :data:`LEVELS`;
         ``"fiducialx{F}"`` (every type at ``F`` times its fiducial level),
         ``"{type}-fiducialx{F}"`` (that type only), with ``F`` matching
         :data:`FACTOR_PATTERN`; or the name of one of ``sets``.
@@ -479,14 +562,25 @@ def parse_errors(
     sets : mapping or None, optional
         Named sets of explicit sigmas, ``{name: {type: sigma}}``; types left
         out are 0 (see :func:`check_error_sets`).
+    beam : str or None, optional
+        The beam the errors apply to (:func:`beam_error_types`). None or an
+        Airy-like beam: the types of Table 1, as the paper. ``"poly"``:
+        ``position`` and :data:`POLY_ERROR_TYPES`, so ``fiducial`` means
+        positions and the four perturbations at fiducial.
+    poly_levels : mapping or None, optional
+        Levels of the poly types (the config's ``poly_errors``; default
+        :data:`DEFAULT_POLY_LEVELS`); used for ``beam="poly"`` only.
 
     Returns
     -------
     dict
-        ``{type: sigma}`` for every type in :data:`ERROR_TYPES`.
+        ``{type: sigma}`` for every type of the beam; for the poly beam also
+        :data:`OUTLIER_KEY` (0.0 or 1.0). ``rotation`` may be ``"uniform"``.
 
     Raises
     ------
+    ConfigError
+        If ``name`` asks for a type that does not apply to ``beam``.
     ValueError
         If ``name`` is not one of the forms above, ``levels`` lacks a
         needed entry, or ``sets`` is invalid.
@@ -497,18 +591,31 @@ def parse_errors(
     :func:`nonred.antennas.draw_antennas` only scales fixed deviates by
     it, ``fiducialx1`` gives exactly the ``fiducial`` antennas.
     """
-    _check_levels(levels)
+    types = beam_error_types(beam)
+    poly = "mainlobe" in types
+    table: dict[str, Mapping[str, float | str]] = dict(levels)
+    if poly:
+        table.update({t: v for t, v in (DEFAULT_POLY_LEVELS if poly_levels is None else poly_levels).items()})
+    _check_levels(table, types)
     named = check_error_sets(sets)
-    sigmas = {t: 0.0 for t in ERROR_TYPES}
+    sigmas: dict[str, float | str] = {t: 0.0 for t in types}
+    if poly:
+        sigmas[OUTLIER_KEY] = 0.0
     if name == "none":
         return sigmas
     if name == "fiducial":
-        return {t: float(levels[t]["fiducial"]) for t in ERROR_TYPES}
+        return {**sigmas, **{t: _level(table, t, "fiducial") for t in types}}
     if isinstance(name, str) and name in named:
-        return dict(named[name])
+        full = named[name]
+        found = [t for t in (*ALL_ERROR_TYPES, OUTLIER_KEY) if t not in sigmas and full[t] != 0.0]
+        if found:
+            raise _foreign(name, found, beam, types)
+        return {t: full[t] for t in sigmas}
     typ, sep, lev = str(name).partition("-")
-    if sep and typ in ERROR_TYPES and lev in LEVELS:
-        sigmas[typ] = float(levels[typ][lev])
+    if sep and typ in ALL_ERROR_TYPES and lev in LEVELS:
+        if typ not in types:
+            raise _foreign(name, [typ], beam, types)
+        sigmas[typ] = _level(table, typ, lev)
         return sigmas
     scaled = _SCALED.fullmatch(str(name))
     if scaled is not None:
@@ -519,15 +626,25 @@ def parse_errors(
                 "decimal written plainly, without leading or trailing zeros (e.g. 0.25, 0.5, 2, 1.5)"
             )
         factor = float(text)
-        for t in ERROR_TYPES if scaled.group("type") is None else (scaled.group("type"),):
-            sigmas[t] = factor * float(levels[t]["fiducial"])
+        if scaled.group("type") is not None and scaled.group("type") not in types:
+            raise _foreign(name, [scaled.group("type")], beam, types)
+        for t in types if scaled.group("type") is None else (scaled.group("type"),):
+            fid = _level(table, t, "fiducial")
+            if isinstance(fid, str):
+                raise ValueError(f"errors {name!r}: the fiducial level of {t} is {fid!r}, which cannot be scaled")
+            sigmas[t] = factor * fid
         return sigmas
-    allowed = ", ".join(f"{t}-{lv}" for t in ERROR_TYPES for lv in LEVELS)
+    allowed = ", ".join(f"{t}-{lv}" for t in types for lv in LEVELS)
     extra = f"; or a named set: {', '.join(sorted(named))}" if named else ""
     raise ValueError(
         f"unknown errors value {name!r}; expected 'none', 'fiducial' or one of: {allowed}; "
         f"or 'fiducialx{{F}}' / '{{type}}-fiducialx{{F}}' with F a positive decimal (e.g. 0.5, 2){extra}"
     )
+
+
+def _level(table: Mapping[str, Mapping[str, float | str]], typ: str, level: str) -> float | str:
+    value = table[typ][level]
+    return "uniform" if typ == "rotation" and value == "uniform" else float(value)
 
 
 # --------------------------------------------------------------------------

@@ -16,7 +16,7 @@ import xarray as xr
 
 from nonred.layout import Layout
 
-__all__ = ["calibrate_vis", "smooth_cal", "pspec_of", "read_vis_for"]
+__all__ = ["calibrate_vis", "smooth_cal", "nominal_omega_pp", "pspec_of", "read_vis_for"]
 
 #: The variables of a vis file each step reads (the others, e.g. ``vis_true``
 #: for a noise-free calibration, are not needed).
@@ -135,6 +135,22 @@ def smooth_cal(cal: xr.Dataset, smoother: Mapping[str, Any]) -> xr.Dataset:
     )
 
 
+def nominal_omega_pp(beam: str, freq: float, *, aperture: float = 6.0) -> float:
+    """``Omega_pp`` (sr) of a beam's nominal pattern at ``freq`` (Hz): the power-spectrum normalisation.
+
+    ``airy`` and ``gaussian``: :func:`nonred.beams.omega_pp` with the nominal
+    ``aperture`` (m); ``poly``: :func:`nonred.polybeam.poly_omega_pp` of the
+    unperturbed fitted beam (``aperture`` ignored).
+    """
+    if beam == "poly":
+        from nonred.polybeam import poly_omega_pp
+
+        return float(poly_omega_pp(np.array([float(freq)]))[0])
+    from nonred.beams import omega_pp
+
+    return float(omega_pp(beam, np.array([float(freq)]), aperture=float(aperture))[0])
+
+
 def pspec_of(
     vis: xr.Dataset,
     cal: xr.Dataset,
@@ -160,8 +176,8 @@ def pspec_of(
     vis, cal : xarray.Dataset
         The vis dataset and its calibration.
     layout : Layout
-    beam : {"airy", "gaussian"}
-        Beam whose nominal ``Omega_pp`` at the band centre normalises the spectrum.
+    beam : {"airy", "gaussian", "poly"}
+        Beam whose nominal ``Omega_pp`` at the band centre normalises the spectrum (:func:`nominal_omega_pp`).
     aperture : float
         Nominal aperture radius, m.
     taper, cosmology : str
@@ -173,7 +189,6 @@ def pspec_of(
         config ``filters`` with its name). None (the paper): no filter.
         The window metrics are then measured on what the filter leaves.
     """
-    from nonred.beams import omega_pp
     from nonred.pspec import cylindrical_power, noise_power
     from nonred.redcal import calibrated_visibilities
     from nonred.simulate import apply_gains
@@ -196,7 +211,7 @@ def pspec_of(
             standoff_ns=float(delay_filter["standoff_ns"]),
             tol=float(delay_filter["tol"]),
         )
-    opp = float(omega_pp(beam, np.array([float(np.mean(freqs))]), aperture=float(aperture))[0])
+    opp = nominal_omega_pp(beam, float(np.mean(freqs)), aperture=float(aperture))
     ps = cylindrical_power(calibrated, freqs, layout.bl_length, omega_pp=opp, taper=taper, cosmology=cosmology)
     ps.attrs.update(sky_origin=vis.attrs.get("sky_origin", ""), sky_label=vis.attrs.get("sky_label", ""))
     if delay_filter is not None:

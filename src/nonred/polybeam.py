@@ -578,6 +578,7 @@ def draw_poly_perturbations(
     sidelobe: float,
     outlier: int | None,
     rng: np.random.Generator,
+    outlier_stretch: float = OUTLIER_STRETCH,
 ) -> PolyBeams:
     """Draw per-antenna beam perturbations as in Choudhuri et al. 2021.
 
@@ -599,8 +600,10 @@ def draw_poly_perturbations(
     sidelobe : float
         ``perturb_scale`` in [0, 1), with standard-normal coefficients.
     outlier : int or None
-        Index of one antenna whose stretches are set to :data:`OUTLIER_STRETCH`.
+        Index of one antenna whose stretches are set to ``outlier_stretch``.
     rng : numpy.random.Generator
+    outlier_stretch : float, optional
+        The outlier's stretch along both axes (default :data:`OUTLIER_STRETCH`).
 
     Returns
     -------
@@ -623,7 +626,9 @@ def draw_poly_perturbations(
     z_coeffs = rng.standard_normal((n_ant, N_PERTURB_COEFFS))
     xstretch, ystretch = 1.0 + stretch * z_x, 1.0 + stretch * z_y
     if outlier is not None:
-        xstretch[outlier] = ystretch[outlier] = OUTLIER_STRETCH
+        if not (np.isfinite(outlier_stretch) and outlier_stretch > 0):
+            raise ValueError(f"outlier_stretch must be positive, got {outlier_stretch}")
+        xstretch[outlier] = ystretch[outlier] = float(outlier_stretch)
     rot = 360.0 * u_rot if rotation == "uniform" else rotation * u_rot
     return PolyBeams(
         mainlobe_scale=1.0 + mainlobe * z_main,

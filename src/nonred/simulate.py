@@ -383,9 +383,12 @@ def simulate_redundant(
         Frequencies, Hz.
     lmn, flux
         The sky, as in :func:`simulate_visibilities`.
-    beam : {"airy", "gaussian"}
+    beam : {"airy", "gaussian", "poly"}
+        ``poly``: the nominal (unperturbed) poly voltage beam ``A``, whose
+        baseline beam for two identical antennas is ``A^2``.
     aperture : float, optional
-        Nominal aperture radius, m; beams are circular and zenith-pointed.
+        Nominal aperture radius, m; beams are circular and zenith-pointed
+        (ignored by ``poly``).
     chunk : int, optional
         Number of channels computed at once.
 
@@ -394,15 +397,20 @@ def simulate_redundant(
     ndarray, shape (n_freq, n_group), complex128
         ``sum_n B(r_n) S_n exp(-2 pi i nu b . r_n / c)``, Jy.
     """
-    if beam not in BEAM_KINDS:
-        raise ValueError(f"unknown beam kind {beam!r}; expected one of {BEAM_KINDS}")
+    if beam not in (*BEAM_KINDS, "poly"):
+        raise ValueError(f"unknown beam kind {beam!r}; expected one of {(*BEAM_KINDS, 'poly')}")
     freqs = _check_freqs(freqs)
     chunk = _check_chunk(chunk)
     group_vector = np.asarray(group_vector, dtype=float)
     if group_vector.ndim != 2 or group_vector.shape[1] != 3:
         raise ValueError(f"group_vector must have shape (n_group, 3), got {group_vector.shape}")
     lmn, flux = check_sky(lmn, flux, freqs.size)
-    bm = power_beam(beam, lmn[:, 0], lmn[:, 1], freqs, a_x=aperture, a_y=aperture)  # (n_freq, n_src)
+    if beam == "poly":
+        from nonred.polybeam import PolyBeams
+
+        bm = PolyBeams.nominal(1).voltage(lmn[:, 0], lmn[:, 1], freqs)[:, 0, :] ** 2  # (n_freq, n_src)
+    else:
+        bm = power_beam(beam, lmn[:, 0], lmn[:, 1], freqs, a_x=aperture, a_y=aperture)  # (n_freq, n_src)
     weight = (bm * flux).astype(np.complex128)
     path = group_vector @ lmn.T  # (n_group, n_src), m
     out = np.empty((freqs.size, group_vector.shape[0]), dtype=np.complex128)
@@ -460,6 +468,7 @@ def simulate_scenario(
     rng: np.random.Generator | None = None,
     noise_sefd_jy: float = 0.0,
     noise_integration_s: float = 0.0,
+    poly_beams=None,
 ) -> xr.Dataset:
     """Simulate one scenario: true, error-free and observed visibilities.
 
@@ -473,9 +482,13 @@ def simulate_scenario(
         Direction cosines of the sources above the horizon.
     flux : ndarray, shape (n_freq, n_src)
         Their flux densities, Jy.
-    beam : {"airy", "gaussian"}
+    beam : {"airy", "gaussian", "poly"}
+        ``poly``: HERA's fitted voltage beam (:mod:`nonred.polybeam`), each
+        antenna with the perturbations of ``poly_beams``; the baseline beam
+        is the signed product ``A_i A_j`` whatever ``baseline_beam``.
     antennas : AntennaErrors
-        Per-antenna positions offsets, apertures and pointings.
+        Per-antenna positions offsets, apertures and pointings (for
+        ``poly`` only the positions are used).
     gains : ndarray, shape (n_freq, n_ant), complex
         Instrumental gains.
     nominal_aperture : float, optional
@@ -498,6 +511,9 @@ def simulate_scenario(
         recorded (0: not given). When both are given they must reproduce
         ``noise_std`` by :func:`nonred.noise.noise_std` with the channel
         width of ``freqs``.
+    poly_beams : nonred.polybeam.PolyBeams, optional
+        With ``beam="poly"``: every antenna's perturbed beam (default: the
+        nominal beam for all). Not allowed with another beam.
 
     Returns
     -------
@@ -509,7 +525,12 @@ def simulate_scenario(
         ``bl_sign``; dims ``freq`` (coordinate, Hz), ``bl``, ``ant``,
         ``group``, ``enu``, ``source``, ``lmn``. Attributes ``beam``,
         ``nominal_aperture_m``, ``baseline_beam``, ``noise_std`` (Jy),
-        ``noise_sefd_jy``, ``noise_integration_s`` (0 without noise).
+        ``noise_sefd_jy``, ``noise_integration_s`` (0 without noise). For
+        ``poly`` also ``beam_mainlobe_scale``, ``beam_xstretch``,
+        ``beam_ystretch``, ``beam_rotation_deg`` (ant), ``beam_perturb_coeffs``
+        (ant, coeff) and attributes ``beam_perturb_scale``,
+        ``beam_mainlobe_width_rad``, ``beam_transition_width_rad``
+        (:meth:`nonred.polybeam.PolyBeams.to_dataset_vars`).
     """
     freqs = _check_freqs(freqs)
     noise = _check_noise(freqs, noise_std, rng, noise_sefd_jy, noise_integration_s)
@@ -520,16 +541,30 @@ def simulate_scenario(
         raise ValueError(f"gains must have shape (n_freq, n_ant) = ({freqs.size}, {layout.n_ant}), got {gains.shape}")
     lmn, flux = check_sky(lmn, flux, freqs.size)
     antpos_true = layout.antpos + antennas.dpos
+    if beam == "poly":
+        from nonred.polybeam import PolyBeams
+
+        poly_beams = PolyBeams.nominal(layout.n_ant) if poly_beams is None else poly_beams
+        if poly_beams.n_ant != layout.n_ant:
+            raise ValueError(f"poly_beams describe {poly_beams.n_ant} antennas but the layout has {layout.n_ant}")
+        baseline_beam = "voltage"
+        beam_kw = {"beams": poly_beams}
+    elif poly_beams is not None:
+        raise ValueError(f"poly_beams given with beam {beam!r}; they apply to beam 'poly' only")
+    else:
+        beam_kw = {
+            "beam": beam,
+            "aperture_x": antennas.aperture_x,
+            "aperture_y": antennas.aperture_y,
+            "pointing_l": antennas.pointing_l,
+            "pointing_m": antennas.pointing_m,
+        }
     vis_true = simulate_visibilities(
         antpos_true,
         freqs,
         lmn,
         flux,
-        beam=beam,
-        aperture_x=antennas.aperture_x,
-        aperture_y=antennas.aperture_y,
-        pointing_l=antennas.pointing_l,
-        pointing_m=antennas.pointing_m,
+        **beam_kw,
         ant1=layout.ant1,
         ant2=layout.ant2,
         chunk=chunk,
@@ -584,6 +619,12 @@ def simulate_scenario(
             **noise,
         },
     )
+    if beam == "poly":
+        rec = poly_beams.to_dataset_vars()
+        units = {"beam_rotation_deg": "deg"}
+        for name, (dims, values) in rec["data_vars"].items():
+            ds[name] = (dims, values, {"units": units.get(name, "1")})
+        ds.attrs.update(rec["attrs"])
     return ds
 
 

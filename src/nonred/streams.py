@@ -26,6 +26,7 @@ STREAM: dict[str, int] = {
     "ripple": 5,
     "reflection": 6,
     "noise": 7,
+    "polybeam": 20,  # the poly beam's per-antenna perturbations (nonred.antennas.draw_scenario_antennas)
 }
 
 

@@ -90,7 +90,7 @@ PLAN_COLUMNS = (
     "smoothing", "filter",
 )  # fmt: skip
 #: The columns that name one point of a slice (the seeds and weightings vary within it).
-GROUP_COLUMNS = ("slice", "errors", "noise", "field", "gains", "smoothing", "filter")
+GROUP_COLUMNS = ("slice", "errors", "noise", "field", "gains", "smoothing", "filter", "beam")
 #: Columns of :func:`optimum_table`.
 OPTIMUM_COLUMNS = GROUP_COLUMNS + (
     "metric",
@@ -110,7 +110,7 @@ WINDOW_COLUMNS = (
 #: The clean fractions of window.csv the study ranks weightings by.
 METRICS = ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1")
 #: Keys a slice may give: the axes it varies and the lists it overrides.
-SLICE_AXES = ("errors", "noise", "fields", "gains", "smoothing", "filters", "weightings", "seeds")
+SLICE_AXES = ("errors", "noise", "fields", "gains", "smoothing", "filters", "weightings", "seeds", "beams")
 #: Two means closer than this (absolute, clean fractions) count as a tie.
 TIE_TOLERANCE = 1e-12
 
@@ -195,14 +195,33 @@ def _weightings(value: Any, key: str) -> list[str]:
     return out
 
 
-def _check_axis(config: Mapping[str, Any], axis: str, values: list[Any], key: str) -> list[str]:
+def _applies(config: Mapping[str, Any], errors: str, beam: str) -> bool:
+    """Whether an ``{errors}`` name asks only for error types of ``beam``."""
+    try:
+        check_errors_name(errors, config, beam=beam)
+    except ConfigError:
+        return False
+    return True
+
+
+def _check_axis(
+    config: Mapping[str, Any], axis: str, values: list[Any], key: str, *, beams: Sequence[str] = ("airy",)
+) -> list[str]:
     values = [str(v) for v in values]
     for v in values:
         if axis == "errors":
-            try:
-                check_errors_name(v, config)
-            except ConfigError as err:
-                raise ConfigError(f"{key}: {err}") from err
+            errs = []
+            for b in beams:  # a name must apply to at least one beam of the slice
+                try:
+                    check_errors_name(v, config, beam=b)
+                    break
+                except ConfigError as err:
+                    errs.append(err)
+            else:
+                raise ConfigError(f"{key}: {errs[0]}") from errs[0]
+        elif axis == "beams":
+            if v not in BEAMS:
+                raise ConfigError(f"{key}: beam {v!r} is not one of {BEAMS}")
         elif axis == "noise":
             if v != NO_NOISE and v not in ((config.get("noise") or {}).get("levels") or {}):
                 raise ConfigError(f"{key}: noise {v!r} is neither {NO_NOISE!r} nor defined under 'noise.levels'")
@@ -288,13 +307,14 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
         unknown = [k for k in spec if k not in SLICE_AXES]
         if unknown:
             raise ConfigError(f"{key}.{unknown[0]} is not a slice axis (allowed: {', '.join(SLICE_AXES)})")
-        axes = {}
+        axes = {"beams": _check_axis(config, "beams", _list(spec.get("beams", [beam]), f"{key}.beams"), f"{key}.beams")}
         for axis, default in defaults.items():
             values = _list(spec[axis], f"{key}.{axis}") if axis in spec else default
-            axes[axis] = _check_axis(config, axis, values, f"{key}.{axis}")
+            axes[axis] = _check_axis(config, axis, values, f"{key}.{axis}", beams=axes["beams"])
         s_seeds = _seeds(spec["seeds"], f"{key}.seeds") if "seeds" in spec else seeds
         s_weightings = _weightings(spec["weightings"], f"{key}.weightings") if "weightings" in spec else weightings
-        for errors, noise, field, gains, smoothing, filt, seed, weighting in itertools.product(
+        for s_beam, errors, noise, field, gains, smoothing, filt, seed, weighting in itertools.product(
+            axes["beams"],
             axes["errors"],
             axes["noise"],
             axes["fields"],
@@ -304,10 +324,12 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
             s_seeds,
             s_weightings,
         ):
+            if not _applies(config, errors, s_beam):
+                continue  # e.g. mainlobe-fiducial with airy: a slice crossing beams keeps the names of each beam
             sc = make_scenario(
                 config,
                 array,
-                beam,
+                s_beam,
                 errors,
                 seed,
                 weighting,
@@ -321,7 +343,7 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
                 {
                     "slice": name,
                     "array": array,
-                    "beam": beam,
+                    "beam": s_beam,
                     "errors": errors,
                     "seed": seed,
                     "noise": noise,
@@ -436,7 +458,7 @@ def _check_window(window: pd.DataFrame, metrics: Sequence[str]) -> pd.DataFrame:
     missing = [c for c in needed if c not in window.columns]
     if missing:
         raise ValueError(f"window lacks column(s) {', '.join(missing)}")
-    for col in ("array", "beam"):
+    for col in ("array",):
         if col in window.columns and window[col].nunique() > 1:
             raise ValueError(f"window mixes several {col}s ({sorted(window[col].unique())}); the study has one")
     df = window.copy()

@@ -57,7 +57,12 @@ FIGURE_INPUTS = {
     "fig10_gain_errors_cutoffs": {"vis": _files("vis", FIGS["fig10"]), "cal": _files("cal", FIGS["fig10"])},
     "fig11_cutoffs": {"pspec": _files("pspec", FIGS["fig11"]), "signal": SIGNAL},
     "fig12_cutoff_comparison": {"pspec": _files("pspec", FIGS["fig12"]), "signal": SIGNAL},
+    # beyond the paper: the poly beam's perturbations (target `poly`, not in `all`)
+    "fig02p_redundancy_scatter_poly": {"vis": _files("vis", FIGS["fig02p"])},
+    "fig07p_error_grid_poly": {"pspec": _files("pspec", FIGS["fig07p"]), "signal": SIGNAL},
 }
+#: Figures of FIGURE_INPUTS that the default target leaves out (rule `poly` draws them).
+POLY_FIGURES = ["fig02p_redundancy_scatter_poly", "fig07p_error_grid_poly"]
 
 
 def _gain_scenarios():

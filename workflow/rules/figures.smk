@@ -34,4 +34,10 @@ for _name, _inputs in FIGURE_INPUTS.items():
 
 rule figures:
     input:
-        [f"results/figures/{name}.{ext}" for name in FIGURE_INPUTS for ext in ("pdf", "png")],
+        [f"results/figures/{name}.{ext}" for name in FIGURE_INPUTS if name not in POLY_FIGURES for ext in ("pdf", "png")],
+
+
+# Figs. 2 and 7 for the poly beam's perturbations (beyond the paper; `snakemake -c2 poly`).
+rule poly:
+    input:
+        [f"results/figures/{name}.{ext}" for name in POLY_FIGURES for ext in ("pdf", "png")],

@@ -3,7 +3,7 @@
 
 rule pspec:
     input:
-        code=code("layout.py", "beams.py", "redcal", "pspec.py", "simulate.py", "pipeline.py", "delay_filter.py"),
+        code=code("layout.py", "beams.py", "polybeam.py", "redcal", "pspec.py", "simulate.py", "pipeline.py", "delay_filter.py"),
         layout="results/layout/{array}.nc",
         vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
         cal="results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.nc",

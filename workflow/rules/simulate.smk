@@ -3,7 +3,8 @@
 
 rule simulate:
     input:
-        code=code("sky", "layout.py", "antennas.py", "streams.py", "beams.py", "simulate.py", "noise.py", "config.py"),
+        code=code("sky", "layout.py", "antennas.py", "streams.py", "beams.py", "simulate.py", "noise.py", "config.py",
+                  "polybeam.py"),
         layout="results/layout/{array}.nc",
         catalog="results/sky/catalog.nc",
     output:
@@ -15,6 +16,8 @@ rule simulate:
         gains=config["gains"],
         lat_deg=config["sky"]["lat_deg"],
         error_sets=config["error_sets"],
+        poly_levels=config.get("poly_errors"),
+        poly_outlier=config.get("poly_outlier"),
         axes=axis_params,
     log:
         "results/logs/vis/{array}_{beam}_{errors}_s{seed}{axes}.log",

@@ -11,7 +11,7 @@ STUDY_FIGURES = ["fig13_weighting_curves", "fig14_optimum_vs_level", "fig15_opti
 rule study_vis:
     input:
         code=code("layout.py", "redcal", "weighting.py", "pipeline.py", "config.py", "metrics.py", "pspec.py", "smoothing.py", "delay_filter.py",
-                  "beams.py", "simulate.py"),
+                  "beams.py", "polybeam.py", "simulate.py"),
         layout="results/layout/{array}.nc",
         vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
         signal="results/signal/eor21.nc",

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from nonred.antennas import add_gain_structure, draw_antennas, draw_gains, parse_errors
+from nonred.antennas import add_gain_structure, draw_gains, draw_scenario_antennas, parse_errors
 from nonred.io import read_dataset, write_dataset
 from nonred.layout import layout_from_dataset
 from nonred.names import parse_field
@@ -19,13 +19,20 @@ layout = layout_from_dataset(read_dataset(snakemake.input.layout))
 catalog = read_dataset(snakemake.input.catalog)
 lmn, flux, names = field_sources(catalog, freqs=freqs, ra0_deg=parse_field(p.axes["field"]), lat_deg=p.lat_deg)
 log.info("field %s: %d of %d sources above the horizon", p.axes["field"], lmn.shape[0], catalog.sizes["source"])
-antennas = draw_antennas(
+noise = {}  # extra keywords of simulate_scenario: the poly beams, the thermal noise
+outlier = p.poly_outlier or {}
+antennas, poly_beams = draw_scenario_antennas(
     layout.n_ant,
-    sigmas=parse_errors(wc.errors, p.levels, sets=p.error_sets or None),
+    sigmas=parse_errors(wc.errors, p.levels, sets=p.error_sets or None, beam=wc.beam, poly_levels=p.poly_levels),
+    beam=wc.beam,
     seed=seed,
     nominal_aperture=float(p.beam["aperture"]),
     ref_freq=float(p.beam["ref_freq"]),
+    outlier_antenna=int(outlier.get("antenna", 0)),
+    outlier_stretch=float(outlier.get("stretch", 1.1)),
 )
+if poly_beams is not None:
+    noise["poly_beams"] = poly_beams
 smooth = draw_gains(freqs, layout.n_ant, seed=seed, amp_sigma=p.gains["amp_sigma"], delay_sigma=p.gains["delay_sigma"])
 structure = p.axes["gains"] or {}
 gains = add_gain_structure(
@@ -36,7 +43,6 @@ gains = add_gain_structure(
     reflection_delay_s=float(structure.get("reflection_delay_s", 0.0)),
     reflection_amplitude=float(structure.get("reflection_amplitude", 0.0)),
 )
-noise = {}
 if p.axes["noise"]:
     n = p.axes["noise"]
     std = noise_std(sefd_jy=n["sefd_jy"], channel_width_hz=float(freqs[1] - freqs[0]), integration_s=n["integration_s"])

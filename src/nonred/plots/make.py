@@ -91,6 +91,15 @@ def _fig02(inp, **_) -> tuple[Figure, str]:
     return fig, "Scatter within one 14.6 m redundant group relative to the error-free visibility."
 
 
+def _fig02p(inp, **_) -> tuple[Figure, str]:
+    from nonred.names import POLY_ERROR_TYPES
+    from nonred.plots.visibility import fig02_redundancy_scatter
+
+    grid = {tuple(str(ds.attrs["errors"]).split("-")): ds for ds in inp["vis"]}
+    fig = fig02_redundancy_scatter(grid, group=0, types=POLY_ERROR_TYPES)
+    return fig, "Scatter within one 14.6 m redundant group for the poly beam's per-antenna perturbations."
+
+
 def _gain_truths(vis: Sequence[xr.Dataset]) -> dict[str, xr.Dataset]:
     return _by(vis, "array")
 
@@ -126,8 +135,9 @@ def _fig04(inp, **_) -> tuple[Figure, str]:
     from nonred.plots.pspec import fig04_beams
 
     ps = _by(inp["pspec"], "beam")
-    fig = fig04_beams(ps["gaussian"], ps["airy"], signal=_signal(inp))
-    return fig, "Power spectra without antenna errors for a Gaussian and an Airy beam of equal FWHM."
+    fig = fig04_beams(ps["gaussian"], ps["airy"], signal=_signal(inp), poly=ps.get("poly"))
+    text = "Power spectra without antenna errors for a Gaussian and an Airy beam of equal FWHM"
+    return fig, text + (", and HERA's fitted (poly) beam." if "poly" in ps else ".")
 
 
 def _fig05(inp, **_) -> tuple[Figure, str]:
@@ -152,6 +162,15 @@ def _fig07(inp, **_) -> tuple[Figure, str]:
     grid = {tuple(str(ds.attrs["errors"]).split("-")): ds for ds in inp["pspec"]}
     fig = fig07_error_grid(grid, signal=_signal(inp))
     return fig, "Power spectra for each error type (columns) and level (rows), no cutoff."
+
+
+def _fig07p(inp, **_) -> tuple[Figure, str]:
+    from nonred.names import POLY_ERROR_TYPES
+    from nonred.plots.pspec import fig07_error_grid
+
+    grid = {tuple(str(ds.attrs["errors"]).split("-")): ds for ds in inp["pspec"]}
+    fig = fig07_error_grid(grid, signal=_signal(inp), types=POLY_ERROR_TYPES)
+    return fig, "Power spectra for each poly-beam perturbation (columns) and level (rows), no cutoff."
 
 
 def _fig08(inp, **_) -> tuple[Figure, str]:
@@ -218,6 +237,9 @@ FIGURES: dict[str, Callable[..., tuple[Figure, str]]] = {
     "fig13_weighting_curves": _fig13,
     "fig14_optimum_vs_level": _fig14,
     "fig15_optimum_fields_gains": _fig15,
+    # beyond the paper: Figs. 2 and 7 for the poly beam's perturbations (target `poly`)
+    "fig02p_redundancy_scatter_poly": _fig02p,
+    "fig07p_error_grid_poly": _fig07p,
 }
 
 

@@ -27,7 +27,7 @@ functions return a :class:`matplotlib.figure.Figure` and never save it.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -76,7 +76,15 @@ DIFF_NOTE = r"$\Delta P$"
 
 ERROR_TYPES = ("position", "beamsize", "pointing")
 ERROR_LEVELS = ("low", "fiducial", "high")
-_TYPE_TITLE = {"position": "position", "beamsize": "beam size", "pointing": "pointing"}
+_TYPE_TITLE = {
+    "position": "position",
+    "beamsize": "beam size",
+    "pointing": "pointing",
+    "mainlobe": "main lobe",
+    "stretch": "stretch",
+    "rotation": "rotation",
+    "sidelobe": "sidelobes",
+}
 
 
 # --------------------------------------------------------------------------
@@ -300,8 +308,10 @@ def _grid_figure(
     return fig
 
 
-def fig04_beams(gaussian: xr.Dataset, airy: xr.Dataset, *, signal: xr.Dataset | None) -> Figure:
-    """Fig. 4: error-free power spectra with Gaussian and Airy beams (full range).
+def fig04_beams(
+    gaussian: xr.Dataset, airy: xr.Dataset, *, signal: xr.Dataset | None, poly: xr.Dataset | None = None
+) -> Figure:
+    """Fig. 4: error-free power spectra with Gaussian and Airy beams (full range), and the HERA poly beam.
 
     Parameters
     ----------
@@ -309,15 +319,21 @@ def fig04_beams(gaussian: xr.Dataset, airy: xr.Dataset, *, signal: xr.Dataset | 
         Power spectra of a perfectly redundant, perfectly calibrated array.
     signal : xarray.Dataset or None
         21 cm ``P(k)`` for the contours.
+    poly : xarray.Dataset, optional
+        The same for HERA's fitted beam (:mod:`nonred.polybeam`): a third panel.
     """
     _check(gaussian, "gaussian")
     _check(airy, "airy")
-    vmin, vmax = full_range(gaussian, airy)
+    panels = [(gaussian, "Gaussian beam", False), (airy, "Airy beam", False)]
+    if poly is not None:
+        _check(poly, "poly")
+        panels.append((poly, "HERA beam (poly fit)", False))
+    vmin, vmax = full_range(*(p[0] for p in panels))
     return _grid_figure(
-        [(gaussian, "Gaussian beam", False), (airy, "Airy beam", False)],
+        panels,
         nrows=1,
-        ncols=2,
-        width=3.5,
+        ncols=len(panels),
+        width=3.5 * len(panels) / 2,
         height=2.2,
         vmin=vmin,
         vmax=vmax,
@@ -345,22 +361,30 @@ def fig06_fiducial(no_errors: xr.Dataset, fiducial: xr.Dataset, *, signal: xr.Da
     return _grid_figure(panels, nrows=1, ncols=3, width=7.0, height=2.5, vmin=vmin, vmax=vmax, signal=signal)
 
 
-def fig07_error_grid(grid: Mapping[tuple[str, str], xr.Dataset], *, signal: xr.Dataset | None) -> Figure:
+def fig07_error_grid(
+    grid: Mapping[tuple[str, str], xr.Dataset], *, signal: xr.Dataset | None, types: Sequence[str] = ERROR_TYPES
+) -> Figure:
     """Fig. 7: one error type per column, one level per row.
 
     Parameters
     ----------
     grid : mapping
-        ``(type, level) -> Dataset`` with type in position, beamsize,
-        pointing and level in low, fiducial, high (all nine needed).
+        ``(type, level) -> Dataset`` with type in ``types`` and level in
+        low, fiducial, high (all needed).
     signal : xarray.Dataset or None
+    types : sequence of str, optional
+        The columns (default the paper's position, beamsize, pointing; the
+        poly beam's figure passes mainlobe, stretch, rotation, sidelobe).
     """
-    missing = [(t, lv) for lv in ERROR_LEVELS for t in ERROR_TYPES if (t, lv) not in grid]
+    types = tuple(types)
+    missing = [(t, lv) for lv in ERROR_LEVELS for t in types if (t, lv) not in grid]
     if missing:
-        raise ValueError(f"fig07 needs all nine (type, level) spectra; missing {missing}")
-    panels = [(grid[(t, lv)], f"{_TYPE_TITLE[t]}, {lv}", False) for lv in ERROR_LEVELS for t in ERROR_TYPES]
-    vmin, vmax = compressed_range(grid[("position", "low")], signal)
-    return _grid_figure(panels, nrows=3, ncols=3, width=7.0, height=6.6, vmin=vmin, vmax=vmax, signal=signal)
+        raise ValueError(f"fig07 needs all {3 * len(types)} (type, level) spectra; missing {missing}")
+    panels = [(grid[(t, lv)], f"{_TYPE_TITLE.get(t, t)}, {lv}", False) for lv in ERROR_LEVELS for t in types]
+    vmin, vmax = compressed_range(grid[(types[0], "low")], signal)
+    return _grid_figure(
+        panels, nrows=3, ncols=len(types), width=7.0 * len(types) / 3, height=6.6, vmin=vmin, vmax=vmax, signal=signal
+    )
 
 
 def _sep(ds: xr.Dataset) -> float | None:

@@ -7,7 +7,7 @@ visibility of the group, per channel.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import xarray as xr
@@ -19,11 +19,21 @@ from nonred.plots.style import new_figure
 
 __all__ = ["redundancy_scatter", "fig02_redundancy_scatter"]
 
-_TYPE_TITLE = {"position": "Antenna position", "beamsize": "Beam size", "pointing": "Beam pointing"}
+_TYPE_TITLE = {
+    "position": "Antenna position",
+    "beamsize": "Beam size",
+    "pointing": "Beam pointing",
+    "mainlobe": "Main-lobe width",
+    "stretch": "Beam stretch",
+    "rotation": "Beam rotation",
+    "sidelobe": "Sidelobes",
+}
 _LEVEL_STYLE = {"low": ("C0", "-"), "fiducial": ("C1", "--"), "high": ("C3", ":")}
 
 
-def fig02_redundancy_scatter(datasets: Mapping[tuple[str, str], xr.Dataset], *, group: int) -> Figure:
+def fig02_redundancy_scatter(
+    datasets: Mapping[tuple[str, str], xr.Dataset], *, group: int, types: Sequence[str] = ERROR_TYPES
+) -> Figure:
     """Figure 2: scatter of a group's visibilities for each error type and level.
 
     Parameters
@@ -35,26 +45,33 @@ def fig02_redundancy_scatter(datasets: Mapping[tuple[str, str], xr.Dataset], *, 
         missing combinations are left out of their panel.
     group : int
         Redundant group drawn (e.g. 0, a 14.6 m group of the HERA core).
+    types : sequence of str, optional
+        The error types, one panel each (default the paper's three; the
+        poly beam's figure passes :data:`nonred.names.POLY_ERROR_TYPES`).
 
     Returns
     -------
     matplotlib.figure.Figure
-        Three panels (position, beam size, pointing), one line per level,
+        One panel per type (the paper: position, beam size, pointing), one line per level,
         ``std / |V_redundant|`` against frequency in MHz on a log axis.
     """
-    bad = [key for key in datasets if key[0] not in ERROR_TYPES or key[1] not in LEVELS]
+    types = tuple(types)
+    bad = [key for key in datasets if key[0] not in types or key[1] not in LEVELS]
     if bad:
-        raise ValueError(f"unknown (type, level) keys {bad}; types {ERROR_TYPES}, levels {LEVELS}")
+        raise ValueError(f"unknown (type, level) keys {bad}; types {types}, levels {LEVELS}")
     if not datasets:
         raise ValueError("no datasets to draw")
-    fig, axes = new_figure(width=7.0, height=2.6, ncols=3, sharey=True)
+    fig, axes = new_figure(width=7.0 * len(types) / 3, height=2.6, ncols=len(types), sharey=True)
+    axes = np.atleast_1d(axes)
     length = None
-    for ax, typ in zip(axes, ERROR_TYPES):
+    for ax, typ in zip(axes, types):
         for lev in LEVELS:
             ds = datasets.get((typ, lev))
             if ds is None:
                 continue
             ratio = redundancy_scatter(ds, group)
+            if not np.any(ratio > 0):
+                continue  # e.g. rotation alone on a round beam: exactly redundant, nothing on a log axis
             colour, style = _LEVEL_STYLE[lev]
             ax.plot(ds["freq"].values / 1e6, ratio, color=colour, ls=style, label=lev)
             if length is None and "antpos_true" in ds:
