@@ -19,5 +19,7 @@ study:             # a handful of scenarios: two error levels, noise, a second f
     gains:  {errors: [none], gains: [smooth, ripple3], seeds: [1, 2], weightings: [cut3, nocut]}
     practice: {errors: [fiducial], gains: [smooth, cable], smoothing: [none, dpss30], seeds: [1, 2], weightings: [cut3, nocut]}
     filter: {errors: [fiducial], smoothing: [none, dpss30], filters: [none, dayenu], seeds: [1], weightings: [cut3, nocut]}
+    beams: {seeds: [1], weightings: [cut3, nocut]}   # the poly beam's slice: config.yaml's beams and errors
 sweeps:            # one smoothed and delay-filtered scenario, so that the smoother and the filter run in CI
   - {arrays: [hera], beams: [airy], errors: [fiducial], cuts: [cut3, nocut], smoothing: [none, dpss30], filters: [none, dayenu]}
+  - {arrays: [hera], beams: [poly], errors: [fiducial], cuts: [cut3, nocut]}   # one poly scenario in window.csv

@@ -163,3 +163,7 @@ study:             # `snakemake -c2 study` (not in the default target): which we
     # the foreground delay filter (DAYENU) on and off, raw and smoothed solutions
     filter: {errors: [fiducial], smoothing: [none, dpss30], filters: [none, dayenu], seeds: [1, 2, 3],
              weightings: [cut2.31, cut3, cut4, cut6, cut9, nocut, gauss3]}
+    # HERA's fitted beam (issue 18): airy with fiducial errors against poly with each perturbation set and the
+    # outlier antenna; beams x errors keeps the names that apply to each beam (airy: fiducial only)
+    beams: {beams: [airy, poly], errors: [fiducial, mainlobe-fiducial, stretch-fiducial, rotation-fiducial,
+            sidelobe-fiducial, polyoutlier], seeds: [1, 2, 3], weightings: [cut2.31, cut3, cut4, cut6, cut9, nocut, gauss3]}

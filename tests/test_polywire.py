@@ -191,3 +191,78 @@ def test_a_written_poly_vis_file_reads_back_with_xarray(tmp_path):
     with xr.open_dataset(path, auto_complex=True) as back:
         assert back.attrs["beam_perturb_scale"] == 0.2
         assert back["beam_perturb_coeffs"].shape == (HEX3.n_ant, 8)
+
+
+# ------------------------------------------------------------------ the study slice `beams` and the figures
+
+
+def test_the_beams_slice_crosses_beams_with_the_errors_that_apply():
+    from nonred.study import study_plan
+
+    plan = study_plan(_config())
+    sl = plan[plan["slice"] == "beams"]
+    points = sl.drop_duplicates(["beam", "errors"])[["beam", "errors"]].itertuples(index=False, name=None)
+    assert list(points) == [
+        ("airy", "fiducial"),
+        ("poly", "fiducial"),
+        ("poly", "mainlobe-fiducial"),
+        ("poly", "stretch-fiducial"),
+        ("poly", "rotation-fiducial"),
+        ("poly", "sidelobe-fiducial"),
+        ("poly", "polyoutlier"),
+    ]
+    assert len(sl) == 7 * 3 * 7 and sl["vis_stem"].nunique() == 21
+    assert set(plan.loc[plan["slice"] != "beams", "beam"]) == {"airy"}  # the other slices keep study.beam
+    assert "hera_poly_polyoutlier_s2" in set(sl["vis_stem"])
+    bad = _config()
+    bad["study"]["slices"] = {"x": {"beams": ["airy"], "errors": ["mainlobe-fiducial"]}}
+    with pytest.raises(ConfigError, match=r"study.slices.x.errors: errors 'mainlobe-fiducial' asks for mainlobe"):
+        study_plan(bad)
+    bad["study"]["slices"] = {"x": {"beams": ["cosine"]}}
+    with pytest.raises(ConfigError, match="study.slices.x.beams: beam 'cosine'"):
+        study_plan(bad)
+
+
+def _beams_window():
+    """A window of the beams slice where the best weighting differs by beam: cut3 for airy, nocut for poly."""
+    rows = []
+    for beam, errors, best in (("airy", "fiducial", "cut3"), ("poly", "fiducial", "nocut")):
+        for seed in (1, 2):
+            for w in ("cut3", "cut6", "nocut", "gauss3"):
+                value = 0.8 if w == best else 0.2
+                rows.append(
+                    {
+                        "slice": "beams", "array": "hera", "beam": beam, "errors": errors, "seed": seed,
+                        "weighting": w, "noise": "none", "field": "lst10h", "gains": "smooth", "smoothing": "none",
+                        "filter": "none", "n_window": 10, "f_clean_1": value + 0.01 * seed, "f_clean_0.1": value,
+                        "f_clean_lowk_1": value,
+                    }
+                )  # fmt: skip
+    return __import__("pandas").DataFrame(rows)
+
+
+def test_the_optimum_is_per_beam():
+    from nonred.study import GROUP_COLUMNS, optimum_table
+
+    assert "beam" in GROUP_COLUMNS
+    opt = optimum_table(_beams_window())
+    best = opt[opt["metric"] == "f_clean_lowk_1"].set_index("beam")["best_weighting"].to_dict()
+    assert best == {"airy": "cut3", "poly": "nocut"}
+
+
+def test_fig17_and_the_poly_figures_draw():
+    from matplotlib.figure import Figure
+
+    from nonred.names import POLY_ERROR_TYPES
+    from nonred.plots.make import FIGURES
+    from nonred.plots.study import fig17_beams
+    from nonred.plots.visibility import fig02_redundancy_scatter
+
+    fig = fig17_beams(_beams_window())
+    assert isinstance(fig, Figure) and len(fig.axes) == 2
+    assert len(fig17_beams(_beams_window().iloc[0:0]).axes) == 2  # "slice not run"
+    for name in ("fig02p_redundancy_scatter_poly", "fig07p_error_grid_poly", "fig17_beams"):
+        assert name in FIGURES
+    grid = {tuple(e.split("-")): _poly_scenario(e)[0] for e in ("mainlobe-high", "stretch-fiducial", "rotation-low")}
+    fig = fig02_redundancy_scatter(grid, group=0, types=POLY_ERROR_TYPES)
+    assert len(fig.axes) == 4

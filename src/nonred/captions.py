@@ -298,7 +298,7 @@ def _best_lines(optimum: pd.DataFrame, slice_name: str, metric: str, label: Call
 
 
 def study_captions(optimum: pd.DataFrame) -> dict[str, str]:
-    """Captions of the study figures (13-15), with this run's optima from ``optimum.csv``."""
+    """Captions of the study figures (13-15, 17), with this run's optima from ``optimum.csv``."""
     lowk, whole = "f_clean_lowk_1", "f_clean_1"
     return {
         "fig13_weighting_curves": (
@@ -325,6 +325,18 @@ def study_captions(optimum: pd.DataFrame) -> dict[str, str]:
             + _best_lines(optimum, "fields", lowk, lambda r: str(r["field"]))
             + ". By gain structure: "
             + _best_lines(optimum, "gains", lowk, lambda r: f"{r['errors']} errors, {r['gains']} gains")
+            + ".\n"
+        ),
+        "fig17_beams": (
+            "Beyond the paper (its Sec. 5 asks for realistic beams): the Airy beam with fiducial errors against "
+            "HERA's fitted poly beam (Fagnoni et al. 2019) with per-antenna perturbations as in Choudhuri, Bull & "
+            "Garsden (2021): each perturbation alone at its fiducial level (antennas in place), all four with "
+            "fiducial position errors (fiducial), and the same with one antenna stretched by 10 % (polyoutlier). Rotation alone "
+            "turns a round beam and is a null test. Clean fractions against the weighting, mean ± sd over seeds.\n\n"
+            "This run, best weighting for the low-k corner: "
+            + _best_lines(optimum, "beams", lowk, lambda r: f"{r.get('beam', '?')} {r['errors']}")
+            + ". Whole window: "
+            + _best_lines(optimum, "beams", whole, lambda r: f"{r.get('beam', '?')} {r['errors']}")
             + ".\n"
         ),
     }

@@ -5,7 +5,7 @@ from nonred.study import study_plan, study_vis_tasks
 
 STUDY_PLAN = study_plan(config)
 STUDY_VIS = study_vis_tasks(STUDY_PLAN)
-STUDY_FIGURES = ["fig13_weighting_curves", "fig14_optimum_vs_level", "fig15_optimum_fields_gains"]
+STUDY_FIGURES = ["fig13_weighting_curves", "fig14_optimum_vs_level", "fig15_optimum_fields_gains", "fig17_beams"]
 
 
 rule study_vis:

@@ -217,6 +217,12 @@ def _fig15(inp, **_) -> tuple[Figure, str]:
     return fig15_optimum_fields_gains(inp["optimum"][0], inp["window"][0]), "fig15_optimum_fields_gains"
 
 
+def _fig17(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.study import fig17_beams
+
+    return fig17_beams(inp["window"][0]), "fig17_beams"
+
+
 #: Figure name (as in ``results/figures/{name}.pdf``) -> builder: the paper's
 #: figures 1-12 and the study's 13-15 (inputs ``window`` and ``optimum``,
 #: the study's CSV tables). A builder takes the loaded inputs by kind and
@@ -237,6 +243,7 @@ FIGURES: dict[str, Callable[..., tuple[Figure, str]]] = {
     "fig13_weighting_curves": _fig13,
     "fig14_optimum_vs_level": _fig14,
     "fig15_optimum_fields_gains": _fig15,
+    "fig17_beams": _fig17,
     # beyond the paper: Figs. 2 and 7 for the poly beam's perturbations (target `poly`)
     "fig02p_redundancy_scatter_poly": _fig02p,
     "fig07p_error_grid_poly": _fig07p,

@@ -12,6 +12,9 @@
   the clean fraction it reaches against that without a cutoff.
 * Fig. 15 (:func:`fig15_optimum_fields_gains`): the clean fraction of each
   weighting per field and per gain structure, the best one starred.
+* Fig. 17 (:func:`fig17_beams`): the clean fractions against the weighting
+  for the ``beams`` slice, one curve per beam and perturbation set (the
+  Airy beam with fiducial errors against HERA's poly beam).
 
 Every function takes the tables of :mod:`nonred.study` (the study's
 window.csv and optimum table), returns a :class:`matplotlib.figure.Figure`
@@ -52,6 +55,7 @@ __all__ = [
     "fig13_weighting_curves",
     "fig14_optimum_vs_level",
     "fig15_optimum_fields_gains",
+    "fig17_beams",
 ]
 
 #: Panel titles of the clean fractions.
@@ -601,4 +605,99 @@ def fig15_optimum_fields_gains(
                     Line2D([], [], marker="*", color="0.5", mec="k", mew=0.4, ls="none", ms=7, label="best weighting")
                 )
                 ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False, fontsize=7)
+    return fig
+
+
+# --------------------------------------------------------------------------
+# Fig. 17
+# --------------------------------------------------------------------------
+#: Colours of the beams slice's curves: the Airy reference black, the poly sets by perturbation.
+_BEAM_COLOURS = {
+    ("airy", "fiducial"): "black",
+    ("poly", "fiducial"): "tab:blue",
+    ("poly", "mainlobe-fiducial"): "tab:orange",
+    ("poly", "stretch-fiducial"): "tab:green",
+    ("poly", "rotation-fiducial"): "tab:gray",
+    ("poly", "sidelobe-fiducial"): "tab:purple",
+    ("poly", "polyoutlier"): "tab:red",
+}
+
+
+@_styled
+def fig17_beams(
+    window: pd.DataFrame,
+    *,
+    slice_name: str = "beams",
+    metrics: Sequence[str] = ("f_clean_lowk_1", "f_clean_1"),
+) -> Figure:
+    """Clean fractions against the weighting, one curve per beam and perturbation set.
+
+    Parameters
+    ----------
+    window : pandas.DataFrame
+        The study's window.csv (columns of :func:`nonred.study.seed_statistics`, ``beam`` among them).
+    slice_name : str, optional
+        The slice drawn (default ``beams``).
+    metrics : sequence of str, optional
+        One panel per metric (default: the low-k corner, then the whole window).
+
+    Returns
+    -------
+    Figure
+        Panels side by side sharing the y axis; x the effective baseline
+        length of the weighting (binary cutoffs solid, Gaussian widths
+        dashed, no cutoff a marker at the right), mean ± std over seeds.
+    """
+    metrics = list(metrics)
+    fig, axes = new_figure(width=7.5, height=3.9, ncols=len(metrics), sharey=True, squeeze=False)
+    axes = list(axes[0])
+    sub = _slice(window, slice_name)
+    for ax, metric in zip(axes, metrics):
+        ax.set_title(METRIC_TITLES.get(metric, metric))
+        ax.set_ylim(-0.02, 1.02)
+    axes[0].set_ylabel("clean fraction")
+    axes[len(axes) // 2].set_xlabel(LENGTH_LABEL)
+    if sub.empty:
+        for ax in axes:
+            _not_run(ax, slice_name)
+            ax.set_xticks([])
+        return fig
+    stats = seed_statistics(sub, metrics=metrics)
+    lengths = sorted({x for x in stats["length"] if np.isfinite(x)})
+    none_at = _none_position(lengths)
+    lo = min(lengths) if lengths else none_at / 2
+    hi = max(lengths) if lengths else none_at / 1.8
+    points = list(dict.fromkeys(zip(stats["beam"].astype(str), stats["errors"].astype(str))))
+    spare = iter(mpl.colormaps["tab10"].colors)
+    colours = {p: _BEAM_COLOURS.get(p) or next(spare) for p in points}
+    for ax, metric in zip(axes, metrics):
+        m = stats[stats["metric"] == metric]
+        for point in points:
+            rows = m[(m["beam"].astype(str) == point[0]) & (m["errors"].astype(str) == point[1])]
+            names = list(rows["weighting"])
+            rows = rows.iloc[sorted(range(len(names)), key=lambda i: weighting_order(names[i]))]
+            for kind in ("binary", "gaussian", "uniform"):
+                part = rows[rows["weighting"].map(lambda w: parse_weighting(w)[0]) == kind]
+                if part.empty:
+                    continue
+                ls, marker = _KIND_STYLE[kind]
+                x = np.where(np.isfinite(part["length"]), part["length"], none_at)
+                y, sd = part["mean"].to_numpy(float), np.nan_to_num(part["std"].to_numpy(float))
+                ax.errorbar(
+                    x, y, yerr=sd, color=colours[point], ls=ls, marker=marker, ms=3.5, lw=1.0, capsize=1.5,
+                    mfc="white" if kind == "gaussian" else colours[point],
+                )  # fmt: skip
+        ax.set_xscale("log")
+        ax.set_xlim(lo / 1.15, none_at * 1.2)
+        _length_ticks(ax, lo, hi, none_at)
+    handles = [Line2D([], [], color=colours[p], lw=1.5, label=f"{p[0]}, {p[1]}") for p in points]
+    n_seeds = int(stats["n_seeds"].max())
+    fig.legend(
+        handles=handles,
+        loc="outside lower center",
+        ncols=min(len(handles), 4),
+        frameon=False,
+        title=f"slice '{slice_name}': beam, errors; mean ± std over {n_seeds} seed{'s' if n_seeds != 1 else ''}",
+        title_fontsize=8,
+    )
     return fig
