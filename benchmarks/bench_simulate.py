@@ -5,8 +5,10 @@ Run with ``.venv/bin/python benchmarks/bench_simulate.py``. It simulates the
 15 Jy that are up at LST 10 h (from ``../shared/data/gleam_bright_126.csv``
 if present, else a synthetic sky of 66 sources), an Airy beam and the
 fiducial errors; prints the wall time (first run and best of 3) and the
-peak memory; then prints, for each of the nine single-type scenarios, the
-median over frequency of the figure-2 ratio for group 0 (14.6 m).
+peak memory, then the same time for HERA's poly beam with per-antenna
+perturbations (poly ``fiducial``) and its ratio to the Airy case; then
+prints, for each of the nine single-type scenarios, the median over
+frequency of the figure-2 ratio for group 0 (14.6 m).
 
 With ``--diffuse`` it instead times the simulator on the seeded synchrotron
 sky (:mod:`nonred.sky.diffuse`) at nside 32, 64 and 128 (pixels above the
@@ -36,7 +38,15 @@ from pathlib import Path
 
 import numpy as np
 
-from nonred.antennas import DEFAULT_LEVELS, ERROR_TYPES, LEVELS, draw_antennas, draw_gains, parse_errors
+from nonred.antennas import (
+    DEFAULT_LEVELS,
+    ERROR_TYPES,
+    LEVELS,
+    draw_antennas,
+    draw_gains,
+    draw_scenario_antennas,
+    parse_errors,
+)
 from nonred.layout import build_layout
 from nonred.plots.visibility import redundancy_scatter
 from nonred.simulate import simulate_scenario
@@ -305,6 +315,23 @@ def main() -> None:
     print(f"simulate_scenario (airy, fiducial): first {times[0]:.3f} s, best of {args.repeat} {min(times):.3f} s")
     print(f"peak resident memory (ru_maxrss): {peak_mb:.0f} MB")
     print(f"output vis_true {ds['vis_true'].shape}, dataset {ds.nbytes / 1e6:.0f} MB")
+
+    # HERA's poly beam with per-antenna perturbations (poly fiducial: positions and all four perturbations)
+    poly_ants, poly = draw_scenario_antennas(
+        layout.n_ant, sigmas=parse_errors("fiducial", beam="poly"), beam="poly", seed=args.seed
+    )
+    poly_times = []
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        simulate_scenario(
+            layout, freqs=freqs, lmn=lmn, flux=flux, beam="poly", antennas=poly_ants, gains=gains, poly_beams=poly
+        )
+        poly_times.append(time.perf_counter() - t0)
+    print(
+        f"simulate_scenario (poly, fiducial, per-antenna beams): first {poly_times[0]:.3f} s, "
+        f"best of {args.repeat} {min(poly_times):.3f} s; poly/airy {min(poly_times) / min(times):.2f} "
+        f"[load {os.getloadavg()[0]:.2f}]"
+    )
 
     group = 0
     print(

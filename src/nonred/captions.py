@@ -331,7 +331,8 @@ def study_captions(optimum: pd.DataFrame) -> dict[str, str]:
             "Beyond the paper (its Sec. 5 asks for realistic beams): the Airy beam with fiducial errors against "
             "HERA's fitted poly beam (Fagnoni et al. 2019) with per-antenna perturbations as in Choudhuri, Bull & "
             "Garsden (2021): each perturbation alone at its fiducial level (antennas in place), all four with "
-            "fiducial position errors (fiducial), and the same with one antenna stretched by 10 % (polyoutlier). Rotation alone "
+            "fiducial position errors (fiducial), and the same with one antenna stretched by 10 % (polyoutlier). "
+            "Rotation alone "
             "turns a round beam and is a null test. Clean fractions against the weighting, mean ± sd over seeds.\n\n"
             "This run, best weighting for the low-k corner: "
             + _best_lines(optimum, "beams", lowk, lambda r: f"{r.get('beam', '?')} {r['errors']}")

@@ -51,7 +51,7 @@ refused.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, cached_property
 from typing import Any
 
 import numpy as np
@@ -451,6 +451,11 @@ class PolyBeams:
 
     def _sidelobe_normalisation(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """hera_sim's per-antenna ``(scale, zeropoint)`` on its fixed grid, and which antennas are modulated."""
+        return self._normalisation
+
+    @cached_property
+    def _normalisation(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        # computed once per instance (the parameters are frozen): every voltage() call of a chunked simulation reuses it
         p = _sidelobe_series(self.perturb_coeffs, np.broadcast_to(_RESCALE_GRID, (self.n_ant, _RESCALE_GRID.size)))
         lo, hi = p.min(axis=1), p.max(axis=1)
         active = (hi > lo) & (self.perturb_scale > 0)
