@@ -266,3 +266,21 @@ def test_fig17_and_the_poly_figures_draw():
     grid = {tuple(e.split("-")): _poly_scenario(e)[0] for e in ("mainlobe-high", "stretch-fiducial", "rotation-low")}
     fig = fig02_redundancy_scatter(grid, group=0, types=POLY_ERROR_TYPES)
     assert len(fig.axes) == 4
+
+
+def test_fig04_caption_names_the_poly_beam_when_it_ran():
+    import pandas as pd
+
+    from nonred.captions import ReportTables, _run_fig04
+
+    rows = [
+        {"array": "hera", "beam": b, "errors": "none", "cut": "nocut", "seed": 1, "noise": "none", "gains": "smooth",
+         "field": "lst10h", "f_clean_1": v, "f_clean_lowk_1": v}
+        for b, v in (("gaussian", 0.99), ("airy", 0.9), ("poly", 0.8))
+    ]  # fmt: skip
+    empty = pd.DataFrame()
+    t = ReportTables(window=pd.DataFrame(rows), cutoffs=empty, scatter=empty, gains=empty, claims=empty, seed=1)
+    text = _run_fig04(t)
+    assert "HERA poly beam (FWHM 10.9 deg" in text and "80 % of the window" in text
+    t = ReportTables(window=pd.DataFrame(rows[:2]), cutoffs=empty, scatter=empty, gains=empty, claims=empty, seed=1)
+    assert "poly" not in _run_fig04(t)

@@ -144,11 +144,14 @@ def _run_fig03(t: ReportTables) -> str:
 
 
 def _run_fig04(t: ReportTables) -> str:
-    poly = (
-        f"; HERA poly beam {_pair(t, beam='poly', errors='none')}"
-        if t.clean(beam="poly", errors="none") != "n/a"
-        else ""
-    )
+    poly = ""
+    if t.clean(beam="poly", errors="none") != "n/a":
+        from nonred.polybeam import poly_fwhm_deg
+
+        poly = (
+            f"; HERA poly beam (FWHM {poly_fwhm_deg(150e6):.1f} deg at 150 MHz, against the Airy beam's 9.8 deg) "
+            f"{_pair(t, beam='poly', errors='none')}"
+        )
     return (
         f"This run, clean (foregrounds below the signal): Gaussian {_pair(t, beam='gaussian', errors='none')}; "
         f"Airy {_pair(t, errors='none')}{poly}."
