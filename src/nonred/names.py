@@ -21,7 +21,9 @@ everywhere. Three grammars live here:
 ``{errors}``, the antenna-to-antenna variation (Table 1)
     ``none``, ``fiducial``, ``{type}-{level}``, ``fiducialx{F}``,
     ``{type}-fiducialx{F}`` or a set named in the config
-    (:func:`parse_errors`, :data:`ERRORS_PATTERN`, :func:`errors_pattern`).
+    (:func:`parse_errors`, :data:`ERRORS_PATTERN`, :func:`errors_pattern`);
+    the types are Table 1's for the Airy and Gaussian beams and
+    ``position`` plus :data:`POLY_ERROR_TYPES` for the poly beam.
 ``{axes}``, the axes beyond the paper in a vis file's stem
     an ordered tuple of :class:`Axis` (:data:`VIS_AXES`): each writes
     ``_{marker}{value}`` into the name, and only when its value differs
@@ -52,7 +54,10 @@ names it belongs to, in the position where it is written:
 A new kind of weighting is a new entry of :data:`WEIGHTING_KINDS` (prefix
 -> kind) and, if it needs one, of the rank in ``_KIND_RANK``; a new error
 type or level goes into :data:`ERROR_TYPES` / :data:`LEVELS` and
-:data:`DEFAULT_LEVELS`.
+:data:`DEFAULT_LEVELS` (a type of the poly beam into :data:`POLY_ERROR_TYPES`
+and :data:`DEFAULT_POLY_LEVELS`); which types apply to which beam is
+``_BEAM_TYPES`` (:func:`beam_error_types`), so that ``fiducial`` means the
+beam's own types and a type of another beam stops with a ConfigError.
 """
 
 from __future__ import annotations
