@@ -284,3 +284,16 @@ def test_fig04_caption_names_the_poly_beam_when_it_ran():
     assert "HERA poly beam (FWHM 10.9 deg" in text and "80 % of the window" in text
     t = ReportTables(window=pd.DataFrame(rows[:2]), cutoffs=empty, scatter=empty, gains=empty, claims=empty, seed=1)
     assert "poly" not in _run_fig04(t)
+
+
+def test_study_captions_take_a_single_seed_slice():
+    import pandas as pd
+
+    from nonred.captions import study_captions
+
+    opt = pd.DataFrame(
+        [{"slice": "beams", "beam": "poly", "errors": "fiducial", "metric": "f_clean_lowk_1", "best_weighting": "cut3",
+          "best_mean": 0.5, "best_std": "", "within_1sd": "cut3"}]
+    )  # fmt: skip
+    text = study_captions(opt)["fig17_beams"]
+    assert "poly fiducial: cut3 (0.500 ± n/a" in text

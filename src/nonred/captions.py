@@ -289,12 +289,20 @@ def captions_from_files(paths: Mapping[str, str], *, seed: int, sky: str = "") -
     )
 
 
+def _f3(value: object) -> str:
+    """A number to three decimals; ``n/a`` for an empty cell (a single seed has no standard deviation)."""
+    try:
+        return f"{float(value):.3f}"
+    except (TypeError, ValueError):
+        return "n/a"
+
+
 def _best_lines(optimum: pd.DataFrame, slice_name: str, metric: str, label: Callable[[dict], str]) -> str:
     rows = optimum[(optimum["slice"] == slice_name) & (optimum["metric"] == metric)].to_dict("records")
     if not rows:
         return f"(slice '{slice_name}' not run)"
     return "; ".join(
-        f"{label(r)}: {r['best_weighting']} ({r['best_mean']:.3f} ± {r['best_std']:.3f}; within 1 sd: "
+        f"{label(r)}: {r['best_weighting']} ({_f3(r['best_mean'])} ± {_f3(r['best_std'])}; within 1 sd: "
         f"{str(r['within_1sd']).replace(';', ', ')})"
         for r in rows
     )

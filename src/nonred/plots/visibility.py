@@ -28,6 +28,8 @@ _TYPE_TITLE = {
     "rotation": "Beam rotation",
     "sidelobe": "Sidelobes",
 }
+#: A scatter below this is rounding (vis_true and vis_redundant take different sums): drawn as "redundant".
+_REDUNDANT = 1e-10
 _LEVEL_STYLE = {"low": ("C0", "-"), "fiducial": ("C1", "--"), "high": ("C3", ":")}
 
 
@@ -70,8 +72,10 @@ def fig02_redundancy_scatter(
             if ds is None:
                 continue
             ratio = redundancy_scatter(ds, group)
-            if not np.any(ratio > 0):
-                continue  # e.g. rotation alone on a round beam: exactly redundant, nothing on a log axis
+            if not np.max(ratio) > _REDUNDANT:
+                # e.g. rotation alone on a round beam: redundant to rounding, which would stretch the log axis
+                ax.text(0.5, 0.5, "redundant\n(scatter < 1e-10)", transform=ax.transAxes, ha="center", color="0.4")
+                continue
             colour, style = _LEVEL_STYLE[lev]
             ax.plot(ds["freq"].values / 1e6, ratio, color=colour, ls=style, label=lev)
             if length is None and "antpos_true" in ds:
