@@ -20,8 +20,10 @@ study:             # a handful of scenarios: two error levels, noise, a second f
     practice: {errors: [fiducial], gains: [smooth, cable], smoothing: [none, dpss30], seeds: [1, 2], weightings: [cut3, nocut]}
     filter: {errors: [fiducial], smoothing: [none, dpss30], filters: [none, dayenu], seeds: [1], weightings: [cut3, nocut]}
     diffuse: {errors: [fiducial], diffuse: [none, gsm], seeds: [1], weightings: [cut3, nocut]}
+    beams: {seeds: [1], weightings: [cut3, nocut]}   # the poly beam's slice: config.yaml's beams and errors
 diffuse:           # the diffuse sky at low resolution (768 pixels, ~380 above the horizon)
   gsm: {nside: 8}
-sweeps:            # one smoothed and delay-filtered scenario, so that the smoother and the filter run in CI; one diffuse sky
+sweeps:            # one smoothed and delay-filtered scenario, one diffuse sky and one poly beam, so that CI runs them
   - {arrays: [hera], beams: [airy], errors: [fiducial], cuts: [cut3, nocut], smoothing: [none, dpss30], filters: [none, dayenu]}
   - {arrays: [hera], beams: [airy], errors: [fiducial], cuts: [cut3, nocut], diffuse: [gsm]}
+  - {arrays: [hera], beams: [poly], errors: [fiducial], cuts: [cut3, nocut]}   # one poly scenario in window.csv

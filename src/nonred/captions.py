@@ -51,6 +51,14 @@ PAPER_TEXT: dict[str, str] = {
     "fig12_cutoff_comparison": "Fig. 12: no errors, fiducial errors without a cutoff and with the 6x cutoff, and "
     "the differences; the cutoff keeps the window clean by confining the calibration error to the wedge, not by "
     "removing it.",
+    # beyond the paper (issue 18): Figs. 2 and 7 for HERA's fitted beam and its per-antenna perturbations
+    "fig02p_redundancy_scatter_poly": "Beyond the paper: Fig. 2 for HERA's fitted voltage beam (Fagnoni et al. 2019, "
+    "hera_sim's PolyBeam), each antenna perturbed as in Choudhuri, Bull & Garsden (2021): main-lobe width, stretch, "
+    "rotation of the stretched axes and sidelobe ripple, one type per panel at low, fiducial and high levels "
+    "(config poly_errors). A rotation turns only a stretched beam, so rotation alone leaves the array redundant "
+    "and its panel empty: a null test.",
+    "fig07p_error_grid_poly": "Beyond the paper: Fig. 7 for the poly beam's perturbations, one type per column and "
+    "level per row, every baseline calibrated (no cutoff); the rotation column equals the no-error spectrum.",
 }
 
 _FIG_NUMBER = re.compile(r"fig(\d\d)_")
@@ -137,9 +145,17 @@ def _run_fig03(t: ReportTables) -> str:
 
 
 def _run_fig04(t: ReportTables) -> str:
+    poly = ""
+    if t.clean(beam="poly", errors="none") != "n/a":
+        from nonred.polybeam import poly_fwhm_deg
+
+        poly = (
+            f"; HERA poly beam (FWHM {poly_fwhm_deg(150e6):.1f} deg at 150 MHz, against the Airy beam's 9.8 deg) "
+            f"{_pair(t, beam='poly', errors='none')}"
+        )
     return (
         f"This run, clean (foregrounds below the signal): Gaussian {_pair(t, beam='gaussian', errors='none')}; "
-        f"Airy {_pair(t, errors='none')}."
+        f"Airy {_pair(t, errors='none')}{poly}."
     )
 
 
@@ -184,6 +200,21 @@ def _run_fig12(t: ReportTables) -> str:
     )
 
 
+def _run_poly_grid(t: ReportTables) -> str:
+    from nonred.names import POLY_ERROR_TYPES
+
+    parts = [
+        f"{e} {t.clean(beam='poly', errors=e)}"
+        for e in (f"{k}-{lvl}" for k in POLY_ERROR_TYPES for lvl in ("low", "fiducial", "high"))
+    ]
+    if all(p.endswith("n/a") for p in parts):
+        return (
+            "These scenarios are drawn by target poly and are not rows of window.csv; add a sweep with beams [poly] "
+            "and these errors for their clean fractions."
+        )
+    return "This run, clean fraction of the window: " + ", ".join(parts) + "."
+
+
 _RUN: dict[str, Callable[[ReportTables], str]] = {
     "fig01_layout": _run_fig01,
     "fig02_redundancy_scatter": _run_fig02,
@@ -197,11 +228,16 @@ _RUN: dict[str, Callable[[ReportTables], str]] = {
     "fig10_gain_errors_cutoffs": _run_fig10,
     "fig11_cutoffs": _run_fig11,
     "fig12_cutoff_comparison": _run_fig12,
+    "fig02p_redundancy_scatter_poly": _run_poly_grid,
+    "fig07p_error_grid_poly": _run_poly_grid,
 }
 
 
 def _claims_for(name: str, claims: pd.DataFrame) -> str:
-    number = int(_FIG_NUMBER.match(name).group(1))
+    match = _FIG_NUMBER.match(name)
+    if match is None:  # figures beyond the paper (fig02p_...) test none of its claims
+        return ""
+    number = int(match.group(1))
     rows = [r for r in claims.to_dict("records") if re.search(rf"Fig\. {number}\b", str(r["source"]))]
     if not rows:
         return ""
@@ -259,19 +295,27 @@ def _num(value: object) -> float:
     return float(pd.to_numeric(value, errors="coerce"))
 
 
+def _f3(value: object) -> str:
+    """A number to three decimals; ``n/a`` for an empty cell (a single seed has no standard deviation)."""
+    try:
+        return f"{float(value):.3f}"
+    except (TypeError, ValueError):
+        return "n/a"
+
+
 def _best_lines(optimum: pd.DataFrame, slice_name: str, metric: str, label: Callable[[dict], str]) -> str:
     rows = optimum[(optimum["slice"] == slice_name) & (optimum["metric"] == metric)].to_dict("records")
     if not rows:
         return f"(slice '{slice_name}' not run)"
     return "; ".join(
-        f"{label(r)}: {r['best_weighting']} ({_num(r['best_mean']):.3f} ± {_num(r['best_std']):.3f}; within 1 sd: "
+        f"{label(r)}: {r['best_weighting']} ({_f3(r['best_mean'])} ± {_f3(r['best_std'])}; within 1 sd: "
         f"{str(r['within_1sd']).replace(';', ', ')})"
         for r in rows
     )
 
 
 def study_captions(optimum: pd.DataFrame) -> dict[str, str]:
-    """Captions of the study figures (13-16), with this run's optima from ``optimum.csv``."""
+    """Captions of the study figures (13-18), with this run's optima from ``optimum.csv``."""
     lowk, whole = "f_clean_lowk_1", "f_clean_1"
     return {
         "fig13_weighting_curves": (
@@ -328,6 +372,19 @@ def study_captions(optimum: pd.DataFrame) -> dict[str, str]:
             )
             + ". With the delay filter (slice 'filter', low-k corner): "
             + _best_lines(optimum, "filter", lowk, lambda r: f"smoothing {r['smoothing']}, filter {r['filter']}")
+            + ".\n"
+        ),
+        "fig17_beams": (
+            "Beyond the paper (its Sec. 5 asks for realistic beams): the Airy beam with fiducial errors against "
+            "HERA's fitted poly beam (Fagnoni et al. 2019) with per-antenna perturbations as in Choudhuri, Bull & "
+            "Garsden (2021): each perturbation alone at its fiducial level (antennas in place), all four with "
+            "fiducial position errors (fiducial), and the same with one antenna stretched by 10 % (polyoutlier). "
+            "Rotation alone "
+            "turns a round beam and is a null test. Clean fractions against the weighting, mean ± sd over seeds.\n\n"
+            "This run, best weighting for the low-k corner: "
+            + _best_lines(optimum, "beams", lowk, lambda r: f"{r.get('beam', '?')} {r['errors']}")
+            + ". Whole window: "
+            + _best_lines(optimum, "beams", whole, lambda r: f"{r.get('beam', '?')} {r['errors']}")
             + ".\n"
         ),
     }

@@ -51,7 +51,7 @@ refused.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, cached_property
 from typing import Any
 
 import numpy as np
@@ -451,6 +451,11 @@ class PolyBeams:
 
     def _sidelobe_normalisation(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """hera_sim's per-antenna ``(scale, zeropoint)`` on its fixed grid, and which antennas are modulated."""
+        return self._normalisation
+
+    @cached_property
+    def _normalisation(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        # computed once per instance (the parameters are frozen): every voltage() call of a chunked simulation reuses it
         p = _sidelobe_series(self.perturb_coeffs, np.broadcast_to(_RESCALE_GRID, (self.n_ant, _RESCALE_GRID.size)))
         lo, hi = p.min(axis=1), p.max(axis=1)
         active = (hi > lo) & (self.perturb_scale > 0)
@@ -578,6 +583,7 @@ def draw_poly_perturbations(
     sidelobe: float,
     outlier: int | None,
     rng: np.random.Generator,
+    outlier_stretch: float = OUTLIER_STRETCH,
 ) -> PolyBeams:
     """Draw per-antenna beam perturbations as in Choudhuri et al. 2021.
 
@@ -599,8 +605,10 @@ def draw_poly_perturbations(
     sidelobe : float
         ``perturb_scale`` in [0, 1), with standard-normal coefficients.
     outlier : int or None
-        Index of one antenna whose stretches are set to :data:`OUTLIER_STRETCH`.
+        Index of one antenna whose stretches are set to ``outlier_stretch``.
     rng : numpy.random.Generator
+    outlier_stretch : float, optional
+        The outlier's stretch along both axes (default :data:`OUTLIER_STRETCH`).
 
     Returns
     -------
@@ -623,7 +631,9 @@ def draw_poly_perturbations(
     z_coeffs = rng.standard_normal((n_ant, N_PERTURB_COEFFS))
     xstretch, ystretch = 1.0 + stretch * z_x, 1.0 + stretch * z_y
     if outlier is not None:
-        xstretch[outlier] = ystretch[outlier] = OUTLIER_STRETCH
+        if not (np.isfinite(outlier_stretch) and outlier_stretch > 0):
+            raise ValueError(f"outlier_stretch must be positive, got {outlier_stretch}")
+        xstretch[outlier] = ystretch[outlier] = float(outlier_stretch)
     rot = 360.0 * u_rot if rotation == "uniform" else rotation * u_rot
     return PolyBeams(
         mainlobe_scale=1.0 + mainlobe * z_main,

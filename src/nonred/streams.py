@@ -26,7 +26,8 @@ STREAM: dict[str, int] = {
     "ripple": 5,
     "reflection": 6,
     "noise": 7,
-    "diffuse": 20,  # the statistical diffuse sky (seeded by its config entry, not the scenario)
+    "diffuse": 21,  # the statistical diffuse sky (seeded by its config entry, not the scenario)
+    "polybeam": 20,  # the poly beam's per-antenna perturbations (nonred.antennas.draw_scenario_antennas)
 }
 
 

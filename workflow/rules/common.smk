@@ -74,10 +74,16 @@ FIGURE_INPUTS = {
     # beyond the paper: Figs. 6 and 11 on GLEAM plus the diffuse sky (target `diffuse`, not `all`)
     "fig06d_fiducial_diffuse": {"pspec": _files("pspec", FIGS["fig06d"]), "signal": SIGNAL},
     "fig11d_cutoffs_diffuse": {"pspec": _files("pspec", FIGS["fig11d"]), "signal": SIGNAL},
+    # beyond the paper: the poly beam's perturbations (target `poly`, not in `all`)
+    "fig02p_redundancy_scatter_poly": {"vis": _files("vis", FIGS["fig02p"])},
+    "fig07p_error_grid_poly": {"pspec": _files("pspec", FIGS["fig07p"]), "signal": SIGNAL},
 }
-#: The figures of the default target (the paper's); the diffuse ones are drawn by target `diffuse`.
+#: Figures of FIGURE_INPUTS that the default target leaves out: the diffuse sky's (target `diffuse`) and the
+#: poly beam's (target `poly`).
 DIFFUSE_FIGURE_NAMES = [n for n in FIGURE_INPUTS if n.split("_")[0] in DIFFUSE_FIGURES]
-PAPER_FIGURES = [n for n in FIGURE_INPUTS if n not in DIFFUSE_FIGURE_NAMES]
+POLY_FIGURES = ["fig02p_redundancy_scatter_poly", "fig07p_error_grid_poly"]
+#: The figures of the default target (the paper's).
+PAPER_FIGURES = [n for n in FIGURE_INPUTS if n not in DIFFUSE_FIGURE_NAMES and n not in POLY_FIGURES]
 
 
 def _gain_scenarios():

@@ -10,6 +10,7 @@ STUDY_FIGURES = [
     "fig14_optimum_vs_level",
     "fig15_optimum_fields_gains",
     "fig16_practice",  # HERA's practice: smoothed solutions, the delay filter (slices practice, filter)
+    "fig17_beams",  # HERA's fitted beam and its per-antenna perturbations (slice beams)
     "fig18_diffuse",  # the diffuse Galactic sky (slice diffuse)
 ]
 
@@ -17,7 +18,7 @@ STUDY_FIGURES = [
 rule study_vis:
     input:
         code=code("layout.py", "redcal", "weighting.py", "pipeline.py", "config.py", "metrics.py", "pspec.py", "smoothing.py", "delay_filter.py",
-                  "beams.py", "simulate.py"),
+                  "beams.py", "polybeam.py", "simulate.py"),
         layout="results/layout/{array}.nc",
         vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
         signal="results/signal/eor21.nc",

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from nonred.antennas import add_gain_structure, draw_antennas, draw_gains, parse_errors
+from nonred.antennas import add_gain_structure, draw_gains, draw_scenario_antennas, parse_errors
 from nonred.io import read_dataset, write_dataset
 from nonred.layout import layout_from_dataset
 from nonred.names import parse_field
@@ -27,13 +27,20 @@ lmn, flux, kind, diffuse_attrs = with_diffuse(
 )
 if diffuse is not None:
     log.info("diffuse %s: %d pixels above the horizon", diffuse_attrs["diffuse"], diffuse_attrs["n_diffuse_pixels"])
-antennas = draw_antennas(
+extra = {}  # keywords of simulate_scenario beyond the paper's: the poly beams, the thermal noise
+outlier = p.poly_outlier or {}
+antennas, poly_beams = draw_scenario_antennas(
     layout.n_ant,
-    sigmas=parse_errors(wc.errors, p.levels, sets=p.error_sets or None),
+    sigmas=parse_errors(wc.errors, p.levels, sets=p.error_sets or None, beam=wc.beam, poly_levels=p.poly_levels),
+    beam=wc.beam,
     seed=seed,
     nominal_aperture=float(p.beam["aperture"]),
     ref_freq=float(p.beam["ref_freq"]),
+    outlier_antenna=int(outlier.get("antenna", 0)),
+    outlier_stretch=float(outlier.get("stretch", 1.1)),
 )
+if poly_beams is not None:
+    extra["poly_beams"] = poly_beams
 smooth = draw_gains(freqs, layout.n_ant, seed=seed, amp_sigma=p.gains["amp_sigma"], delay_sigma=p.gains["delay_sigma"])
 structure = p.axes["gains"] or {}
 gains = add_gain_structure(
@@ -44,16 +51,10 @@ gains = add_gain_structure(
     reflection_delay_s=float(structure.get("reflection_delay_s", 0.0)),
     reflection_amplitude=float(structure.get("reflection_amplitude", 0.0)),
 )
-noise = {}
 if p.axes["noise"]:
     n = p.axes["noise"]
     std = noise_std(sefd_jy=n["sefd_jy"], channel_width_hz=float(freqs[1] - freqs[0]), integration_s=n["integration_s"])
-    noise = {
-        "noise_std": std,
-        "rng": noise_rng(seed),
-        "noise_sefd_jy": n["sefd_jy"],
-        "noise_integration_s": n["integration_s"],
-    }
+    extra.update(noise_std=std, rng=noise_rng(seed), noise_sefd_jy=n["sefd_jy"], noise_integration_s=n["integration_s"])
     log.info("thermal noise: %.4g Jy per real component (SEFD %g Jy, %g s)", std, n["sefd_jy"], n["integration_s"])
 ds = simulate_scenario(
     layout,
@@ -66,7 +67,7 @@ ds = simulate_scenario(
     nominal_aperture=float(p.beam["aperture"]),
     baseline_beam=p.beam.get("baseline", "sqrt_power"),
     source_kind=kind,
-    **noise,
+    **extra,
 )
 if structure:
     ds["gain_structure"] = (

@@ -91,6 +91,15 @@ def _fig02(inp, **_) -> tuple[Figure, str]:
     return fig, "Scatter within one 14.6 m redundant group relative to the error-free visibility."
 
 
+def _fig02p(inp, **_) -> tuple[Figure, str]:
+    from nonred.names import POLY_ERROR_TYPES
+    from nonred.plots.visibility import fig02_redundancy_scatter
+
+    grid = {tuple(str(ds.attrs["errors"]).split("-")): ds for ds in inp["vis"]}
+    fig = fig02_redundancy_scatter(grid, group=0, types=POLY_ERROR_TYPES)
+    return fig, "Scatter within one 14.6 m redundant group for the poly beam's per-antenna perturbations."
+
+
 def _gain_truths(vis: Sequence[xr.Dataset]) -> dict[str, xr.Dataset]:
     return _by(vis, "array")
 
@@ -126,8 +135,9 @@ def _fig04(inp, **_) -> tuple[Figure, str]:
     from nonred.plots.pspec import fig04_beams
 
     ps = _by(inp["pspec"], "beam")
-    fig = fig04_beams(ps["gaussian"], ps["airy"], signal=_signal(inp))
-    return fig, "Power spectra without antenna errors for a Gaussian and an Airy beam of equal FWHM."
+    fig = fig04_beams(ps["gaussian"], ps["airy"], signal=_signal(inp), poly=ps.get("poly"))
+    text = "Power spectra without antenna errors for a Gaussian and an Airy beam of equal FWHM"
+    return fig, text + (", and HERA's fitted (poly) beam." if "poly" in ps else ".")
 
 
 def _fig05(inp, **_) -> tuple[Figure, str]:
@@ -152,6 +162,15 @@ def _fig07(inp, **_) -> tuple[Figure, str]:
     grid = {tuple(str(ds.attrs["errors"]).split("-")): ds for ds in inp["pspec"]}
     fig = fig07_error_grid(grid, signal=_signal(inp))
     return fig, "Power spectra for each error type (columns) and level (rows), no cutoff."
+
+
+def _fig07p(inp, **_) -> tuple[Figure, str]:
+    from nonred.names import POLY_ERROR_TYPES
+    from nonred.plots.pspec import fig07_error_grid
+
+    grid = {tuple(str(ds.attrs["errors"]).split("-")): ds for ds in inp["pspec"]}
+    fig = fig07_error_grid(grid, signal=_signal(inp), types=POLY_ERROR_TYPES)
+    return fig, "Power spectra for each poly-beam perturbation (columns) and level (rows), no cutoff."
 
 
 def _fig08(inp, **_) -> tuple[Figure, str]:
@@ -220,6 +239,12 @@ def _fig18(inp, **_) -> tuple[Figure, str]:
     return fig18_diffuse(inp["window"][0]), "fig18_diffuse"
 
 
+def _fig17(inp, **_) -> tuple[Figure, str]:
+    from nonred.plots.study import fig17_beams
+
+    return fig17_beams(inp["window"][0]), "fig17_beams"
+
+
 #: Figure name (as in ``results/figures/{name}.pdf``) -> builder: the paper's
 #: figures 1-12 and the study's 13-15 (inputs ``window`` and ``optimum``,
 #: the study's CSV tables). A builder takes the loaded inputs by kind and
@@ -241,10 +266,14 @@ FIGURES: dict[str, Callable[..., tuple[Figure, str]]] = {
     "fig14_optimum_vs_level": _fig14,
     "fig15_optimum_fields_gains": _fig15,
     "fig16_practice": _fig16,
+    "fig17_beams": _fig17,
     # beyond the paper: the diffuse Galactic sky (target `diffuse`; fig18 in target `study`)
     "fig06d_fiducial_diffuse": _fig06d,
     "fig11d_cutoffs_diffuse": _fig11d,
     "fig18_diffuse": _fig18,
+    # beyond the paper: Figs. 2 and 7 for the poly beam's perturbations (target `poly`)
+    "fig02p_redundancy_scatter_poly": _fig02p,
+    "fig07p_error_grid_poly": _fig07p,
 }
 
 
