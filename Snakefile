@@ -60,6 +60,6 @@ rule all:
     input:
         rules.tables.input,
         rules.figures.input,
-        "results/metrics/window.csv",
+        R("metrics/window.csv"),
         rules.claims.output,
         rules.captions.output,

@@ -4,17 +4,17 @@
 rule calibrate:
     input:
         code=code("layout.py", "redcal", "weighting.py", "pipeline.py", "config.py"),
-        layout="results/layout/{array}.nc",
-        vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
+        layout=R("layout/{array}.nc"),
+        vis=R("vis/{array}_{beam}_{errors}_s{seed}{axes}.nc"),
     output:
-        "results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc",
+        R("cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc"),
     params:
         calibration={k: config["calibration"][k] for k in ("tol", "max_iter")},
         axes=axis_params,
     log:
-        "results/logs/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.log",
+        R("logs/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.log"),
     benchmark:
-        "results/benchmarks/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.tsv"
+        R("benchmarks/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.tsv")
     resources:
         mem_mb=3000,
         runtime=20,
@@ -29,15 +29,15 @@ rule calibrate:
 rule smooth:
     input:
         code=code("smoothing.py", "pipeline.py"),
-        cal="results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc",
+        cal=R("cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc"),
     output:
-        "results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}_smooth-{smoothing}.nc",
+        R("cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}_smooth-{smoothing}.nc"),
     params:
         smoother=lambda wc: smoother_params(wc.smoothing),
     log:
-        "results/logs/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}_smooth-{smoothing}.log",
+        R("logs/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}_smooth-{smoothing}.log"),
     benchmark:
-        "results/benchmarks/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}_smooth-{smoothing}.tsv"
+        R("benchmarks/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}_smooth-{smoothing}.tsv")
     resources:
         mem_mb=1000,
         runtime=5,

@@ -4,14 +4,14 @@
 rule redundancy_metrics:
     input:
         code=code("metrics.py"),
-        layout="results/layout/hera.nc",
+        layout=R("layout/hera.nc"),
         vis=_files("vis", FIGS["fig02"]),
     output:
-        "results/metrics/redundancy.csv",
+        R("metrics/redundancy.csv"),
     log:
-        "results/logs/metrics/redundancy.log",
+        R("logs/metrics/redundancy.log"),
     benchmark:
-        "results/benchmarks/metrics/redundancy.tsv"
+        R("benchmarks/metrics/redundancy.tsv")
     resources:
         mem_mb=2000,
         runtime=5,
@@ -24,17 +24,17 @@ rule redundancy_metrics:
 rule gain_metrics:
     input:
         code=code("metrics.py", "redcal"),
-        vis=[f"results/vis/{sc.vis_stem}.nc" for sc in GAIN_SCENARIOS],
-        cal=[f"results/cal/{sc.cal_stem}.nc" for sc in GAIN_SCENARIOS],
+        vis=[R(f"vis/{sc.vis_stem}.nc") for sc in GAIN_SCENARIOS],
+        cal=[R(f"cal/{sc.cal_stem}.nc") for sc in GAIN_SCENARIOS],
     output:
-        "results/metrics/gains.csv",
+        R("metrics/gains.csv"),
     params:
         scenarios=[sc.as_dict() for sc in GAIN_SCENARIOS],
         delay_min=config["claims"]["gain_delay"],
     log:
-        "results/logs/metrics/gains.log",
+        R("logs/metrics/gains.log"),
     benchmark:
-        "results/benchmarks/metrics/gains.tsv"
+        R("benchmarks/metrics/gains.tsv")
     resources:
         mem_mb=2000,
         runtime=5,
@@ -47,20 +47,20 @@ rule gain_metrics:
 rule claims:
     input:
         code=code("claims.py", "metrics.py"),
-        cutoffs="results/tables/cutoffs.csv",
-        window="results/metrics/window.csv",
-        scatter="results/metrics/redundancy.csv",
-        gains="results/metrics/gains.csv",
+        cutoffs=R("tables/cutoffs.csv"),
+        window=R("metrics/window.csv"),
+        scatter=R("metrics/redundancy.csv"),
+        gains=R("metrics/gains.csv"),
     output:
-        csv=report("results/claims.csv", category="Claims", caption="../../results/report/captions/claims.rst"),
-        md="results/claims.md",
+        csv=report(R("claims.csv"), category="Claims", caption=f"../../{RESULTS}/report/captions/claims.rst"),
+        md=R("claims.md"),
     params:
         claims=config["claims"],
         cutoffs=config["calibration"]["cutoffs"],
     log:
-        "results/logs/claims.log",
+        R("logs/claims.log"),
     benchmark:
-        "results/benchmarks/claims.tsv"
+        R("benchmarks/claims.tsv")
     resources:
         mem_mb=500,
         runtime=2,
@@ -73,21 +73,21 @@ rule claims:
 rule captions:
     input:
         code=code("captions.py", "metrics.py"),
-        window="results/metrics/window.csv",
-        cutoffs="results/tables/cutoffs.csv",
-        scatter="results/metrics/redundancy.csv",
-        gains="results/metrics/gains.csv",
-        claims="results/claims.csv",
+        window=R("metrics/window.csv"),
+        cutoffs=R("tables/cutoffs.csv"),
+        scatter=R("metrics/redundancy.csv"),
+        gains=R("metrics/gains.csv"),
+        claims=R("claims.csv"),
         vis=_files("vis", FIGS["fig05"]),  # the error-free HERA core (airy, no cutoff)
     output:
-        figures=[f"results/report/captions/{name}.rst" for name in PAPER_FIGURES + POLY_FIGURES],
-        claims="results/report/captions/claims.rst",
+        figures=[R(f"report/captions/{name}.rst") for name in PAPER_FIGURES + POLY_FIGURES],
+        claims=R("report/captions/claims.rst"),
     params:
         seed=config["figure_seed"],
     log:
-        "results/logs/report/captions.log",
+        R("logs/report/captions.log"),
     benchmark:
-        "results/benchmarks/report/captions.tsv"
+        R("benchmarks/report/captions.tsv")
     resources:
         mem_mb=500,
         runtime=2,

@@ -39,7 +39,7 @@ def diffuse_sky_inputs(wildcards):
 def diffuse_input(wildcards):
     """The diffuse sky file a vis stem needs (``_diffuse-{name}``), or nothing."""
     name = parse_axes(wildcards.axes, config)["diffuse"]
-    return [] if name == "none" else [f"results/sky/diffuse-{name}.nc"]
+    return [] if name == "none" else [R(f"sky/diffuse-{name}.nc")]
 
 
 def signal_inputs(wildcards):
@@ -50,16 +50,16 @@ def signal_inputs(wildcards):
 def _files(kind, scenarios):
     """The files of one kind of the scenarios, in order, each once (the cuts of one scenario share a vis file)."""
     if kind == "vis":
-        return list(dict.fromkeys(f"results/vis/{sc.vis_stem}.nc" for sc in scenarios))
+        return list(dict.fromkeys(R(f"vis/{sc.vis_stem}.nc") for sc in scenarios))
     stems = (sc.cal_stem if kind == "cal" else sc.stem for sc in scenarios)
-    return list(dict.fromkeys(f"results/{kind}/{stem}.nc" for stem in stems))
+    return list(dict.fromkeys(R(f"{kind}/{stem}.nc") for stem in stems))
 
 
-SIGNAL = ["results/signal/eor21.nc"]
+SIGNAL = [R("signal/eor21.nc")]
 #: Inputs of the paper's figure rules: figure -> kind -> files, every list
 #: named in nonred.config.figure_scenarios (no list positions).
 FIGURE_INPUTS = {
-    "fig01_layout": {"layout": ["results/layout/hera.nc"]},
+    "fig01_layout": {"layout": [R("layout/hera.nc")]},
     "fig02_redundancy_scatter": {"vis": _files("vis", FIGS["fig02"])},
     "fig03_gain_errors_arrays": {"vis": _files("vis", FIGS["fig03"]), "cal": _files("cal", FIGS["fig03"])},
     "fig04_beams": {"pspec": _files("pspec", FIGS["fig04"]), "signal": SIGNAL},
@@ -67,7 +67,7 @@ FIGURE_INPUTS = {
     "fig06_fiducial": {"pspec": _files("pspec", FIGS["fig06"]), "signal": SIGNAL},
     "fig07_error_grid": {"pspec": _files("pspec", FIGS["fig07"]), "signal": SIGNAL},
     "fig08_array_sizes": {"pspec": _files("pspec", FIGS["fig08"]), "signal": SIGNAL},
-    "fig09_redundancy": {"layout": ["results/layout/hera.nc"]},
+    "fig09_redundancy": {"layout": [R("layout/hera.nc")]},
     "fig10_gain_errors_cutoffs": {"vis": _files("vis", FIGS["fig10"]), "cal": _files("cal", FIGS["fig10"])},
     "fig11_cutoffs": {"pspec": _files("pspec", FIGS["fig11"]), "signal": SIGNAL},
     "fig12_cutoff_comparison": {"pspec": _files("pspec", FIGS["fig12"]), "signal": SIGNAL},

@@ -6,17 +6,17 @@ DIFFUSE_SCENARIOS = diffuse_scenarios(config)
 rule diffuse_metrics:
     input:
         code=code("metrics.py"),
-        signal="results/signal/eor21.nc",
-        pspec=[f"results/pspec/{sc.stem}.nc" for sc in DIFFUSE_SCENARIOS],
+        signal=R("signal/eor21.nc"),
+        pspec=[R(f"pspec/{sc.stem}.nc") for sc in DIFFUSE_SCENARIOS],
     output:
-        "results/metrics/window_diffuse.csv",
+        R("metrics/window_diffuse.csv"),
     params:
         scenarios=[sc.as_dict() for sc in DIFFUSE_SCENARIOS],
         metrics=config["metrics"],
     log:
-        "results/logs/metrics/window_diffuse.log",
+        R("logs/metrics/window_diffuse.log"),
     benchmark:
-        "results/benchmarks/metrics/window_diffuse.tsv"
+        R("benchmarks/metrics/window_diffuse.tsv")
     resources:
         mem_mb=2000,
         runtime=5,
@@ -29,15 +29,15 @@ rule diffuse_metrics:
 rule diffuse_captions:
     input:
         code=code("captions.py"),
-        window="results/metrics/window_diffuse.csv",
+        window=R("metrics/window_diffuse.csv"),
     output:
-        [f"results/report/captions/{name}.rst" for name in DIFFUSE_FIGURE_NAMES],
+        [R(f"report/captions/{name}.rst") for name in DIFFUSE_FIGURE_NAMES],
     params:
         seed=config["figure_seed"],
     log:
-        "results/logs/report/diffuse_captions.log",
+        R("logs/report/diffuse_captions.log"),
     benchmark:
-        "results/benchmarks/report/diffuse_captions.tsv"
+        R("benchmarks/report/diffuse_captions.tsv")
     resources:
         mem_mb=500,
         runtime=2,
@@ -49,6 +49,6 @@ rule diffuse_captions:
 
 rule diffuse:
     input:
-        [f"results/figures/{name}.{ext}" for name in DIFFUSE_FIGURE_NAMES for ext in ("pdf", "png")],
+        [R(f"figures/{name}.{ext}") for name in DIFFUSE_FIGURE_NAMES for ext in ("pdf", "png")],
         rules.diffuse_metrics.output,
         rules.diffuse_captions.output,

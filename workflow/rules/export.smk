@@ -9,25 +9,25 @@ EXPORT_CAL = sorted({sc.cal_stem for sc in SCENARIOS})
 
 rule export:
     input:
-        expand("results/export/{stem}.uvh5", stem=EXPORT_VIS),
-        expand("results/export/{stem}_true.calfits", stem=EXPORT_VIS),
-        expand("results/export/{stem}.calfits", stem=EXPORT_CAL),
+        expand(R("export/{stem}.uvh5"), stem=EXPORT_VIS),
+        expand(R("export/{stem}_true.calfits"), stem=EXPORT_VIS),
+        expand(R("export/{stem}.calfits"), stem=EXPORT_CAL),
 
 
 rule export_vis:
     input:
         code=code("export.py"),
-        layout="results/layout/{array}.nc",
-        vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
+        layout=R("layout/{array}.nc"),
+        vis=R("vis/{array}_{beam}_{errors}_s{seed}{axes}.nc"),
     output:
-        uvh5="results/export/{array}_{beam}_{errors}_s{seed}{axes}.uvh5",
-        true="results/export/{array}_{beam}_{errors}_s{seed}{axes}_true.calfits",
+        uvh5=R("export/{array}_{beam}_{errors}_s{seed}{axes}.uvh5"),
+        true=R("export/{array}_{beam}_{errors}_s{seed}{axes}_true.calfits"),
     params:
         field=export_field,
     log:
-        "results/logs/export/{array}_{beam}_{errors}_s{seed}{axes}.log",
+        R("logs/export/{array}_{beam}_{errors}_s{seed}{axes}.log"),
     benchmark:
-        "results/benchmarks/export/{array}_{beam}_{errors}_s{seed}{axes}.tsv"
+        R("benchmarks/export/{array}_{beam}_{errors}_s{seed}{axes}.tsv")
     resources:
         mem_mb=3000,
         runtime=10,
@@ -40,16 +40,16 @@ rule export_vis:
 rule export_cal:
     input:
         code=code("export.py"),
-        layout="results/layout/{array}.nc",
-        cal="results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.nc",
+        layout=R("layout/{array}.nc"),
+        cal=R("cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.nc"),
     output:
-        "results/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.calfits",
+        R("export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.calfits"),
     params:
         field=export_field,
     log:
-        "results/logs/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.log",
+        R("logs/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.log"),
     benchmark:
-        "results/benchmarks/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.tsv"
+        R("benchmarks/export/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.tsv")
     resources:
         mem_mb=1000,
         runtime=5,

@@ -12,17 +12,17 @@ for _name, _inputs in FIGURE_INPUTS.items():
                       "signal.py"),
             **_inputs,
         output:
-            pdf=f"results/figures/{_name}.pdf",
-            png=report(f"results/figures/{_name}.png", caption=f"../../results/report/captions/{_name}.rst",
+            pdf=R(f"figures/{_name}.pdf"),
+            png=report(R(f"figures/{_name}.png"), caption=f"../../{RESULTS}/report/captions/{_name}.rst",
                        category="Figures of the paper"),
         params:
             figure=_name,
             cutoffs=config["tables"]["cutoffs"],
             input_kinds=list(_inputs),
         log:
-            f"results/logs/figures/{_name}.log",
+            R(f"logs/figures/{_name}.log"),
         benchmark:
-            f"results/benchmarks/figures/{_name}.tsv"
+            R(f"benchmarks/figures/{_name}.tsv")
         resources:
             mem_mb=2000,
             runtime=5,
@@ -34,10 +34,10 @@ for _name, _inputs in FIGURE_INPUTS.items():
 
 rule figures:
     input:
-        [f"results/figures/{name}.{ext}" for name in PAPER_FIGURES for ext in ("pdf", "png")],
+        [R(f"figures/{name}.{ext}") for name in PAPER_FIGURES for ext in ("pdf", "png")],
 
 
 # Figs. 2 and 7 for the poly beam's perturbations (beyond the paper; `snakemake -c2 poly`).
 rule poly:
     input:
-        [f"results/figures/{name}.{ext}" for name in POLY_FIGURES for ext in ("pdf", "png")],
+        [R(f"figures/{name}.{ext}") for name in POLY_FIGURES for ext in ("pdf", "png")],

@@ -6,13 +6,13 @@ rule layout:
         code=code("layout.py"),
         script="workflow/scripts/layout.py",
     output:
-        "results/layout/{array}.nc",
+        R("layout/{array}.nc"),
     params:
         spec=lambda wc: config["arrays"][wc.array],
     log:
-        "results/logs/layout/{array}.log",
+        R("logs/layout/{array}.log"),
     benchmark:
-        "results/benchmarks/layout/{array}.tsv"
+        R("benchmarks/layout/{array}.tsv")
     resources:
         mem_mb=1000,
         runtime=5,

@@ -4,17 +4,17 @@
 rule metrics:
     input:
         code=code("metrics.py"),
-        signal="results/signal/eor21.nc",
-        pspec=[f"results/pspec/{sc.stem}.nc" for sc in SCENARIOS],
+        signal=R("signal/eor21.nc"),
+        pspec=[R(f"pspec/{sc.stem}.nc") for sc in SCENARIOS],
     output:
-        report("results/metrics/window.csv", caption="../report/window.rst", category="Tables"),
+        report(R("metrics/window.csv"), caption="../report/window.rst", category="Tables"),
     params:
         scenarios=[sc.as_dict() for sc in SCENARIOS],
         metrics=config["metrics"],
     log:
-        "results/logs/metrics/window.log",
+        R("logs/metrics/window.log"),
     benchmark:
-        "results/benchmarks/metrics/window.tsv"
+        R("benchmarks/metrics/window.tsv")
     resources:
         mem_mb=2000,
         runtime=5,

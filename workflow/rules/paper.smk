@@ -4,18 +4,18 @@
 rule paper:
     input:
         tex="paper/ms.tex",
-        macros="results/paper/numbers.tex",
-        claims="results/paper/claims.tex",
-        study="results/paper/study.tex",
-        study_figures=[f"results/figures/{name}.pdf" for name in STUDY_FIGURES],
+        macros=R("paper/numbers.tex"),
+        claims=R("paper/claims.tex"),
+        study=R("paper/study.tex"),
+        study_figures=[R(f"figures/{name}.pdf") for name in STUDY_FIGURES],
         tables=rules.tables.input,
         figures=rules.figures.input,
     output:
         "paper/ms.pdf",
     log:
-        "results/logs/paper/ms.log",
+        R("logs/paper/ms.log"),
     benchmark:
-        "results/benchmarks/paper/ms.tsv"
+        R("benchmarks/paper/ms.tsv")
     resources:
         mem_mb=1000,
         runtime=10,
@@ -28,24 +28,24 @@ rule paper:
 rule paper_numbers:
     input:
         code=code("manuscript.py", "metrics.py", "study.py"),
-        window="results/metrics/window.csv",
-        cutoffs="results/tables/cutoffs.csv",
-        catalog="results/sky/catalog.nc",
-        claims="results/claims.csv",
+        window=R("metrics/window.csv"),
+        cutoffs=R("tables/cutoffs.csv"),
+        catalog=R("sky/catalog.nc"),
+        claims=R("claims.csv"),
         vis=_files("vis", [sc for sc in FIGS["fig06"] if sc.errors == "none"]),
-        optimum="results/study/optimum.csv",
-        study_window="results/study/window.csv",
+        optimum=R("study/optimum.csv"),
+        study_window=R("study/window.csv"),
     output:
-        numbers="results/paper/numbers.tex",
-        claims="results/paper/claims.tex",
-        study="results/paper/study.tex",
-        study_table="results/paper/study_table.tex",
+        numbers=R("paper/numbers.tex"),
+        claims=R("paper/claims.tex"),
+        study=R("paper/study.tex"),
+        study_table=R("paper/study_table.tex"),
     params:
         seed=config["figure_seed"],
     log:
-        "results/logs/paper/numbers.log",
+        R("logs/paper/numbers.log"),
     benchmark:
-        "results/benchmarks/paper/numbers.tsv"
+        R("benchmarks/paper/numbers.tsv")
     resources:
         mem_mb=500,
         runtime=2,

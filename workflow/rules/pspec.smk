@@ -4,20 +4,20 @@
 rule pspec:
     input:
         code=code("layout.py", "beams.py", "polybeam.py", "redcal", "pspec.py", "simulate.py", "pipeline.py", "delay_filter.py"),
-        layout="results/layout/{array}.nc",
-        vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
-        cal="results/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.nc",
+        layout=R("layout/{array}.nc"),
+        vis=R("vis/{array}_{beam}_{errors}_s{seed}{axes}.nc"),
+        cal=R("cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.nc"),
     output:
-        "results/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}{psaxes}.nc",
+        R("pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}{psaxes}.nc"),
     params:
         pspec=config["pspec"],
         aperture=config["beam"]["aperture"],
         axes=axis_params,
         post=post_params,
     log:
-        "results/logs/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}{psaxes}.log",
+        R("logs/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}{psaxes}.log"),
     benchmark:
-        "results/benchmarks/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}{psaxes}.tsv"
+        R("benchmarks/pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}{psaxes}.tsv")
     resources:
         mem_mb=2000,
         runtime=10,

@@ -5,13 +5,13 @@ rule eor_signal:
     input:
         signal_inputs,
     output:
-        "results/signal/eor21.nc",
+        R("signal/eor21.nc"),
     params:
         signal=config["signal"],
     log:
-        "results/logs/signal/eor21.log",
+        R("logs/signal/eor21.log"),
     benchmark:
-        "results/benchmarks/signal/eor21.tsv"
+        R("benchmarks/signal/eor21.tsv")
     resources:
         mem_mb=4000,
         runtime=30,

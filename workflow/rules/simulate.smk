@@ -5,11 +5,11 @@ rule simulate:
     input:
         code=code("sky", "layout.py", "antennas.py", "streams.py", "beams.py", "simulate.py", "noise.py", "config.py",
                   "polybeam.py"),
-        layout="results/layout/{array}.nc",
-        catalog="results/sky/catalog.nc",
+        layout=R("layout/{array}.nc"),
+        catalog=R("sky/catalog.nc"),
         diffuse=diffuse_input,
     output:
-        "results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
+        R("vis/{array}_{beam}_{errors}_s{seed}{axes}.nc"),
     params:
         frequency=config["frequency"],
         beam=config["beam"],
@@ -21,9 +21,9 @@ rule simulate:
         poly_outlier=config.get("poly_outlier"),
         axes=axis_params,
     log:
-        "results/logs/vis/{array}_{beam}_{errors}_s{seed}{axes}.log",
+        R("logs/vis/{array}_{beam}_{errors}_s{seed}{axes}.log"),
     benchmark:
-        "results/benchmarks/vis/{array}_{beam}_{errors}_s{seed}{axes}.tsv"
+        R("benchmarks/vis/{array}_{beam}_{errors}_s{seed}{axes}.tsv")
     resources:
         mem_mb=2000,
         runtime=10,

@@ -5,13 +5,13 @@ rule sky:
     input:
         sky_inputs,
     output:
-        "results/sky/catalog.nc",
+        R("sky/catalog.nc"),
     params:
         sky=config["sky"],
     log:
-        "results/logs/sky/catalog.log",
+        R("logs/sky/catalog.log"),
     benchmark:
-        "results/benchmarks/sky/catalog.tsv"
+        R("benchmarks/sky/catalog.tsv")
     resources:
         mem_mb=1000,
         runtime=5,
@@ -26,14 +26,14 @@ rule diffuse_sky:
     input:
         diffuse_sky_inputs,
     output:
-        "results/sky/diffuse-{diffuse}.nc",
+        R("sky/diffuse-{diffuse}.nc"),
     params:
         spec=lambda wc: diffuse_params(config, wc.diffuse),
         frequency=config["frequency"],
     log:
-        "results/logs/sky/diffuse-{diffuse}.log",
+        R("logs/sky/diffuse-{diffuse}.log"),
     benchmark:
-        "results/benchmarks/sky/diffuse-{diffuse}.tsv"
+        R("benchmarks/sky/diffuse-{diffuse}.tsv")
     resources:
         mem_mb=2000,
         runtime=10,

@@ -19,11 +19,11 @@ rule study_vis:
     input:
         code=code("layout.py", "redcal", "weighting.py", "pipeline.py", "config.py", "metrics.py", "pspec.py", "smoothing.py", "delay_filter.py",
                   "beams.py", "polybeam.py", "simulate.py"),
-        layout="results/layout/{array}.nc",
-        vis="results/vis/{array}_{beam}_{errors}_s{seed}{axes}.nc",
-        signal="results/signal/eor21.nc",
+        layout=R("layout/{array}.nc"),
+        vis=R("vis/{array}_{beam}_{errors}_s{seed}{axes}.nc"),
+        signal=R("signal/eor21.nc"),
     output:
-        "results/study/rows/{array}_{beam}_{errors}_s{seed}{axes}.csv",
+        R("study/rows/{array}_{beam}_{errors}_s{seed}{axes}.csv"),
     params:
         tasks=lambda wc: STUDY_VIS[f"{wc.array}_{wc.beam}_{wc.errors}_s{wc.seed}{wc.axes}"],
         smoothing=config.get("smoothing") or {},
@@ -34,9 +34,9 @@ rule study_vis:
         metrics=config["metrics"],
         axes=axis_params,
     log:
-        "results/logs/study/{array}_{beam}_{errors}_s{seed}{axes}.log",
+        R("logs/study/{array}_{beam}_{errors}_s{seed}{axes}.log"),
     benchmark:
-        "results/benchmarks/study/{array}_{beam}_{errors}_s{seed}{axes}.tsv"
+        R("benchmarks/study/{array}_{beam}_{errors}_s{seed}{axes}.tsv")
     resources:
         mem_mb=3000,
         runtime=30,
@@ -49,17 +49,17 @@ rule study_vis:
 rule study_tables:
     input:
         code=code("study.py", "metrics.py"),
-        rows=[f"results/study/rows/{stem}.csv" for stem in STUDY_VIS],
+        rows=[R(f"study/rows/{stem}.csv") for stem in STUDY_VIS],
     output:
-        window=report("results/study/window.csv", caption="../report/study_window.rst", category="Study"),
-        optimum=report("results/study/optimum.csv", caption="../report/study_optimum.rst", category="Study"),
-        markdown="results/study/optimum.md",
+        window=report(R("study/window.csv"), caption="../report/study_window.rst", category="Study"),
+        optimum=report(R("study/optimum.csv"), caption="../report/study_optimum.rst", category="Study"),
+        markdown=R("study/optimum.md"),
     params:
         plan=STUDY_PLAN.to_dict("records"),
     log:
-        "results/logs/study/tables.log",
+        R("logs/study/tables.log"),
     benchmark:
-        "results/benchmarks/study/tables.tsv"
+        R("benchmarks/study/tables.tsv")
     resources:
         mem_mb=1000,
         runtime=5,
@@ -77,13 +77,13 @@ for _name in STUDY_FIGURES:
         input:
             code=code("study.py", "config.py", "plots/__init__.py", "plots/style.py", "plots/make.py",
                       "plots/study.py", "plots/practice.py", "plots/diffuse.py"),
-            window="results/study/window.csv",
-            optimum="results/study/optimum.csv",
+            window=R("study/window.csv"),
+            optimum=R("study/optimum.csv"),
         output:
-            pdf=f"results/figures/{_name}.pdf",
+            pdf=R(f"figures/{_name}.pdf"),
             png=report(
-                f"results/figures/{_name}.png",
-                caption=f"../../results/report/captions/{_name}.rst",
+                R(f"figures/{_name}.png"),
+                caption=f"../../{RESULTS}/report/captions/{_name}.rst",
                 category="Beyond the paper: the study",
             ),
         params:
@@ -92,9 +92,9 @@ for _name in STUDY_FIGURES:
             sep=config["arrays"][config["study"]["array"]]["sep"],
             input_kinds=["window", "optimum"],
         log:
-            f"results/logs/figures/{_name}.log",
+            R(f"logs/figures/{_name}.log"),
         benchmark:
-            f"results/benchmarks/figures/{_name}.tsv"
+            R(f"benchmarks/figures/{_name}.tsv")
         resources:
             mem_mb=1000,
             runtime=5,
@@ -107,14 +107,14 @@ for _name in STUDY_FIGURES:
 rule study_captions:
     input:
         code=code("study.py", "captions.py"),
-        optimum="results/study/optimum.csv",
-        window="results/study/window.csv",
+        optimum=R("study/optimum.csv"),
+        window=R("study/window.csv"),
     output:
-        [f"results/report/captions/{name}.rst" for name in STUDY_FIGURES],
+        [R(f"report/captions/{name}.rst") for name in STUDY_FIGURES],
     log:
-        "results/logs/report/study_captions.log",
+        R("logs/report/study_captions.log"),
     benchmark:
-        "results/benchmarks/report/study_captions.tsv"
+        R("benchmarks/report/study_captions.tsv")
     resources:
         mem_mb=500,
         runtime=2,
@@ -127,5 +127,5 @@ rule study_captions:
 rule study:
     input:
         rules.study_tables.output,
-        [f"results/figures/{name}.{ext}" for name in STUDY_FIGURES for ext in ("pdf", "png")],
+        [R(f"figures/{name}.{ext}") for name in STUDY_FIGURES for ext in ("pdf", "png")],
         rules.study_captions.output,

@@ -4,16 +4,16 @@
 rule table_cutoffs:
     input:
         code=code("layout.py", "tables.py"),
-        layout="results/layout/hera.nc",
+        layout=R("layout/hera.nc"),
     output:
-        csv=report("results/tables/cutoffs.csv", caption="../report/cutoffs.rst", category="Tables"),
-        tex="results/tables/cutoffs.tex",
+        csv=report(R("tables/cutoffs.csv"), caption="../report/cutoffs.rst", category="Tables"),
+        tex=R("tables/cutoffs.tex"),
     params:
         cutoffs=config["tables"]["cutoffs"],
     log:
-        "results/logs/tables/cutoffs.log",
+        R("logs/tables/cutoffs.log"),
     benchmark:
-        "results/benchmarks/tables/cutoffs.tsv"
+        R("benchmarks/tables/cutoffs.tsv")
     resources:
         mem_mb=2000,
         runtime=5,
@@ -27,13 +27,13 @@ rule table_errors:
     input:
         code=code("tables.py"),
     output:
-        tex="results/tables/errors.tex",
+        tex=R("tables/errors.tex"),
     params:
         levels=config["errors"],
     log:
-        "results/logs/tables/errors.log",
+        R("logs/tables/errors.log"),
     benchmark:
-        "results/benchmarks/tables/errors.tsv"
+        R("benchmarks/tables/errors.tsv")
     resources:
         mem_mb=500,
         runtime=2,
