@@ -35,6 +35,10 @@ definitions:
     uniqueItems: true
 required: [arrays, frequency, sky, beam, errors, gains, gain_structures, noise, error_sets, seeds, figure_seed, calibration, tables, pspec, signal, metrics, claims, sweeps]
 properties:
+  run:
+    description: "Name of this run: everything it writes goes under results/runs/<run>/ (logs and benchmarks included); empty or absent: the default run, in results/."
+    type: string
+    pattern: "^(|[A-Za-z0-9][A-Za-z0-9_.-]*)$"
   arrays:
     description: >-
       The arrays, by name (the {array} wildcard). Each is a split hexagonal core (Fig. 1); the paper uses

@@ -11,7 +11,10 @@ rule paper:
         tables=rules.tables.input,
         figures=rules.figures.input,
     output:
-        "paper/ms.pdf",
+        R("paper/ms.pdf") if RUN else "paper/ms.pdf",
+    params:
+        # a named run builds a copy of the manuscript whose ../results/ paths point into its own folder
+        texdir=R("paper") if RUN else "paper",
     log:
         R("logs/paper/ms.log"),
     benchmark:
@@ -22,7 +25,12 @@ rule paper:
     conda:
         "../envs/nonred.yaml"
     shell:
-        "cd paper && latexmk -pdf -interaction=nonstopmode -halt-on-error ms.tex > ../{log} 2>&1"
+        (
+            "cd paper && latexmk -pdf -interaction=nonstopmode -halt-on-error ms.tex > ../{log} 2>&1"
+            if not RUN
+            else "sed 's#[.][.]/results/#../#g' {input.tex} > {params.texdir}/ms.tex && log=$(pwd)/{log} && "
+            "cd {params.texdir} && latexmk -pdf -interaction=nonstopmode -halt-on-error ms.tex > $log 2>&1"
+        )
 
 
 rule paper_numbers:
