@@ -24,17 +24,6 @@ report: "workflow/report/workflow.rst"
 
 validate(config, "config/schema.yaml")
 
-# Where this run writes: results/ (the default run) or, with `--config run=NAME` (or `run:` in an
-# overlay), results/runs/NAME/, logs and benchmarks included, so that named runs sit side by side.
-RUN = str(config.get("run") or "")
-RESULTS = f"results/runs/{RUN}" if RUN else "results"
-
-
-def R(path):
-    """The path of a result of this run: ``{RESULTS}/{path}``."""
-    return f"{RESULTS}/{path}"
-
-
 check_config(config)
 check_cutoffs(config)
 

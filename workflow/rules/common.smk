@@ -3,6 +3,17 @@ from nonred.config import figure_scenarios, paper_scenarios, parse_axes, parse_p
 from nonred.config import DIFFUSE_FIGURES, diffuse_params, diffuse_scenarios
 from nonred.names import parse_field
 
+# Where this run writes: results/ (the default run) or, with `--config run=NAME` (or `run:` in an
+# overlay), results/runs/NAME/, logs and benchmarks included, so that named runs sit side by side.
+RUN = str(config.get("run") or "")
+RESULTS = f"results/runs/{RUN}" if RUN else "results"
+
+
+def R(path):
+    """The path of a result of this run: ``{RESULTS}/{path}``."""
+    return f"{RESULTS}/{path}"
+
+
 SRC = Path(workflow.basedir) / "src" / "nonred"
 FIGS = figure_scenarios(config)
 SCENARIOS = paper_scenarios(config)

@@ -14,7 +14,7 @@ rule paper:
         R("paper/ms.pdf") if RUN else "paper/ms.pdf",
     params:
         # a named run builds a copy of the manuscript whose ../results/ paths point into its own folder
-        texdir=R("paper") if RUN else "paper",
+        texdir=lambda wildcards, output: os.path.dirname(output[0]),
     log:
         R("logs/paper/ms.log"),
     benchmark:
