@@ -295,4 +295,4 @@ def test_study_captions_read_one_seed_std_from_csv(tmp_path):
     path = tmp_path / "optimum.csv"
     opt.to_csv(path, index=False)
     text = study_captions(pd.read_csv(path, keep_default_na=False))["fig18_diffuse"]
-    assert "± nan" in text
+    assert "± n/a" in text

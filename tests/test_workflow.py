@@ -11,9 +11,30 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from nonred.config import paper_scenarios
 from nonred.io import read_dataset
+from nonred.study import study_plan
 
 ROOT = Path(__file__).resolve().parents[1]
+STUDY_FIGURE_NAMES = (
+    "fig13_weighting_curves",
+    "fig14_optimum_vs_level",
+    "fig15_optimum_fields_gains",
+    "fig16_practice",
+    "fig17_beams",
+    "fig18_diffuse",
+)
+
+
+def _ci_config() -> dict:
+    import yaml
+
+    from nonred.config import deep_merge
+
+    base = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+    return deep_merge(base, yaml.safe_load((ROOT / "config" / "ci.yaml").read_text()))
+
+
 pytestmark = pytest.mark.integration
 
 
@@ -73,7 +94,7 @@ def test_report_holds_every_figure_and_the_claims(run):
     with zipfile.ZipFile(run / "results" / "report.zip") as zf:
         names = zf.namelist()
     figures = sorted(p.name for p in (run / "results" / "figures").glob("*.png"))
-    assert len(figures) == 16
+    assert len(figures) == 12 + len(STUDY_FIGURE_NAMES)
     for name in figures + ["claims.csv", "cutoffs.csv", "window.csv", "optimum.csv"]:
         assert any(n.endswith("/" + name) for n in names), name
     captions = sorted((run / "results" / "report" / "captions").glob("fig*.rst"))
@@ -102,15 +123,17 @@ def test_reduced_study(run):
     ]:
         assert column in window.columns, column
     # config/ci.yaml: levels 2 x 2 seeds x 4, noise 2 x 2 x 4, fields 2 x 2 x 4, gains 2 x 2 x 2 weightings,
-    # practice 2 gains x 2 smoothings x 2 seeds x 2, filter 2 smoothings x 2 filters x 1 seed x 2
-    assert len(window) == 16 + 16 + 16 + 8 + 16 + 8
+    # practice 2 noises (config.yaml's) x 2 gains x 2 smoothings x 2 seeds x 2, filter 2 smoothings x 2 filters x 2,
+    # diffuse 2 skies x 2, beams (airy fiducial + poly's six sets) x 2
+    assert len(window) == 16 + 16 + 16 + 8 + 32 + 8 + 4 + 14
+    assert len(window) == len(study_plan(_ci_config()))
     assert set(window["smoothing"]) == {"none", "dpss30"} and set(window["filter"]) == {"none", "dayenu"}
     assert set(window["noise"]) == {"none", "season"} and set(window["field"]) == {"lst4h", "lst10h"}
     assert window[["f_clean_1", "f_clean_lowk_1"]].apply(lambda c: c.between(0, 1)).all().all()
     optimum = pd.read_csv(run / "results" / "study" / "optimum.csv", keep_default_na=False)
-    assert set(optimum["slice"]) == {"levels", "noise", "fields", "gains", "practice", "filter"}
+    assert set(optimum["slice"]) == {"levels", "noise", "fields", "gains", "practice", "filter", "diffuse", "beams"}
     assert set(optimum["best_weighting"]) <= {"cut3", "cut6", "nocut", "gauss2"}
-    for name in ("fig13_weighting_curves", "fig14_optimum_vs_level", "fig15_optimum_fields_gains", "fig16_practice"):
+    for name in STUDY_FIGURE_NAMES:
         assert (run / "results" / "figures" / f"{name}.png").stat().st_size > 5000
         assert "This run" in (run / "results" / "report" / "captions" / f"{name}.rst").read_text()
 
@@ -135,8 +158,13 @@ def test_window_metrics_rows(run):
         "f_clean_0.1",
         "f_clean_lowk_1",
     ]
-    # 9 error grid + none x 2 beams + fiducial for 3 arrays + fiducial cut3, cut6 + the ripple claim's scenario
-    assert len(window) == 9 + 2 + 3 + 2 + 1
+    # 9 error grid + none x 3 beams + fiducial for 3 arrays + fiducial cut3, cut6 + the ripple claim's scenario,
+    # + the sweeps of config/ci.yaml: smoothed/filtered (6 new), diffuse (2), poly (2)
+    assert len(window) == 9 + 3 + 3 + 2 + 1 + 6 + 2 + 2
+    assert len(window) == len(paper_scenarios(_ci_config()))
+    post = window[(window["smoothing"] == "dpss30") & (window["filter"] == "dayenu")]
+    assert sorted(post["cut"]) == ["cut3", "nocut"]
+    assert (window["diffuse"] == "gsm").sum() == 2 and (window["beam"] == "poly").sum() == 3
     assert list(window.columns[9:13]) == ["noise", "field", "gains", "weighting"]
     assert (window["gains"] == "ripple3").sum() == 1
     assert window[["f_clean_1", "f_clean_0.1"]].apply(lambda c: c.between(0, 1)).all().all()
