@@ -98,7 +98,10 @@ def test_report_holds_every_figure_and_the_claims(run):
     for name in figures + ["claims.csv", "cutoffs.csv", "window.csv", "optimum.csv"]:
         assert any(n.endswith("/" + name) for n in names), name
     captions = sorted((run / "results" / "report" / "captions").glob("fig*.rst"))
-    assert [c.stem for c in captions] == [f.removesuffix(".png") for f in figures]
+    drawn = {f.removesuffix(".png") for f in figures}
+    # the captions rule also writes those of the poly figures (target poly), which the report leaves out
+    assert drawn <= {c.stem for c in captions}
+    assert {c.stem for c in captions} - drawn == {"fig02p_redundancy_scatter_poly", "fig07p_error_grid_poly"}
     for caption in captions:
         text = caption.read_text()
         assert "This run" in text or "signal table" in text, caption

@@ -646,7 +646,8 @@ def optimum_markdown(optimum: pd.DataFrame) -> str:
     -------
     str
         A ``## slice <name>`` heading and a pipe table per slice with the
-        point, the metric, the best weighting, ``mean ± std`` over seeds,
+        point (errors, noise, field, gains, and each of smoothing, filter,
+        diffuse and beam that varies within the slice), the metric, the best weighting, ``mean ± std`` over seeds,
         the number of seeds, the weightings within one standard deviation
         and their range of effective length (separations; ``none`` for no
         cutoff). Ends with a newline.
@@ -665,19 +666,24 @@ def optimum_markdown(optimum: pd.DataFrame) -> str:
     ]
     if optimum.empty:
         return "\n".join(lines + ["", "No study results."]) + "\n"
-    header = "| errors | noise | field | gains | metric | best | mean ± std | seeds | within 1 sd | length range |"
-    rule = "|" + "|".join(["---"] * (header.count("|") - 1)) + "|"
+    point_cols = [c for c in GROUP_COLUMNS if c != "slice"]
     for name, group in optimum.groupby("slice", sort=False):
+        # the paper's four point columns always, the others (smoothing, filter, diffuse, beam) where they vary
+        shown = [c for c in point_cols if c in ("errors", "noise", "field", "gains") or group[c].nunique() > 1]
+        header = "| " + " | ".join(shown) + " | metric | best | mean ± std | seeds | within 1 sd | length range |"
+        rule = "|" + "|".join(["---"] * (header.count("|") - 1)) + "|"
         lines += ["", f"## slice {name}", "", header, rule]
-        for r in group.itertuples(index=False):
-            spread = f" ± {r.best_std:.3f}" if np.isfinite(r.best_std) else ""
-            mean = f"{_fmt_num(r.best_mean)}{spread}"
-            lo, hi = _fmt_len(r.within_1sd_min_len), _fmt_len(r.within_1sd_max_len)
-            span = "" if not r.within_1sd else lo if lo == hi else f"{lo}–{hi}"
-            within = r.within_1sd.replace(";", ", ")
+        for r in group.to_dict("records"):
+            std = float(r["best_std"]) if r["best_std"] not in ("", None) else math.nan
+            spread = f" ± {std:.3f}" if np.isfinite(std) else ""
+            mean = f"{_fmt_num(r['best_mean'])}{spread}"
+            lo, hi = _fmt_len(r["within_1sd_min_len"]), _fmt_len(r["within_1sd_max_len"])
+            span = "" if not r["within_1sd"] else lo if lo == hi else f"{lo}–{hi}"
+            within = str(r["within_1sd"]).replace(";", ", ")
+            cells = [str(r[c]) for c in shown]
             lines.append(
-                f"| {r.errors} | {r.noise} | {r.field} | {r.gains} | {r.metric} | "
-                f"{r.best_weighting or 'n/a'} | {mean} | {r.n_seeds} | {within} | {span} |"
+                "| " + " | ".join(cells) + f" | {r['metric']} | {r['best_weighting'] or 'n/a'} | {mean} | "
+                f"{r['n_seeds']} | {within} | {span} |"
             )
     return "\n".join(lines) + "\n"
 
