@@ -1,0 +1,39 @@
+"""Every study macro the manuscript quotes is one the configured study writes (nonred.manuscript.study_latex)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from nonred.manuscript import study_latex
+from nonred.study import optimum_table, study_plan, study_vis_tasks, study_window
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _constructed_window(config):
+    """The study's window for the paper's config, with made-up clean fractions (only the names matter here)."""
+    plan = study_plan(config)
+    rows = {}
+    for vis_stem, tasks in study_vis_tasks(plan).items():
+        sc = plan[plan["vis_stem"] == vis_stem].iloc[0]
+        frame = pd.DataFrame(tasks, columns=["weighting", "smoothing", "filter"]).assign(
+            n_window=100, f_clean_1=0.5, **{"f_clean_0.1": 0.25}, f_clean_lowk_1=0.5
+        )
+        axes = ("array", "beam", "errors", "noise", "field", "gains", "diffuse")
+        rows[vis_stem] = frame.assign(**{k: sc[k] for k in axes})
+        rows[vis_stem]["seed"] = int(sc["seed"])
+        rows[vis_stem]["f_clean_lowk_1"] = np.linspace(0.1, 0.9, len(frame))
+    return study_window(plan, rows)
+
+
+def test_every_study_macro_of_the_manuscript_is_generated(paper_config):
+    used = set(re.findall(r"\\(Study(?:best|mean|nocut)[A-Za-z]+)", (ROOT / "paper" / "ms.tex").read_text()))
+    assert used, "the manuscript quotes no study macro"
+    window = _constructed_window(paper_config)
+    macros, _ = study_latex(optimum_table(window), window=window)
+    defined = set(re.findall(r"\\newcommand\{\\(\w+)\}", macros))
+    assert used <= defined, sorted(used - defined)
