@@ -111,7 +111,7 @@ def fig16_practice(
             ax.set_xticks(range(len(weightings)))
             ax.set_xticklabels(weightings, fontsize=7, rotation=35, ha="right")
     for ax in axes[-1]:
-        ax.set_xlabel("weighting (cut: cutoff, gauss: Gaussian width, in separations)", fontsize=8)
+        ax.set_xlabel("weighting", fontsize=8)
     handles = [Line2D([], [], color=_colour(s, smoothers), lw=1.5, label=f"smoothing {s}") for s in smoothers]
     handles += [
         Line2D([], [], color="0.4", ls=_GAIN_STYLES[g % 4], label=f"gains {gain}") for g, gain in enumerate(gains)
@@ -122,7 +122,10 @@ def fig16_practice(
         loc="outside lower center",
         ncols=min(len(handles), 5),
         frameon=False,
-        title=f"slice '{slice_name}', {errors} errors: mean ± std over {n_seeds} seed{'s' if n_seeds != 1 else ''}",
+        title=(
+            f"slice '{slice_name}', {errors} errors: mean ± std over {n_seeds} seed{'s' if n_seeds != 1 else ''}; "
+            "cutX: binary cutoff, gaussX: Gaussian width (X in separations)"
+        ),
         title_fontsize=8,
     )
     return fig
