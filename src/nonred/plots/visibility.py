@@ -67,6 +67,7 @@ def fig02_redundancy_scatter(
     axes = np.atleast_1d(axes)
     length = None
     for ax, typ in zip(axes, types):
+        redundant = []
         for lev in LEVELS:
             ds = datasets.get((typ, lev))
             if ds is None:
@@ -74,12 +75,15 @@ def fig02_redundancy_scatter(
             ratio = redundancy_scatter(ds, group)
             if not np.max(ratio) > _REDUNDANT:
                 # e.g. rotation alone on a round beam: redundant to rounding, which would stretch the log axis
-                ax.text(0.5, 0.5, "redundant\n(scatter < 1e-10)", transform=ax.transAxes, ha="center", color="0.4")
+                redundant.append(ds["freq"].values / 1e6)
                 continue
             colour, style = _LEVEL_STYLE[lev]
             ax.plot(ds["freq"].values / 1e6, ratio, color=colour, ls=style, label=lev)
             if length is None and "antpos_true" in ds:
                 length = _group_length(ds, group)
+        if redundant and not ax.lines:  # say it once, on the panel's own frequency axis
+            ax.text(0.5, 0.5, "redundant\n(scatter < 1e-10)", transform=ax.transAxes, ha="center", color="0.4")
+            ax.set_xlim(float(np.min(redundant[0])), float(np.max(redundant[0])))
         ax.set_yscale("log")
         ax.set_title(_TYPE_TITLE[typ])
         ax.set_xlabel("Frequency [MHz]")
