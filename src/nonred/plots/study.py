@@ -127,6 +127,34 @@ def _length_ticks(ax: Axes, lo: float, hi: float, none_at: float, *, axis: str =
     (ax.axvline if axis == "x" else ax.axhline)(gap, color="0.75", lw=0.6, ls=":", zorder=0)
 
 
+def _length_panels(
+    window: pd.DataFrame, slice_name: str, metrics: list[str]
+) -> tuple[Figure, list[Axes], pd.DataFrame]:
+    """One panel per metric against the effective length, and the slice's rows (panels say so if it is empty)."""
+    fig, axes = new_figure(width=7.5, height=3.9, ncols=len(metrics), sharey=True, squeeze=False)
+    axes = list(axes[0])
+    sub = _slice(window, slice_name)
+    for ax, metric in zip(axes, metrics):
+        ax.set_title(METRIC_TITLES.get(metric, metric))
+        ax.set_ylim(-0.02, 1.02)
+    axes[0].set_ylabel("clean fraction")
+    axes[len(axes) // 2].set_xlabel(LENGTH_LABEL)
+    if sub.empty:
+        for ax in axes:
+            _not_run(ax, slice_name)
+            ax.set_xticks([])
+    return fig, axes, sub
+
+
+def _length_span(stats: pd.DataFrame) -> tuple[float, float, float]:
+    """Shortest and longest finite effective length of the weightings, and where 'no cutoff' is drawn."""
+    lengths = sorted({x for x in stats["length"] if np.isfinite(x)})
+    none_at = _none_position(lengths)
+    lo = min(lengths) if lengths else none_at / 2
+    hi = max(lengths) if lengths else none_at / 1.8
+    return lo, hi, none_at
+
+
 def _point_label(point: Sequence[str], varying: Sequence[str]) -> str:
     """Label of a point of a slice: its errors, plus any other axis that varies in the slice."""
     values = dict(zip(GROUP_COLUMNS, point))
@@ -187,25 +215,11 @@ def fig13_weighting_curves(
         metre axis, when drawn, is a child of each panel, not a figure axes).
     """
     metrics = list(metrics)
-    fig, axes = new_figure(width=7.5, height=3.9, ncols=len(metrics), sharey=True, squeeze=False)
-    axes = list(axes[0])
-    sub = _slice(window, slice_name)
-    for ax, metric in zip(axes, metrics):
-        ax.set_title(METRIC_TITLES.get(metric, metric))
-        ax.set_ylim(-0.02, 1.02)
-    axes[0].set_ylabel("clean fraction")
-    axes[len(axes) // 2].set_xlabel(LENGTH_LABEL)
+    fig, axes, sub = _length_panels(window, slice_name, metrics)
     if sub.empty:
-        for ax in axes:
-            _not_run(ax, slice_name)
-            ax.set_xticks([])
         return fig
-
     stats = seed_statistics(sub, metrics=metrics)
-    lengths = sorted({x for x in stats["length"] if np.isfinite(x)})
-    none_at = _none_position(lengths)
-    lo = min(lengths) if lengths else none_at / 2
-    hi = max(lengths) if lengths else none_at / 1.8
+    lo, hi, none_at = _length_span(stats)
     points = list(dict.fromkeys(stats[list(GROUP_COLUMNS)].itertuples(index=False, name=None)))
     points.sort(key=lambda p: _level_order(p[1]))
     varying = [c for c in ("noise", "field", "gains") if sub[c].nunique() > 1]
@@ -649,24 +663,11 @@ def fig17_beams(
         dashed, no cutoff a marker at the right), mean ± std over seeds.
     """
     metrics = list(metrics)
-    fig, axes = new_figure(width=7.5, height=3.9, ncols=len(metrics), sharey=True, squeeze=False)
-    axes = list(axes[0])
-    sub = _slice(window, slice_name)
-    for ax, metric in zip(axes, metrics):
-        ax.set_title(METRIC_TITLES.get(metric, metric))
-        ax.set_ylim(-0.02, 1.02)
-    axes[0].set_ylabel("clean fraction")
-    axes[len(axes) // 2].set_xlabel(LENGTH_LABEL)
+    fig, axes, sub = _length_panels(window, slice_name, metrics)
     if sub.empty:
-        for ax in axes:
-            _not_run(ax, slice_name)
-            ax.set_xticks([])
         return fig
     stats = seed_statistics(sub, metrics=metrics)
-    lengths = sorted({x for x in stats["length"] if np.isfinite(x)})
-    none_at = _none_position(lengths)
-    lo = min(lengths) if lengths else none_at / 2
-    hi = max(lengths) if lengths else none_at / 1.8
+    lo, hi, none_at = _length_span(stats)
     points = list(dict.fromkeys(zip(stats["beam"].astype(str), stats["errors"].astype(str))))
     spare = iter(mpl.colormaps["tab10"].colors)
     colours = {p: _BEAM_COLOURS.get(p) or next(spare) for p in points}
