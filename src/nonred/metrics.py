@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from nonred.names import weighting_kind, weighting_order
+from nonred.names import LATER_AXIS_DEFAULTS, weighting_kind, weighting_order
 
 __all__ = [
     "signal_on_grid",
@@ -60,7 +60,7 @@ SCENARIO_COLUMNS = (
     "array", "beam", "errors", "seed", "cut", "noise", "field", "gains", "smoothing", "filter", "diffuse",
 )  # fmt: skip
 #: Columns a row may leave out, with the paper's value (rows written before the axis existed).
-_OPTIONAL = {"smoothing": "none", "filter": "none", "diffuse": "none"}
+_OPTIONAL = LATER_AXIS_DEFAULTS
 
 
 def _check_pspec(pspec: xr.Dataset) -> None:
@@ -266,9 +266,7 @@ def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
     df["n_window"] = df["n_window"].astype(int)
     for c in ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1"):
         df[c] = df[c].astype(float)
-    for c in ("array", "beam", "errors", "cut", "noise", "field", "gains", "weighting", "weighting_kind", "diffuse"):
-        df[c] = df[c].astype(str)
-    for c in ("smoothing", "filter"):
+    for c in ("array", "beam", "errors", "cut", "noise", "field", "gains", "weighting", "weighting_kind", *_OPTIONAL):
         df[c] = df[c].astype(str)
     order = df["cut"].map(weighting_order)
     df = df.assign(_len=order.map(lambda t: t[0]), _kind=order.map(lambda t: t[1]))

@@ -114,6 +114,7 @@ __all__ = [
     "CAL_AXES",
     "PSPEC_AXES",
     "CAL_AXES_PATTERN",
+    "LATER_AXIS_DEFAULTS",
     "PSPEC_AXES_PATTERN",
     "axes_pattern",
     "format_axes",
@@ -736,6 +737,12 @@ CAL_AXES: tuple[Axis, ...] = (Axis("smoothing", "smooth-", TOKEN_PATTERN, "none"
 #: calibrated data before the delay transform (``_filt-{name}``, a filter of
 #: config ``filters``).
 PSPEC_AXES: tuple[Axis, ...] = (Axis("filter", "filt-", TOKEN_PATTERN, "none"),)
+
+#: The axes added after the first tables were written, with their paper values (the axes' defaults): a row
+#: or a table that lacks one, written before the axis existed, takes it (metrics and study tables).
+LATER_AXIS_DEFAULTS = {
+    a.key: a.default for a in (*CAL_AXES, *PSPEC_AXES, *VIS_AXES) if a.key in ("smoothing", "filter", "diffuse")
+}
 
 #: Regular expressions of the ``{calaxes}`` and ``{psaxes}`` wildcards.
 CAL_AXES_PATTERN = axes_pattern(CAL_AXES)

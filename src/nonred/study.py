@@ -64,7 +64,15 @@ from nonred.config import (
     parse_field,
     parse_weighting,
 )
-from nonred.names import DEFAULT_LEVELS, ERROR_TYPES, parse_errors, weighting_label, weighting_length, weighting_order
+from nonred.names import (
+    DEFAULT_LEVELS,
+    ERROR_TYPES,
+    LATER_AXIS_DEFAULTS,
+    parse_errors,
+    weighting_label,
+    weighting_length,
+    weighting_order,
+)
 
 __all__ = [
     "GROUP_COLUMNS",
@@ -480,7 +488,7 @@ def _weighting_names(window: pd.DataFrame) -> pd.Series:
 
 
 #: Axes a window table may lack (written before they existed): their paper value.
-_OPTIONAL_AXES = {"smoothing": NO_SMOOTHING, "filter": NO_FILTER, "diffuse": NO_DIFFUSE}
+_OPTIONAL_AXES = LATER_AXIS_DEFAULTS
 
 
 def _check_window(window: pd.DataFrame, metrics: Sequence[str]) -> pd.DataFrame:
