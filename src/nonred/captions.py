@@ -290,11 +290,6 @@ def captions_from_files(paths: Mapping[str, str], *, seed: int, sky: str = "") -
     )
 
 
-def _num(value: object) -> float:
-    """A number of optimum.csv read with ``keep_default_na=False`` (an empty cell, one seed's std, is NaN)."""
-    return float(pd.to_numeric(value, errors="coerce"))
-
-
 def _f3(value: object) -> str:
     """A number to three decimals; ``n/a`` for an empty cell (a single seed has no standard deviation)."""
     try:
