@@ -109,3 +109,22 @@ def test_bad_filter_inputs_raise():
         filter_matrix(FREQS, half_width_s=1e-7, tol=1e-9, weights=np.ones((FREQS.size, 2)))
     with pytest.raises(ValueError, match="half_width_s must be"):
         filter_matrix(FREQS, half_width_s=-1e-7, tol=1e-9)
+
+
+def test_filter_matrices_are_reused_and_the_output_unchanged():
+    """A second filtering of the same baselines reuses the cached matrices and gives the same bytes."""
+    from nonred import delay_filter
+    from nonred.layout import build_layout
+
+    layout = build_layout(3, 14.6, split=True)
+    freqs = np.linspace(140e6, 160e6, 32)
+    rng = np.random.default_rng(5)
+    vis = rng.normal(size=(32, layout.n_bl)) + 1j * rng.normal(size=(32, layout.n_bl))
+    kw = {"horizon": 1.0, "standoff_ns": 15.0, "tol": 1e-9}
+    delay_filter._cached_matrices.cache_clear()
+    first = delay_filter.dayenu_filter(vis, freqs, layout.bl_length, **kw)
+    misses = delay_filter._cached_matrices.cache_info().misses
+    second = delay_filter.dayenu_filter(vis, freqs, layout.bl_length, **kw)
+    info = delay_filter._cached_matrices.cache_info()
+    assert info.misses == misses and info.hits >= misses > 0
+    np.testing.assert_array_equal(first, second)

@@ -107,3 +107,16 @@ def test_delay_filter_empties_the_wedge(redundant):
     assert filt.attrs["filter_tol"] == 1e-9
     ratio = float(np.nansum(filt["power"].values) / np.nansum(raw["power"].values))
     assert ratio < 1e-6, ratio
+
+
+def test_mean_inverse_gain_power_is_the_mean_over_baselines():
+    """The pair-count form of <|g_i g_j|^-2> equals the direct mean over the (freq, bl) array (1e-13)."""
+    from nonred.pipeline import mean_inverse_gain_power
+
+    layout = build_layout(4, 14.6, split=True)
+    rng = np.random.default_rng(3)
+    gain = np.exp(rng.normal(0, 0.3, (7, layout.n_ant)) + 1j * rng.uniform(0, 6, (7, layout.n_ant)))
+    direct = np.mean(np.abs(gain[:, layout.ant1] * gain[:, layout.ant2]) ** -2.0, axis=1)
+    np.testing.assert_allclose(mean_inverse_gain_power(gain, layout.ant1, layout.ant2), direct, rtol=1e-13)
+    ones = np.ones((2, layout.n_ant))
+    np.testing.assert_array_equal(mean_inverse_gain_power(ones, layout.ant1, layout.ant2), [1.0, 1.0])

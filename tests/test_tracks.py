@@ -319,6 +319,26 @@ def test_track_rows_and_window(sky):
     assert window["track"].tolist() == ["t3"] * len(TASKS) + ["none"]
 
 
+def test_kept_observations_give_the_rows_of_a_second_simulation(sky):
+    """Pass 2 on the observations kept from pass 1 == pass 2 on fresh simulations; no snapshot simulated twice."""
+    catalog, signal = sky
+    fields = ["lst9h", "lst10h", "lst11h"]
+    simulate = _snapshots(catalog, fields, noise=True, step_min=30.0)
+    calls: list[int] = []
+
+    def counted(k):
+        calls.append(k)
+        return simulate(k)
+
+    times = np.arange(3) * 1800.0
+    kept = track_rows(counted, times, LAYOUT, signal, TASKS, **KW)
+    assert calls == [0, 1, 2]
+    calls.clear()
+    again = track_rows(counted, times, LAYOUT, signal, TASKS, **KW, cache_bytes=0)
+    assert calls == [0, 1, 2, 0, 1, 2]
+    assert kept == again
+
+
 def test_manuscript_macros_name_the_track():
     import re
 

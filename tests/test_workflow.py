@@ -142,6 +142,11 @@ def test_reduced_study(run):
     assert tracks.groupby("slice").size().to_dict() == {"track": 4, "hera": 12}
     assert set(window.loc[window["track"] == "none", "field"]) == {"lst4h", "lst10h"}
     assert not list((run / "results" / "vis").glob("*_track-*"))
+    # study_vis simulates in memory too: the only vis files are the paper DAG's (its figures and sweeps)
+    paper_vis = {f"{sc.array}_{sc.beam}_{sc.errors}_s{sc.seed}{sc.axes}.nc" for sc in paper_scenarios(_ci_config())}
+    written = {p.name for p in (run / "results" / "vis").glob("*.nc")}
+    assert written <= paper_vis, sorted(written - paper_vis)
+    assert set(window["diffuse"]) == {"none", "gsm"}  # the study's no-error diffuse scenario is in none of them
     assert set(window["noise"]) == {"none", "season"} and set(window["field"]) == {"lst4h", "lst10h", "none"}
     assert window[["f_clean_1", "f_clean_lowk_1"]].apply(lambda c: c.between(0, 1)).all().all()
     optimum = pd.read_csv(run / "results" / "study" / "optimum.csv", keep_default_na=False)

@@ -31,6 +31,8 @@ unflagged channels and zero on the flagged ones.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.constants import c as SPEED_OF_LIGHT
 
@@ -93,6 +95,23 @@ def _mask(weights, n_freq: int, n_col: int | None = None) -> np.ndarray:
     if np.any(~np.any(w > 0, axis=0)):
         raise ValueError("weights are all zero (every channel flagged) for some baseline: nothing to filter")
     return w > 0
+
+
+@lru_cache(maxsize=16)  # a batch is <= 64 matrices of n_freq^2 floats (5 MB at 100 channels)
+def _cached_matrices(freq_bytes: bytes, key_bytes: bytes, tol: float, mask_bytes: bytes) -> np.ndarray:
+    """:func:`_matrices` of a batch of rounded half-width keys, kept for the next call with the same arguments.
+
+    A study job filters many calibrations of the same baselines and channels:
+    the eigendecompositions are done once. The arguments are the arrays'
+    bytes (float64 frequencies, int64 keys in units of :data:`WIDTH_ROUND_S`,
+    boolean channel mask), so that they can be hashed; the result is read-only.
+    """
+    freqs = np.frombuffer(freq_bytes, dtype=np.float64)
+    keys = np.frombuffer(key_bytes, dtype=np.int64)
+    mask = np.frombuffer(mask_bytes, dtype=bool)
+    mats = _matrices(freqs, keys * WIDTH_ROUND_S, tol, mask)
+    mats.flags.writeable = False
+    return mats
 
 
 def _matrices(freqs: np.ndarray, half_widths: np.ndarray, tol: float, mask: np.ndarray) -> np.ndarray:
@@ -199,7 +218,12 @@ def dayenu_filter(
         bounds = np.searchsorted(which[order], np.arange(keys.size + 1))
         for start in range(0, keys.size, MATRIX_BATCH):
             stop = min(start + MATRIX_BATCH, keys.size)
-            mats = _matrices(f, keys[start:stop] * WIDTH_ROUND_S, float(tol), pattern)
+            mats = _cached_matrices(
+                np.asarray(f, dtype=np.float64).tobytes(),
+                np.asarray(keys[start:stop], dtype=np.int64).tobytes(),
+                float(tol),
+                np.asarray(pattern, dtype=bool).tobytes(),
+            )
             for u in range(start, stop):
                 cols = in_mask[order[bounds[u] : bounds[u + 1]]]
                 block = np.ascontiguousarray(data[:, cols])

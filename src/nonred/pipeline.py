@@ -29,7 +29,13 @@ __all__ = [
     "read_vis_for",
     "study_rows",
     "track_rows",
+    "noise_free_observed",
+    "mean_inverse_gain_power",
 ]
+
+#: track_rows keeps a track's noise-free observations between its two passes up to this many bytes (a full-core
+#: snapshot of 100 channels is 82 MB: 13 snapshots), rather than simulating each snapshot twice.
+TRACK_CACHE_BYTES = 1 << 30
 
 #: The variables of a vis file each step reads (the others, e.g. ``vis_true``
 #: for a noise-free calibration, are not needed).
@@ -402,6 +408,36 @@ def _omega_pp(vis: xr.Dataset, beam: str, centre: float, aperture: float) -> flo
     return float(vis.attrs["beam_omega_pp_sr"])
 
 
+def noise_free_observed(vis: xr.Dataset, layout: Layout) -> np.ndarray:
+    """The noise-free observation ``g_i g_j* V_true`` (freq, bl) whose calibration :func:`pspec_of` transforms.
+
+    ``vis_obs`` itself for noise-free data; with thermal noise, the true
+    visibilities with the true gains applied (the noise stays out of the
+    spectrum; it enters only through the gain solutions).
+    """
+    from nonred.simulate import apply_gains
+
+    if float(vis.attrs.get("noise_std", 0.0)) > 0:
+        return apply_gains(vis["vis_true"].values, vis["gain_true"].values, layout.ant1, layout.ant2)
+    return vis["vis_obs"].values
+
+
+def mean_inverse_gain_power(gain: np.ndarray, ant1: np.ndarray, ant2: np.ndarray) -> np.ndarray:
+    """The mean over baselines of ``|g_i g_j|^-2`` per channel (freq,): how calibration scales the noise power.
+
+    Computed as ``x C x^T / n_bl`` with ``x = |g|^-2`` (freq, ant) and ``C``
+    the (ant, ant) count of baselines per antenna pair, instead of over the
+    (freq, bl) array: the same sum, in ``n_ant^2`` rather than ``n_bl``
+    operations per channel.
+    """
+    gain = np.asarray(gain)
+    n_ant = gain.shape[1]
+    a1, a2 = np.asarray(ant1), np.asarray(ant2)
+    pairs = np.bincount(a1 * n_ant + a2, minlength=n_ant * n_ant).reshape(n_ant, n_ant).astype(float)
+    inv = np.abs(gain) ** -2.0
+    return np.einsum("fi,ij,fj->f", inv, pairs, inv) / a1.size
+
+
 def pspec_of(
     vis: xr.Dataset,
     cal: xr.Dataset,
@@ -412,6 +448,7 @@ def pspec_of(
     taper: str,
     cosmology: str,
     delay_filter: Mapping[str, Any] | None = None,
+    observed: np.ndarray | None = None,
 ) -> xr.Dataset:
     """The cylindrical delay power spectrum of a calibrated scenario (paper Sec. 2.4).
 
@@ -441,17 +478,19 @@ def pspec_of(
         ``tol`` of :func:`nonred.delay_filter.dayenu_filter` (an entry of
         config ``filters`` with its name). None (the paper): no filter.
         The window metrics are then measured on what the filter leaves.
+    observed : numpy.ndarray, optional
+        :func:`noise_free_observed` of ``vis`` (freq, bl), computed once by a
+        caller that forms many spectra of one snapshot; ``vis`` then needs
+        only its ``freq`` coordinate and attributes. Default: computed here.
     """
     from nonred.pspec import cylindrical_power, noise_power
     from nonred.redcal import calibrated_visibilities
-    from nonred.simulate import apply_gains
 
     freqs = vis["freq"].values
     std = float(vis.attrs.get("noise_std", 0.0))
     gain = cal["gain"].transpose("freq", "ant").values
-    observed = vis["vis_obs"].values
-    if std > 0:
-        observed = apply_gains(vis["vis_true"].values, vis["gain_true"].values, layout.ant1, layout.ant2)
+    if observed is None:
+        observed = noise_free_observed(vis, layout)
     calibrated = calibrated_visibilities(observed, gain, layout.ant1, layout.ant2)
     if delay_filter is not None:
         from nonred.delay_filter import dayenu_filter
@@ -478,8 +517,7 @@ def pspec_of(
     if "smoothing" in cal.attrs:
         ps.attrs.update(smoothing=str(cal.attrs["smoothing"]))
     if std > 0:
-        amp = np.abs(gain[:, layout.ant1] * gain[:, layout.ant2])
-        std_cal = std * np.sqrt(np.mean(amp**-2.0, axis=1))
+        std_cal = std * np.sqrt(mean_inverse_gain_power(gain, layout.ant1, layout.ant2))
         ps.attrs.update(
             noise_std=std,
             noise_power=noise_power(std_cal, freqs=freqs, omega_pp=opp, taper=taper, cosmology=cosmology),
@@ -500,6 +538,7 @@ def _task_pspec(
     aperture: float,
     pspec: Mapping[str, Any],
     filters: Mapping[str, Mapping[str, Any]],
+    observed: np.ndarray | None = None,
 ) -> xr.Dataset:
     """:func:`pspec_of` for one study task: config ``pspec`` unpacked, filter ``filt`` (``none``: no filter)."""
     return pspec_of(
@@ -511,6 +550,7 @@ def _task_pspec(
         taper=pspec["taper"],
         cosmology=pspec["cosmology"],
         delay_filter=None if filt == "none" else {"name": filt, **filters[filt]},
+        observed=observed,
     )
 
 
@@ -578,6 +618,7 @@ def study_rows(
     by_weighting: dict[str, list[tuple[str, str]]] = {}
     for weighting, smoother, filt in tasks:
         by_weighting.setdefault(str(weighting), []).append((str(smoother), str(filt)))
+    observed = noise_free_observed(vis, layout)
     for weighting, posts in by_weighting.items():
         raw = calibrate_vis(
             vis, layout, weighting, tol=float(calibration["tol"]), max_iter=int(calibration["max_iter"])
@@ -587,7 +628,9 @@ def study_rows(
             if smoother not in smoothed:
                 smoothed[smoother] = smooth_cal(raw, {"name": smoother, **smoothing[smoother]})
             cal = smoothed[smoother]
-            ps = _task_pspec(vis, cal, layout, filt, beam=beam, aperture=aperture, pspec=pspec, filters=filters)
+            ps = _task_pspec(
+                vis, cal, layout, filt, beam=beam, aperture=aperture, pspec=pspec, filters=filters, observed=observed
+            )
             values = window_metrics(ps, signal, lowk_kperp=metrics["lowk_kperp"], lowk_kpar=metrics["lowk_kpar"])
             rows.append(
                 _task_row(
@@ -621,19 +664,22 @@ def track_rows(
     filters: Mapping[str, Mapping[str, Any]],
     log: Any = None,
     gains_out: dict[tuple[str, str], np.ndarray] | None = None,
+    cache_bytes: int = TRACK_CACHE_BYTES,
 ) -> list[dict[str, Any]]:
     """The window metrics of every ``(weighting, smoothing, filter)`` task of one time track (the study's job).
 
-    Two passes over the snapshots, so that memory does not grow with the
-    track: (1) each snapshot is simulated (``simulate(k)``), calibrated per
-    weighting (:func:`calibrate_vis`, the weights computed once) and only its
-    gain solutions kept; the solutions are smoothed over the track
-    (:func:`nonred.tracks.smooth_track_gains`: time, then frequency);
-    (2) each snapshot is simulated again (deterministic: same antennas,
-    gains, sky and noise draws) and its data calibrated with its smoothed
-    gains (:func:`pspec_of`, the filter applied there); the power spectra are
-    averaged over the snapshots and reduced by
-    :func:`nonred.metrics.window_metrics`. Nothing is written.
+    Two passes over the snapshots: (1) each snapshot is simulated
+    (``simulate(k)``), calibrated per weighting (:func:`calibrate_vis`, the
+    weights computed once) and its gain solutions kept, with its
+    noise-free observation (:func:`noise_free_observed`) if the whole
+    track's fit in ``cache_bytes``; the solutions are smoothed over the
+    track (:func:`nonred.tracks.smooth_track_gains`: time, then frequency);
+    (2) each snapshot's noise-free observation, kept or simulated again
+    (deterministic: same antennas, gains, sky and noise draws), is
+    calibrated with its smoothed gains (:func:`pspec_of`, the filter applied
+    there); the power spectra are averaged over the snapshots and reduced by
+    :func:`nonred.metrics.window_metrics`. Memory: the kept observations
+    (at most ``cache_bytes``) plus one snapshot. Nothing is written.
 
     Parameters
     ----------
@@ -647,6 +693,10 @@ def track_rows(
         As :func:`study_rows`.
     gains_out : dict, optional
         If given, filled with ``(weighting, smoothing) -> gains`` (n_time, n_freq, n_ant) as applied.
+    cache_bytes : int
+        Keep the snapshots' noise-free observations between the passes if
+        all of them fit in this many bytes (default :data:`TRACK_CACHE_BYTES`);
+        otherwise pass 2 simulates each snapshot again. The rows are the same either way.
 
     Returns
     -------
@@ -673,9 +723,14 @@ def track_rows(
     converged = dict.fromkeys(weightings, True)
     weights: dict[str, tuple[float | None, np.ndarray]] = {}
     freqs = None
+    kept: list[tuple[xr.Dataset, np.ndarray] | None] = []  # per snapshot: (coords and attrs, noise-free observation)
     for k in range(n_snap):
         vis = simulate(k)
         freqs = vis["freq"].values
+        if k == 0 or kept:
+            observed = noise_free_observed(vis, layout)
+            if n_snap * observed.nbytes <= cache_bytes:
+                kept.append((xr.Dataset(coords={"freq": vis["freq"]}, attrs=dict(vis.attrs)), observed))
         for w in weightings:
             if w not in weights:
                 weights[w] = solve_weights(layout, w, noise_std=float(vis.attrs.get("noise_std", 0.0)))
@@ -698,7 +753,10 @@ def track_rows(
     noise_power = dict.fromkeys(tasks, 0.0)
     template: dict[tuple[str, str, str], xr.Dataset] = {}
     for k in range(n_snap):
-        vis = simulate(k)
+        entry = kept[k] if kept else None
+        vis, observed = entry if entry is not None else (simulate(k), None)
+        if observed is None:
+            observed = noise_free_observed(vis, layout)
         for task in tasks:
             w, sm, fl = task
             cal = xr.Dataset(
@@ -706,12 +764,16 @@ def track_rows(
                 coords={"freq": vis["freq"]},
                 attrs={} if sm == "none" else {"smoothing": sm},
             )
-            ps = _task_pspec(vis, cal, layout, fl, beam=beam, aperture=aperture, pspec=pspec, filters=filters)
+            ps = _task_pspec(
+                vis, cal, layout, fl, beam=beam, aperture=aperture, pspec=pspec, filters=filters, observed=observed
+            )
             p = ps["power"].transpose("kperp", "kpar").values
             power[task] = p.copy() if k == 0 else power[task] + p
             noise_power[task] += float(ps.attrs.get("noise_power", 0.0))
             template.setdefault(task, ps)
-        del vis
+        del vis, observed
+        if kept:
+            kept[k] = None  # freed as soon as used
         if log is not None:
             log.info("pass 2: snapshot %d of %d: %d power spectra", k + 1, n_snap, len(tasks))
     rows: list[dict[str, Any]] = []

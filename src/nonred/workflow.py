@@ -10,11 +10,13 @@ from __future__ import annotations
 import logging
 import sys
 import warnings
+from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 from nonred.io import config_sha256
 
-__all__ = ["start", "scenario_attrs"]
+__all__ = ["start", "scenario_attrs", "snapshot_simulator"]
 
 
 def start(snakemake: Any) -> tuple[logging.Logger, str]:
@@ -91,3 +93,49 @@ def scenario_attrs(wildcards: Any, axes: dict[str, Any]) -> dict[str, Any]:
             calaxes = f"_smooth-{wildcards.smoothing}"
         out.update(parse_post(calaxes, wildcards.psaxes if "psaxes" in keys else ""))
     return out
+
+
+def snapshot_simulator(snakemake: Any, log: logging.Logger | None = None) -> tuple[Any, Callable[..., Any]]:
+    """The layout of a simulating rule and its scenario's snapshot simulator (rules simulate, study_vis, study_track).
+
+    Reads the rule's inputs ``layout``, ``catalog``, ``diffuse`` (when the
+    scenario has a diffuse sky) and ``beam_file`` (beam ``uvbeam``), builds
+    the frequency grid from ``params.frequency`` and draws the scenario's
+    antennas and gains once (:func:`nonred.pipeline.draw_instrument`).
+
+    Returns
+    -------
+    layout : nonred.layout.Layout
+    simulate : callable
+        :func:`nonred.pipeline.simulate_snapshot` with everything but
+        ``field`` (and the optional ``noise_integration_s``, ``rng``,
+        ``attrs``) bound: ``simulate(field=..., rng=...)`` -> vis dataset.
+    """
+    import numpy as np
+
+    from nonred.io import read_dataset
+    from nonred.layout import layout_from_dataset
+    from nonred.pipeline import draw_instrument, simulate_snapshot
+
+    p, wc = snakemake.params, snakemake.wildcards
+    params = dict(p.items())
+    freqs = np.linspace(float(p.frequency["start"]), float(p.frequency["stop"]), int(p.frequency["n_chan"]))
+    layout = layout_from_dataset(read_dataset(snakemake.input.layout))
+    catalog = read_dataset(snakemake.input.catalog)
+    diffuse = read_dataset(snakemake.input.diffuse[0]) if p.axes.get("diffuse") else None
+    beam_file = snakemake.input.beam_file[0] if snakemake.input.get("beam_file") else None
+    instrument = draw_instrument(
+        layout, freqs, beam=wc.beam, errors=wc.errors, seed=int(wc.seed), params=params, beam_file=beam_file, log=log
+    )
+    simulate = partial(
+        simulate_snapshot,
+        layout,
+        catalog,
+        instrument,
+        freqs=freqs,
+        beam=wc.beam,
+        params=params,
+        diffuse=diffuse,
+        log=log,
+    )
+    return layout, simulate

@@ -1,11 +1,30 @@
 # The study beyond the paper: which weighting is best, against error level, noise, field and gain
-# structure (`snakemake -c2 study`; config section `study`). One job per vis file calibrates every
-# weighting of that file, forms the power spectra and measures the window, keeping only the numbers.
+# structure (`snakemake -c2 study`; config section `study`). One job per scenario simulates it in memory,
+# calibrates every weighting, forms the power spectra and measures the window, keeping only the numbers (no vis
+# file: the study's disk is its rows; `snakemake results/vis/<scenario>.nc` writes one scenario's data on request).
 from nonred.names import SNAPSHOT_AXES_PATTERN, TRACK_AXES_PATTERN
 from nonred.study import study_plan, study_vis_tasks
 
 STUDY_PLAN = study_plan(config)
 STUDY_VIS = study_vis_tasks(STUDY_PLAN)
+# The params of both study rules: what the simulation needs (as rule simulate's) and what the tasks need.
+STUDY_PARAMS = dict(
+    smoothing=config.get("smoothing") or {},
+    filters=config.get("filters") or {},
+    calibration={k: config["calibration"][k] for k in ("tol", "max_iter")},
+    pspec=config["pspec"],
+    aperture=config["beam"]["aperture"],
+    metrics=config["metrics"],
+    frequency=config["frequency"],
+    beam=config["beam"],
+    levels=config["errors"],
+    gains=config["gains"],
+    lat_deg=config["sky"]["lat_deg"],
+    error_sets=config["error_sets"],
+    poly_levels=config.get("poly_errors"),
+    poly_outlier=config.get("poly_outlier"),
+    axes=axis_params,
+)
 STUDY_FIGURES = [
     "fig13_weighting_curves",
     "fig14_optimum_vs_level",
@@ -19,24 +38,21 @@ STUDY_FIGURES = [
 
 rule study_vis:
     wildcard_constraints:
-        axes=SNAPSHOT_AXES_PATTERN,  # a track (`_track-{name}`) has no vis file: rule study_track
+        axes=SNAPSHOT_AXES_PATTERN,  # a track (`_track-{name}`): rule study_track
     input:
-        code=code("layout.py", "redcal", "weighting.py", "pipeline.py", "config.py", "metrics.py", "pspec.py", "smoothing.py", "delay_filter.py",
-                  "beams.py", "polybeam.py", "simulate.py"),
+        code=code("sky", "layout.py", "antennas.py", "streams.py", "beams.py", "simulate.py", "noise.py", "config.py",
+                  "polybeam.py", "redcal", "weighting.py", "pipeline.py", "metrics.py", "pspec.py", "smoothing.py",
+                  "delay_filter.py", "uvbeam.py", "workflow.py"),
         layout=R("layout/{array}.nc"),
-        vis=R("vis/{array}_{beam}_{errors}_s{seed}{axes}.nc"),
+        catalog=R("sky/catalog.nc"),
+        diffuse=diffuse_input,
+        beam_file=uvbeam_input,
         signal=R("signal/eor21.nc"),
     output:
         R("study/rows/{array}_{beam}_{errors}_s{seed}{axes}.csv"),
     params:
         tasks=lambda wc: STUDY_VIS[f"{wc.array}_{wc.beam}_{wc.errors}_s{wc.seed}{wc.axes}"],
-        smoothing=config.get("smoothing") or {},
-        filters=config.get("filters") or {},
-        calibration={k: config["calibration"][k] for k in ("tol", "max_iter")},
-        pspec=config["pspec"],
-        aperture=config["beam"]["aperture"],
-        metrics=config["metrics"],
-        axes=axis_params,
+        **STUDY_PARAMS,
     log:
         R("logs/study/{array}_{beam}_{errors}_s{seed}{axes}.log"),
     benchmark:
@@ -51,15 +67,16 @@ rule study_vis:
 
 
 # A time track (`_track-{name}`, config `tracks`): its snapshots simulated and calibrated in memory, in two passes
-# (gains, then power spectra with the smoothed gains), so that neither disk nor memory grows with the track; only
-# the rows are written. Memory: one full-core snapshot at a time (~1 GB, as study_vis), plus the gains.
+# (gains, then power spectra with the smoothed gains); only the rows are written. Memory: one full-core snapshot
+# (~1 GB, as study_vis), the gains, and the snapshots' noise-free data kept for pass 2 (82 MB each, at most 1 GiB:
+# nonred.pipeline.TRACK_CACHE_BYTES; longer tracks simulate each snapshot again instead).
 rule study_track:
     wildcard_constraints:
         axes=TRACK_AXES_PATTERN,
     input:
         code=code("sky", "layout.py", "antennas.py", "streams.py", "beams.py", "simulate.py", "noise.py", "config.py",
                   "polybeam.py", "redcal", "weighting.py", "pipeline.py", "metrics.py", "pspec.py", "smoothing.py",
-                  "delay_filter.py", "tracks.py", "uvbeam.py"),
+                  "delay_filter.py", "tracks.py", "uvbeam.py", "workflow.py"),
         layout=R("layout/{array}.nc"),
         catalog=R("sky/catalog.nc"),
         diffuse=diffuse_input,
@@ -69,21 +86,7 @@ rule study_track:
         R("study/rows/{array}_{beam}_{errors}_s{seed}{axes}.csv"),
     params:
         tasks=lambda wc: STUDY_VIS[f"{wc.array}_{wc.beam}_{wc.errors}_s{wc.seed}{wc.axes}"],
-        smoothing=config.get("smoothing") or {},
-        filters=config.get("filters") or {},
-        calibration={k: config["calibration"][k] for k in ("tol", "max_iter")},
-        pspec=config["pspec"],
-        aperture=config["beam"]["aperture"],
-        metrics=config["metrics"],
-        frequency=config["frequency"],
-        beam=config["beam"],
-        levels=config["errors"],
-        gains=config["gains"],
-        lat_deg=config["sky"]["lat_deg"],
-        error_sets=config["error_sets"],
-        poly_levels=config.get("poly_errors"),
-        poly_outlier=config.get("poly_outlier"),
-        axes=axis_params,
+        **STUDY_PARAMS,
     log:
         R("logs/study/{array}_{beam}_{errors}_s{seed}{axes}.log"),
     benchmark:

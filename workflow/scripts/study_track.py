@@ -8,25 +8,16 @@ import numpy as np
 import pandas as pd
 
 from nonred.io import read_dataset, write_csv
-from nonred.layout import layout_from_dataset
-from nonred.pipeline import draw_instrument, simulate_snapshot, track_rows
+from nonred.pipeline import track_rows
 from nonred.tracks import snapshot_noise_rng, track_integration_s
-from nonred.workflow import scenario_attrs, start
+from nonred.workflow import scenario_attrs, snapshot_simulator, start
 
 log, config_hash = start(snakemake)
 p, wc = snakemake.params, snakemake.wildcards
-params = dict(p.items())
 seed = int(wc.seed)
 track = p.axes["track"]
-freqs = np.linspace(float(p.frequency["start"]), float(p.frequency["stop"]), int(p.frequency["n_chan"]))
-layout = layout_from_dataset(read_dataset(snakemake.input.layout))
-catalog = read_dataset(snakemake.input.catalog)
-diffuse = read_dataset(snakemake.input.diffuse[0]) if p.axes.get("diffuse") else None
+layout, simulate = snapshot_simulator(snakemake, log)
 signal = read_dataset(snakemake.input.signal)
-beam_file = snakemake.input.beam_file[0] if snakemake.input.get("beam_file") else None
-instrument = draw_instrument(
-    layout, freqs, beam=wc.beam, errors=wc.errors, seed=seed, params=params, beam_file=beam_file, log=log
-)
 noise = p.axes["noise"]
 integration = track_integration_s(track["step_min"], noise["integration_s"]) if noise else None
 log.info(
@@ -40,15 +31,8 @@ log.info(
 
 def snapshot(k):
     """Snapshot ``k`` of the track, simulated in memory (the same each call)."""
-    return simulate_snapshot(
-        layout,
-        catalog,
-        instrument,
-        freqs=freqs,
-        beam=wc.beam,
+    return simulate(
         field=track["fields"][k],
-        params=params,
-        diffuse=diffuse,
         noise_integration_s=integration,
         rng=snapshot_noise_rng(seed, k) if noise else None,
     )

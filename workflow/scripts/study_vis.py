@@ -1,16 +1,20 @@
-"""Rule `study_vis`: every study task of one vis file (weighting, smoothing, filter), down to its window metrics."""
+"""Rule `study_vis`: every study task of one snapshot scenario (weighting, smoothing, filter), to its window metrics.
+
+The snapshot is simulated in memory, exactly as rule `simulate` would write it (nonred.workflow.snapshot_simulator);
+no vis file is written or read (`snakemake results/vis/<name>.nc` still writes one on request).
+"""
 
 import pandas as pd
 
 from nonred.io import read_dataset, write_csv
-from nonred.layout import layout_from_dataset
+from nonred.noise import noise_rng
 from nonred.pipeline import study_rows
-from nonred.workflow import scenario_attrs, start
+from nonred.workflow import scenario_attrs, snapshot_simulator, start
 
 log, config_hash = start(snakemake)
 p, wc = snakemake.params, snakemake.wildcards
-layout = layout_from_dataset(read_dataset(snakemake.input.layout))
-vis = read_dataset(snakemake.input.vis)
+layout, simulate = snapshot_simulator(snakemake, log)
+vis = simulate(field=p.axes["field"], rng=noise_rng(int(wc.seed)) if p.axes["noise"] else None)
 signal = read_dataset(snakemake.input.signal)
 rows = study_rows(
     vis,
