@@ -156,10 +156,11 @@ def test_slice_costs_split_shared_jobs():
     window = pd.DataFrame(
         {"slice": ["a", "a", "b", "b", "b"], "vis_stem": ["v1", "v1", "v1", "v2", "v2"], "f_clean_1": 0.5}
     )
-    costs = slice_costs(window, {"simulate": {"v1": 6.0, "v2": 2.0}, "study_vis": {"v1": 30.0}})
+    costs = slice_costs(window, {"v1": 30.0})
     a, b = costs.set_index("slice").loc["a"], costs.set_index("slice").loc["b"]
-    # v1 has three rows (two of a, one of b): a pays 2/3 of it
-    assert a["simulate_s"] == pytest.approx(4.0) and a["study_vis_s"] == pytest.approx(20.0)
-    assert b["simulate_s"] == pytest.approx(2.0 + 2.0) and b["study_vis_s"] == pytest.approx(10.0)
+    # v1 has three rows (two of a, one of b): a pays 2/3 of it; v2 has no benchmark
+    assert a["seconds"] == pytest.approx(20.0) and b["seconds"] == pytest.approx(10.0)
+    assert (a["n_jobs"], a["n_rows"], b["n_jobs"], b["n_rows"]) == (1, 2, 2, 3)
     assert b["missing"] == 1 and a["missing"] == 0
-    assert costs["total_s"].sum() == pytest.approx(6.0 + 2.0 + 30.0)
+    assert costs["seconds"].sum() == pytest.approx(30.0)
+    assert list(slice_costs(window.iloc[:0], {}).columns) == ["slice", "n_jobs", "n_rows", "seconds", "missing"]

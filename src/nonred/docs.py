@@ -341,45 +341,44 @@ def results_markdown(results: Path) -> str:
 
 
 def _study_costs(results: Path) -> list[str]:
-    """The measured cost of each study slice (``nonred.study.slice_costs`` on the rules' benchmark files)."""
+    """The measured cost of each study slice (``nonred.study.slice_costs`` on the study jobs' benchmark files)."""
     import pandas as pd
 
     from nonred.study import slice_costs
 
-    lines = ["### Cost of each slice (`results/benchmarks/{vis,study}/*.tsv`)", ""]
+    lines = ["### Cost of each slice (`results/benchmarks/study/*.tsv`)", ""]
     path = results / "study" / "window.csv"
     if not path.exists():
         return lines + [f"{NOT_RUN} (`make study`)", ""]
     window = pd.read_csv(path, keep_default_na=False)
     if "vis_stem" not in window.columns:
         return lines + [f"{NOT_RUN}: `results/study/window.csv` has no `vis_stem` column", ""]
-    seconds: dict[str, dict[str, float]] = {}
-    for job, folder in (("simulate", "vis"), ("study_vis", "study")):
-        seconds[job] = {}
-        for tsv in sorted((results / "benchmarks" / folder).glob("*.tsv")):
-            bench = pd.read_csv(tsv, sep="\t")
-            if "cpu_time" in bench.columns and len(bench):
-                seconds[job][tsv.stem] = float(bench["cpu_time"].iloc[-1])
-    costs = slice_costs(window, seconds)
+    cpu: dict[str, float] = {}
+    wall: dict[str, float] = {}
+    for tsv in sorted((results / "benchmarks" / "study").glob("*.tsv")):
+        bench = pd.read_csv(tsv, sep="\t")
+        if "cpu_time" in bench.columns and len(bench):
+            cpu[tsv.stem], wall[tsv.stem] = float(bench["cpu_time"].iloc[-1]), float(bench["s"].iloc[-1])
+    costs = slice_costs(window, cpu).merge(slice_costs(window, wall)[["slice", "seconds"]], on="slice")
     lines += [
-        "CPU seconds of the jobs behind each slice (a vis file shared by slices is charged to each in "
-        "proportion to its rows; `missing`: jobs without a benchmark file). With `-c2` the wall time is "
-        "about half the sum, plus start-up.",
+        "One job per scenario (rules `study_vis`, `study_track`: simulation, calibration of every weighting, "
+        "power spectra, window metrics); a job shared by slices is charged to each in proportion to its rows; "
+        "`missing`: jobs without a benchmark file. With `-c2` the elapsed time is about half the CPU sum when "
+        "the machine is otherwise idle (the wall sum also counts time spent waiting for a core).",
         "",
     ]
     rows = [
         {
             "slice": str(r["slice"]),
-            "vis files": str(r["n_vis"]),
+            "jobs": str(r["n_jobs"]),
             "rows": str(r["n_rows"]),
-            "simulate (CPU s)": f"{r['simulate_s']:.0f}",
-            "study_vis (CPU s)": f"{r['study_vis_s']:.0f}",
-            "total (CPU min)": f"{r['total_s'] / 60:.1f}",
+            "CPU (min)": f"{r['seconds_x'] / 60:.1f}",
+            "wall, sum over jobs (min)": f"{r['seconds_y'] / 60:.1f}",
             "missing": str(r["missing"]),
         }
         for r in costs.to_dict("records")
     ]
-    cols = ["slice", "vis files", "rows", "simulate (CPU s)", "study_vis (CPU s)", "total (CPU min)", "missing"]
+    cols = ["slice", "jobs", "rows", "CPU (min)", "wall, sum over jobs (min)", "missing"]
     return lines + _table(rows, cols) + [""]
 
 

@@ -884,42 +884,43 @@ def optimum_markdown(optimum: pd.DataFrame) -> str:
 # --------------------------------------------------------------------------
 # Cost
 # --------------------------------------------------------------------------
-def slice_costs(window: pd.DataFrame, job_seconds: Mapping[str, Mapping[str, float]]) -> pd.DataFrame:
-    """The measured cost of each slice of a study, from the rules' benchmark files.
+def slice_costs(window: pd.DataFrame, job_seconds: Mapping[str, float]) -> pd.DataFrame:
+    """The measured cost of each slice of a study, from the study jobs' benchmark files.
 
-    A vis file shared by several slices (or rows) is charged to each row in
-    proportion: a job's seconds are split evenly over the rows of
-    ``window`` it computed, and a simulation's over the rows of its vis file.
+    Each scenario (``vis_stem``) is one job (rule ``study_vis`` or
+    ``study_track``, which simulate in memory: the job's time includes the
+    simulation); a job shared by several slices (or rows) is charged to each
+    row in proportion: its seconds are split evenly over the rows of
+    ``window`` it computed.
 
     Parameters
     ----------
     window : pandas.DataFrame
         ``results/study/window.csv`` (columns ``slice`` and ``vis_stem``).
     job_seconds : mapping
-        ``{"simulate": {vis_stem: s}, "study_vis": {vis_stem: s}}``: wall (or CPU)
-        seconds per job, e.g. the ``s`` or ``cpu_time`` column of
-        ``results/benchmarks/{vis,study}/{vis_stem}.tsv``.
+        ``vis_stem -> seconds`` of its job (CPU or wall), e.g. the
+        ``cpu_time`` column of ``results/benchmarks/study/{vis_stem}.tsv``.
 
     Returns
     -------
     pandas.DataFrame
-        One row per slice, in window order: ``slice``, ``n_vis`` (vis files it
-        uses), ``n_rows``, ``simulate_s``, ``study_vis_s``, ``total_s`` and
-        ``missing`` (jobs without a benchmark, not counted).
+        One row per slice, in window order: ``slice``, ``n_jobs`` (scenarios
+        it uses), ``n_rows``, ``seconds`` and ``missing`` (jobs without a benchmark, not counted).
     """
+    columns = ["slice", "n_jobs", "n_rows", "seconds", "missing"]
     if window.empty:
-        return pd.DataFrame(columns=["slice", "n_vis", "n_rows", "simulate_s", "study_vis_s", "total_s", "missing"])
+        return pd.DataFrame(columns=columns)
     share = window.groupby("vis_stem")["slice"].transform("size").astype(float)
     out = []
     for name, part in window.assign(_share=share).groupby("slice", sort=False):
-        row: dict[str, Any] = {"slice": name, "n_vis": int(part["vis_stem"].nunique()), "n_rows": len(part)}
-        missing = 0
-        for job in ("simulate", "study_vis"):
-            seconds = job_seconds.get(job, {})
-            found = part["vis_stem"].map(lambda v, s=seconds: s.get(str(v), math.nan)).astype(float)
-            missing += int(found.isna().groupby(part["vis_stem"]).first().sum())
-            row[f"{job}_s"] = float((found / part["_share"]).sum(skipna=True))
-        row["total_s"] = row["simulate_s"] + row["study_vis_s"]
-        row["missing"] = missing
-        out.append(row)
-    return pd.DataFrame(out)
+        found = part["vis_stem"].map(lambda v: job_seconds.get(str(v), math.nan)).astype(float)
+        out.append(
+            {
+                "slice": name,
+                "n_jobs": int(part["vis_stem"].nunique()),
+                "n_rows": len(part),
+                "seconds": float((found / part["_share"]).sum(skipna=True)),
+                "missing": int(found.isna().groupby(part["vis_stem"]).first().sum()),
+            }
+        )
+    return pd.DataFrame(out, columns=columns)
