@@ -10,7 +10,16 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
-from nonred.answer import ANSWER_COLUMNS, answer_markdown, answer_table
+from nonred.answer import (
+    ANSWER_COLUMNS,
+    ablation_shifts,
+    answer_latex_table,
+    answer_markdown,
+    answer_table,
+    nocut_ties,
+    shift_sentence,
+    verdict,
+)
 from nonred.captions import study_captions
 from nonred.manuscript import answer_latex
 from nonred.plots.answer import fig19_answer
@@ -189,3 +198,71 @@ def test_fig19_is_registered():
     from nonred.plots.make import FIGURES
 
     assert "fig19_answer" in FIGURES
+
+
+def test_verdict_says_whether_nocut_does_as_well():
+    answer = answer_table(_window())
+    # full: cut3 best, cut6 within one sd, nocut not: the gain is quoted with its paired scatter
+    assert verdict(_row(answer, "full")) == "calibrating on every baseline keeps 30.0 ± 0.0 points less of it clean"
+    tie = dict(_row(answer, "full"), within_1sd="cut3;nocut")
+    assert verdict(tie) == "calibrating on every baseline does as well, within the scatter over seeds"
+    assert nocut_ties(dict(tie, within_1sd="", best_weighting="nocut"))
+    single = answer_table(_window()[lambda w: w["seed"] == 1])
+    assert verdict(dict(_row(single, "full"), within_1sd="cut6;nocut")) == (
+        "calibrating on every baseline does as well (a tie)"
+    )
+    # a gain that rounds to +0.0 points is not called a win; a csv's empty cells are NaN
+    tiny = dict(_row(single, "full"), gain_mean="0.0002", gain_std="")
+    assert verdict(tiny) == "calibrating on every baseline does as well to within 0.05 points"
+
+
+def test_shift_sentence_names_the_ablations_that_move_the_answer_most():
+    answer = answer_table(_window())
+    # the only ablation, no-noise, raises the low-k best from 0.6 to 0.8
+    assert shift_sentence(answer, "f_clean_lowk_1") == (
+        "`no-noise` (noise none) raises the best clean fraction most, by +20.0 points, and none lowers it"
+    )
+    lowered = answer.assign(vs_full=answer["vs_full"].where(answer["scenario"] == "full", -0.25))
+    up, down = ablation_shifts(lowered, "f_clean_lowk_1")
+    assert up is None and down["scenario"] == "no-noise"
+    text = shift_sentence(lowered, "f_clean_lowk_1", code=lambda s: f"<{s}>", text=str.upper)
+    assert text == "<no-noise> (NOISE NONE) LOWERS THE BEST CLEAN FRACTION MOST, BY -25.0 POINTS, AND NONE RAISES IT"
+    still = answer.assign(vs_full=0.0)
+    assert shift_sentence(still, "f_clean_lowk_1") == "none moves the best clean fraction"
+    assert shift_sentence(answer[answer["scenario"] == "full"], "f_clean_lowk_1") == ""
+
+
+def test_answer_macros_carry_the_verdict_and_the_shifts():
+    macros = answer_latex(answer_table(_window()))
+    assert r"\newcommand{\Answerseedphrase}{3 seeds}" in macros
+    assert r"\newcommand{\AnswerverdictFullLowk}{calibrating on every baseline keeps 30.0 $\pm$ 0.0 points" in macros
+    assert (
+        r"\newcommand{\AnswershiftsLowk}{\texttt{no-noise} (noise none) raises the best clean fraction most, "
+        r"by +20.0 points, and none lowers it}" in macros
+    )
+    one = answer_latex(answer_table(_window()[lambda w: w["seed"] == 1]))
+    assert r"\newcommand{\Answerseedphrase}{1 seed}" in one
+
+
+def test_answer_latex_table_of_a_constructed_answer():
+    answer = answer_table(_window())
+    text = answer_latex_table(answer)
+    assert text.count(r"\begin{tabular}") == 1 and text.rstrip().endswith(r"\end{tabular}")
+    body = [line for line in text.splitlines() if line.endswith(r"\\") and "&" in line]
+    assert len(body) == 1 + 4  # the header, then full and no-noise for each of the two metrics
+    assert all(line.count("&") == 6 for line in body)
+    assert r"\multicolumn{7}{@{}l}{\emph{low-$k$ corner}} \\" in text and r"\emph{whole window}" in text
+    assert text.index("low-$k$ corner") < text.index("whole window")
+    assert (
+        r"\texttt{full} & (every axis on) & 3 & 60.0\,$\pm$\,10.0 & 30.0\,$\pm$\,10.0 & +30.0\,$\pm$\,0.0 &  \\" in text
+    )
+    no_noise = r"\texttt{no-noise} & noise none & g3 & 80.0\,$\pm$\,0.0 & 30.0\,$\pm$\,26.5 & "
+    no_noise += r"+50.0\,$\pm$\,26.5 & +20.0"
+    assert no_noise + r" \\" in text
+    # a negative change is typeset with a minus sign; one seed drops the scatter
+    lowered = answer.assign(vs_full=answer["vs_full"].where(answer["scenario"] == "full", -0.25))
+    assert r"& $-$25.0 \\" in answer_latex_table(lowered)
+    single = answer_latex_table(answer_table(_window()[lambda w: w["seed"] == 1]))
+    assert r"\texttt{full} & (every axis on) & 6 & 52.0 & 20.0 & +32.0 &  \\" in single
+    empty = answer_latex_table(answer_table(_window().query("slice != 'hera'")))
+    assert "not run" in empty and r"\end{tabular}" in empty

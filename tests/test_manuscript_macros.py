@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from nonred.manuscript import study_latex
 from nonred.study import optimum_table, study_plan, study_vis_tasks, study_window
@@ -31,7 +32,7 @@ def _constructed_window(config):
 
 
 def test_every_study_macro_of_the_manuscript_is_generated(paper_config):
-    used = set(re.findall(r"\\(Study(?:best|mean|nocut)[A-Za-z]+)", (ROOT / "paper" / "ms.tex").read_text()))
+    used = set(re.findall(r"\\(Study[a-z]+[A-Z][A-Za-z]*)", (ROOT / "paper" / "ms.tex").read_text()))
     assert used, "the manuscript quotes no study macro"
     window = _constructed_window(paper_config)
     macros, _ = study_latex(optimum_table(window), window=window)
@@ -82,3 +83,47 @@ def test_study_macros_of_the_configured_study_are_unique(paper_config):
         "StudybestHeraFiducialSeasonNoneCableSmoothDpssThreeZeroTFiltDayenuDiffuseGsmTrackLstNineToOneOneScenAiryBeam"
         in names
     )
+
+
+def test_claims_table_wraps_within_its_columns():
+    """The claims table's columns are ragged-right paragraphs, so long names and values wrap instead of overflowing."""
+    from nonred.manuscript import claims_latex
+
+    claims = pd.DataFrame(
+        [
+            {"claim": "fiducial_nocut_contaminates_window", "source": "Sec. 3.1, Fig. 6", "value": "1.12 %, 2.06 %",
+             "holds": "true"},
+            {"claim": "table2_exact", "source": "Table 2", "value": "7 of 7", "holds": "false"},
+        ]
+    )  # fmt: skip
+    text = claims_latex(claims)
+    spec = text.splitlines()[0]
+    assert spec.count(r">{\raggedright\arraybackslash}p{") == 3
+    assert text.count(r"\label{tab:claims}") == 1 and r"\endfirsthead" in text and "(continued)" in text
+    assert r"\texttt{fiducial\_\allowbreak{}nocut\_\allowbreak{}contaminates\_\allowbreak{}window}" in text
+    assert r"Sec.~3.1, Fig.~6 & 1.12~\%, 2.06~\% & yes \\" in text
+    assert r"Table~2 & 7 of 7 & \textbf{no} \\" in text
+
+
+def test_study_table_and_the_slice_macros(paper_config):
+    window = _constructed_window(paper_config)
+    macros, table = study_latex(optimum_table(window), window=window)
+    defined = dict(re.findall(r"\\newcommand\{\\(\w+)\}\{([^}]*)\}", macros))
+    # seeds and weightings per slice, as configured
+    for name, spec in paper_config["study"]["slices"].items():
+        tag = name.title()
+        assert defined[f"Studyseeds{tag}"] == str(len(spec.get("seeds", paper_config["study"]["seeds"])))
+        weightings = spec.get("weightings", paper_config["study"]["weightings"])
+        assert defined[f"Studyweightings{tag}"] == str(len(weightings))
+    # the gain over no cutoff: the best's mean minus nocut's, signed, a typeset minus for a loss
+    gain = defined["StudygainLevelsFiducialNoneLstOneZeroHSmooth"]
+    best = float(defined["StudymeanLevelsFiducialNoneLstOneZeroHSmooth"].split()[0])
+    nocut = float(defined["StudynocutLevelsFiducialNoneLstOneZeroHSmooth"])
+    assert float(gain.replace("$-$", "-")) == pytest.approx(best - nocut, abs=0.11)
+    assert gain.startswith(("+", "$-$"))
+    # one block per slice; every row has the table's seven columns; the label once
+    assert table.count(r"\label{tab:study}") == 1 and r"\endfirsthead" in table
+    for name in paper_config["study"]["slices"]:
+        assert rf"\multicolumn{{7}}{{@{{}}l}}{{slice \texttt{{{name}}}}} \\*" in table
+    rows = [line for line in table.splitlines() if line.endswith(r"\\") and "&" in line]
+    assert rows and all(line.count("&") == 6 for line in rows)

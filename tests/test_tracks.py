@@ -335,5 +335,6 @@ def test_manuscript_macros_name_the_track():
     rows = [base | {"field": "lst10h"}, base | {"track": "lst9to11"}, base | {"track": "lst0to2"}]
     macros, _ = study_latex(pd.DataFrame(rows))
     names = re.findall(r"\\newcommand\{\\(\w+)\}", macros)
-    assert len(names) == len(set(names)) == 6
+    assert len(names) == len(set(names)) == 7  # best and mean per point, and the slice's seed count
+    assert "StudyseedsTrack" in names
     assert sum("TrackLst" in n for n in names) == 4  # the slice is "track" too: the axis part names the track

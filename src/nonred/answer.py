@@ -10,13 +10,19 @@ to one row per scenario and metric: the best weighting by the seed mean
 (ties as in :func:`nonred.study.optimum_table`), its clean fraction with
 the seed scatter, the gain over calibrating on every baseline (``nocut``,
 HERA's practice), and the weightings within one standard deviation of the
-best. :func:`answer_markdown` writes it as ``results/study/answer.md``.
+best. :func:`answer_markdown` writes it as ``results/study/answer.md``,
+:func:`answer_latex_table` as the manuscript's table
+(``results/paper/answer_table.tex``). :func:`verdict` and
+:func:`shift_sentence` put into words what the table says (whether calibrating
+on every baseline does as well as the best weighting; which ablation moves
+the best clean fraction most), so that the manuscript and the README state
+the conclusions the numbers give, whatever they are.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -31,8 +37,13 @@ __all__ = [
     "ANSWER_SLICE",
     "METRIC_NAMES",
     "REFERENCE",
+    "answer_latex_table",
     "answer_markdown",
     "answer_table",
+    "ablation_shifts",
+    "nocut_ties",
+    "shift_sentence",
+    "verdict",
 ]
 
 #: The study slice the answer is read from.
@@ -284,3 +295,165 @@ def _ticks(names: str) -> list[str]:
         scale = weighting_label(w, style="scale")
         out.append(f"g{scale}" if w.startswith("gauss") else scale)
     return out
+
+
+# --- the answer in words -----------------------------------------------------------------------------------------
+
+
+def _finite(value: object) -> float:
+    """``float(value)``, NaN for an empty or non-numeric cell (a csv read with ``keep_default_na=False``)."""
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _points(value: object) -> str:
+    """A difference of clean fractions in signed percentage points (``+18.3``), ``n/a`` for NaN."""
+    return _pct(_finite(value), signed=True)
+
+
+def nocut_ties(row: dict[str, Any]) -> bool:
+    """Whether calibrating on every baseline does as well as the best weighting of an answer row.
+
+    True when ``nocut`` is the best weighting or among the weightings within
+    one standard deviation of the best (``within_1sd``; with one seed, the
+    weightings tied with the best), i.e. by the criterion that
+    :func:`nonred.study.optimum_table` uses for "as good as the best".
+    """
+    within = set(filter(None, str(row.get("within_1sd", "")).split(";")))
+    return str(row.get("best_weighting", "")) == REFERENCE or REFERENCE in within
+
+
+def verdict(row: dict[str, Any]) -> str:
+    """Whether the weighting matters at one answer row, in words (no markup; a clause without a full stop).
+
+    ``calibrating on every baseline does as well (a tie)`` (one seed) or ``... as well, within the scatter over
+    seeds`` when :func:`nocut_ties`; ``... does as well to within 0.05 points`` when the gain over ``nocut``
+    rounds to zero at the quoted precision; otherwise ``calibrating on every baseline keeps <gain> points less of
+    it clean`` (with ``± std`` of the paired per-seed difference where there is one).
+    """
+    if nocut_ties(row):
+        n_seeds = _finite(row.get("n_seeds", 1))
+        if np.isfinite(n_seeds) and n_seeds > 1:
+            return "calibrating on every baseline does as well, within the scatter over seeds"
+        return "calibrating on every baseline does as well (a tie)"
+    gain = _finite(row.get("gain_mean"))
+    if not np.isfinite(gain):
+        return "the gain over calibrating on every baseline is not known"
+    if abs(gain) < 0.0005:  # +0.0 points as quoted
+        return "calibrating on every baseline does as well to within 0.05 points"
+    return f"calibrating on every baseline keeps {_pct(gain, _finite(row.get('gain_std')))} points less of it clean"
+
+
+def ablation_shifts(answer: pd.DataFrame, metric: str) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
+    """The ablations that raise and that lower the best clean fraction most against the ``full`` scenario.
+
+    Returns
+    -------
+    (raise, lower) : tuple of dict or None
+        The answer rows (at ``metric``) with the largest positive and the most
+        negative finite ``vs_full``; None where no ablation moves it that way
+        (ties: the first in the table's order, i.e. config order).
+    """
+    if answer.empty or "metric" not in answer.columns:
+        return None, None
+    rows = answer[(answer["metric"] == metric) & (answer["scenario"].astype(str) != FULL_SCENARIO)]
+    rows = [r for r in rows.to_dict("records") if np.isfinite(_finite(r["vs_full"]))]
+    up = [r for r in rows if _finite(r["vs_full"]) > 0]
+    down = [r for r in rows if _finite(r["vs_full"]) < 0]
+    best_up = max(up, key=lambda r: _finite(r["vs_full"])) if up else None
+    best_down = min(down, key=lambda r: _finite(r["vs_full"])) if down else None
+    return best_up, best_down
+
+
+def shift_sentence(
+    answer: pd.DataFrame,
+    metric: str,
+    *,
+    code: Callable[[str], str] = lambda s: f"`{s}`",
+    text: Callable[[str], str] = lambda s: s,
+) -> str:
+    """Which ablation raises, and which lowers, the best clean fraction most, as a clause (no capital, no full stop).
+
+    For example "`smooth-gains` (gains smooth) raises the best clean fraction most, by +55.5 points, and
+    `airy-beam` (beam airy) lowers it most, by -39.1 points" (:func:`ablation_shifts`; ``none raises it`` or
+    ``none lowers it`` where no ablation moves it that way). ``code`` marks up a scenario name (Markdown
+    backticks by default, ``\\texttt`` for LaTeX) and ``text`` escapes plain text (the identity by default).
+    Empty when the answer has no ablation at ``metric``.
+    """
+    up, down = ablation_shifts(answer, metric)
+    has_ablations = not answer.empty and bool(
+        ((answer["metric"] == metric) & (answer["scenario"].astype(str) != FULL_SCENARIO)).any()
+    )
+    if not has_ablations:
+        return ""
+    if up is None and down is None:
+        return text("none moves the best clean fraction")
+
+    def name(r: dict[str, Any]) -> str:
+        changed = str(r.get("changed", ""))
+        return code(str(r["scenario"])) + (text(f" ({changed})") if changed else "")
+
+    if up is None:
+        assert down is not None
+        return name(down) + text(
+            f" lowers the best clean fraction most, by {_points(down['vs_full'])} points, and none raises it"
+        )
+    clause = name(up) + text(f" raises the best clean fraction most, by {_points(up['vs_full'])} points, and ")
+    if down is None:
+        return clause + text("none lowers it")
+    return clause + name(down) + text(f" lowers it most, by {_points(down['vs_full'])} points")
+
+
+def answer_latex_table(answer: pd.DataFrame, *, metrics: Sequence[str] = ANSWER_METRICS) -> str:
+    """The answer table as a LaTeX ``tabular`` (booktabs) for the manuscript (``results/paper/answer_table.tex``).
+
+    One block per metric (a spanning heading, then one row per scenario: ``full`` first, then the ablations
+    in config order) with the columns scenario, what it changed, the best weighting (``2.31`` a cutoff,
+    ``g3`` a Gaussian width, ``none`` no cutoff, in separations), its clean fraction (per cent, mean
+    $\\pm$ std over seeds), that of ``nocut``, the gain over ``nocut`` and the change against ``full``
+    (percentage points). The float, its caption and its label are the manuscript's. With no answer (the
+    slice not run) a one-row tabular says so.
+    """
+    from nonred.manuscript import _latex_escape
+
+    missing = [c for c in ANSWER_COLUMNS if c not in answer.columns]
+    if missing and not answer.empty:
+        raise ValueError(f"answer lacks column(s) {', '.join(missing)}")
+    head = [
+        "% generated by nonred.answer.answer_latex_table from results/study/answer.csv; do not edit",
+        r"\begin{tabular}{@{}l>{\raggedright\arraybackslash}p{0.2\linewidth}lllll@{}}",
+        r"\toprule",
+    ]
+    if answer.empty:
+        return "\n".join(head + [rf"\multicolumn{{7}}{{l}}{{study slice \texttt{{{ANSWER_SLICE}}} not run}} \\",
+                                  r"\bottomrule", r"\end{tabular}"]) + "\n"  # fmt: skip
+    lines = head + [
+        r"scenario & changed & best & clean & no cutoff & gain & vs full \\",
+    ]
+
+    def pct(value: object, std: object = None, *, signed: bool = False) -> str:
+        text = _pct(_finite(value), None if std is None else _finite(std), signed=signed)
+        return text.replace(" ± ", r"\,$\pm$\,").replace("-", "$-$")
+
+    for metric in metrics:
+        part = answer[answer["metric"] == metric]
+        if part.empty:
+            continue
+        name = METRIC_NAMES.get(metric, metric).replace("low-k", "low-$k$")
+        lines += [r"\midrule", rf"\multicolumn{{7}}{{@{{}}l}}{{\emph{{{name}}}}} \\", r"\addlinespace[2pt]"]
+        for r in part.to_dict("records"):
+            best = _ticks(str(r["best_weighting"]))
+            cells = [
+                rf"\texttt{{{_latex_escape(str(r['scenario']))}}}",
+                _latex_escape(str(r["changed"])) or "(every axis on)",
+                best[0] if best else "n/a",
+                pct(r["best_mean"], r["best_std"]),
+                pct(r["nocut_mean"], r["nocut_std"]),
+                pct(r["gain_mean"], r["gain_std"], signed=True),
+                "" if str(r["scenario"]) == FULL_SCENARIO else pct(r["vs_full"], signed=True),
+            ]
+            lines.append(" & ".join(cells) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}"]
+    return "\n".join(lines) + "\n"

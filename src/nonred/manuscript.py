@@ -37,6 +37,7 @@ _LATEX = {
     "~": r"\textasciitilde{}",
     "^": r"\^{}",
     "∝": r"$\propto$",
+    "±": r"$\pm$",
     ">": r"$>$",
     "<": r"$<$",
 }
@@ -101,22 +102,53 @@ def paper_macros(
     return "\n".join(lines) + "\n"
 
 
-def claims_latex(claims: pd.DataFrame) -> str:
-    """The claims table (``claims.csv``) as a LaTeX ``longtable`` body: claim, source, value, holds."""
-    lines = [
-        r"\begin{longtable}{p{0.26\linewidth}p{0.14\linewidth}p{0.44\linewidth}l}",
-        r"\caption{The claims of Orosz et al.\ (2019) tested on this build.}\label{tab:claims}\\",
+def _minus(text: str) -> str:
+    """A typeset minus sign (``$-$``) for the hyphen of every negative number in ``text``."""
+    return re.sub(r"(?<![\w$])-(?=\d)", "$-$", text)
+
+
+def _longtable_head(header: str, n_columns: int) -> list[str]:
+    """A longtable's heads and foot, after its caption line.
+
+    The first head follows the caption, the later ones say "continued" (so that the caption and its label
+    appear once); the foot closes every page.
+    """
+    return [
         r"\toprule",
-        r"claim & paper & value (this run) & holds \\",
+        header,
+        r"\midrule",
+        r"\endfirsthead",
+        rf"\multicolumn{{{n_columns}}}{{@{{}}l}}{{\emph{{(continued)}}}} \\",
+        r"\toprule",
+        header,
         r"\midrule",
         r"\endhead",
+        r"\bottomrule",
+        r"\endfoot",
+    ]
+
+
+def _nobreak(text: str) -> str:
+    """Tie a per-cent sign to its number and ``Sec.``/``Fig.``/``Table`` to theirs (``~``: no line break)."""
+    text = text.replace(r" \%", r"~\%")
+    return re.sub(r"\b(Sec\.|Secs\.|Fig\.|Figs\.|Table|Eq\.) ", r"\1~", text)
+
+
+def claims_latex(claims: pd.DataFrame) -> str:
+    """The claims table (``claims.csv``) as a LaTeX ``longtable`` body: claim, source, value, holds."""
+    rag = r">{\raggedright\arraybackslash}p"  # ragged-right paragraph columns (the manuscript loads array)
+    lines = [
+        rf"\begin{{longtable}}{{@{{}}{rag}{{0.27\linewidth}}{rag}{{0.16\linewidth}}{rag}{{0.42\linewidth}}l@{{}}}}",
+        r"\caption{The claims of Orosz et al.\ (2019) tested on this build.}\label{tab:claims}\\",
+        *_longtable_head(r"claim & paper & value (this run) & holds \\", 4),
     ]
     for row in claims.to_dict("records"):
-        cells = [_latex_escape(str(row[c])) for c in ("claim", "source", "value")]
+        # a number and its unit stay on one line ("1.12 %", "Sec. 3.2", "Fig. 10")
+        cells = [_nobreak(_latex_escape(str(row[c]))) for c in ("claim", "source", "value")]
         verdict = "yes" if str(row["holds"]) == "true" else r"\textbf{no}"
         name = cells[0].replace(r"\_", r"\_\allowbreak{}")  # long snake_case names may break at underscores
         lines.append(" & ".join([rf"\texttt{{{name}}}", cells[1], cells[2], verdict]) + r" \\")
-    lines += [r"\bottomrule", r"\end{longtable}"]
+    lines += [r"\end{longtable}"]
     return "\n".join(lines) + "\n"
 
 
@@ -137,6 +169,14 @@ _MACRO_AXES = (("smooth", "smoothing", "none"), ("filt", "filter", "none"), ("di
                ("beam", "beam", "airy"), ("track", "track", "none"), ("scen", "scenario", "full"))  # fmt: skip
 
 
+def _float(value: object) -> float:
+    """``float(value)``, NaN for an empty or non-numeric cell."""
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return float("nan")
+
+
 def _unset(default: str) -> tuple[str, ...]:
     return (default, "nan", "")
 
@@ -152,27 +192,34 @@ def study_latex(
         ``\\studybest<Slice><Errors><Noise><Field><Gains>[Smooth<name>][Filt<name>][Diffuse<name>][Beam<name>][Track<name>]
         [Scen<name>]`` (the best weighting in words; the later parts only where they are not the paper's:
         smoothing, filter, diffuse and track ``none``, beam ``airy``, scenario ``full``) and
-        ``\\studymean...`` (its clean fraction, per cent, mean and standard deviation over seeds), for ``metric``.
-        With ``window`` (the study's window.csv), also ``\\studynocut...``: the
-        clean fraction without a cutoff at that point (per cent, seed mean).
+        ``\\studymean...`` (its clean fraction, per cent, mean and standard deviation over seeds), for ``metric``;
+        per slice ``\\studyseeds<Slice>`` (the number of seeds of its optima). With ``window`` (the study's
+        window.csv), also ``\\studynocut...`` (the clean fraction without a cutoff at that point, per cent, seed
+        mean), ``\\studygain...`` (the best minus that, signed percentage points) and per slice
+        ``\\studyweightings<Slice>`` (how many weightings it compares).
     table : str
-        A ``longtable`` with one row per study point: slice, errors, noise, field, gains, the best weighting, its
-        clean fraction and the weightings within one standard deviation.
+        A ``longtable``, one block per slice (its name as a heading) and one row per study point: errors, noise,
+        field, gains with the later axes where they are not the paper's, the best weighting, its clean fraction
+        and the weightings within one standard deviation (as lengths: ``3`` a cutoff, ``g3`` a Gaussian width,
+        ``none`` no cutoff). Its paragraph columns wrap, so it fits a page's width.
     """
+    from nonred.answer import _ticks
     from nonred.study import GROUP_COLUMNS
 
     rows = optimum[optimum["metric"] == metric].to_dict("records")
     nocut = _nocut_means(window, metric)
     macros = [f"% generated by nonred.manuscript.study_latex ({metric}); do not edit"]
+    rag = r">{\raggedright\arraybackslash}p"
     table = [
-        r"\begin{longtable}{lllllp{0.16\linewidth}lp{0.22\linewidth}}",
-        r"\caption{The best calibration weighting at each point of the study (low-$k$ corner; mean and standard "
-        r"deviation over seeds).}\label{tab:study}\\",
-        r"\toprule",
-        r"slice & errors & noise & field & gains & best & clean (\%) & within 1\,sd \\",
-        r"\midrule",
-        r"\endhead",
+        rf"\begin{{longtable}}{{@{{}}lll{rag}{{0.25\linewidth}}lr{rag}{{0.15\linewidth}}@{{}}}}",
+        r"\caption{The best calibration weighting at each point of the study (low-$k$ corner; clean fraction in per "
+        r"cent, mean and standard deviation over seeds; weightings within one standard deviation of the best as "
+        r"lengths in separations: $X$ a cutoff, g$X$ a Gaussian width, none no cutoff).}\label{tab:study}\\",
+        *_longtable_head(r"errors & noise & field & gains; other axes & best & clean (\%) & within 1\,sd \\", 7),
     ]
+    n_head = len(table)
+    seeds: dict[str, int] = {}
+    current = None
     for r in rows:
         key = (r["slice"], r["errors"], r["noise"], r["field"], r["gains"])
         # the later axes name a macro only where they are not the paper's (old names stay)
@@ -181,18 +228,33 @@ def study_latex(
         mkey = (*key, *(part for pair in post for part in pair))
         best = str(r["best_weighting"])
         mean = f"{100 * float(r['best_mean']):.1f}"
-        std = float(r["best_std"])
+        std = _float(r["best_std"])  # NaN for one seed (an empty cell in a csv read with keep_default_na=False)
         spread = f"{mean} $\\pm$ {100 * std:.1f}" if std == std else mean
         macros.append(f"\\newcommand{{\\{macro_name('studybest', *mkey)}}}{{{_latex_escape(weighting_label(best))}}}")
         macros.append(f"\\newcommand{{\\{macro_name('studymean', *mkey)}}}{{{spread}}}")
         point = tuple(str(r.get(c, "none")) for c in GROUP_COLUMNS)
         if point in nocut:
             macros.append(f"\\newcommand{{\\{macro_name('studynocut', *mkey)}}}{{{100 * nocut[point]:.1f}}}")
-        within = ", ".join(str(r["within_1sd"]).split(";"))
+            gain = _minus(f"{100 * (float(r['best_mean']) - nocut[point]):+.1f}")
+            macros.append(f"\\newcommand{{\\{macro_name('studygain', *mkey)}}}{{{gain}}}")
+        n_seeds = _float(r.get("n_seeds"))
+        if n_seeds == n_seeds:
+            seeds[str(r["slice"])] = max(seeds.get(str(r["slice"]), 0), int(n_seeds))
+        if r["slice"] != current:
+            current = r["slice"]
+            if len(table) > n_head:
+                table.append(r"\addlinespace")
+            table.append(rf"\multicolumn{{7}}{{@{{}}l}}{{slice \texttt{{{_latex_escape(str(current))}}}}} \\*")
+        within = ", ".join(_ticks(str(r["within_1sd"])))
         gains = "; ".join([str(r["gains"])] + [f"{tag} {value}" for tag, value in post])
-        cells = [_latex_escape(str(c)) for c in (*key[:4], gains, best)]
+        cells = [_latex_escape(str(c)) for c in (*key[1:4], gains, best)]
         table.append(" & ".join([*cells, spread, _latex_escape(within)]) + r" \\")
-    table += [r"\bottomrule", r"\end{longtable}"]
+    table += [r"\end{longtable}"]
+    for name, n in seeds.items():
+        macros.append(f"\\newcommand{{\\{macro_name('studyseeds', name)}}}{{{n}}}")
+    if window is not None and not window.empty and {"slice", "weighting"} <= set(window.columns):
+        for name, n in window.groupby("slice", sort=False)["weighting"].nunique().items():
+            macros.append(f"\\newcommand{{\\{macro_name('studyweightings', name)}}}{{{int(n)}}}")
     return "\n".join(macros) + "\n", "\n".join(table) + "\n"
 
 
@@ -208,7 +270,7 @@ def _pct(value: object, std: object = None, *, signed: bool = False) -> str:
         return "n/a"
     if x != x:
         return "n/a"
-    text = f"{100 * x:+.1f}" if signed else f"{100 * x:.1f}"
+    text = _minus(f"{100 * x:+.1f}") if signed else f"{100 * x:.1f}"
     try:
         s = float(std) if std is not None else float("nan")
     except (TypeError, ValueError):
@@ -233,15 +295,23 @@ def answer_latex(answer: pd.DataFrame) -> str:
           per-seed difference;
         - ``\\Answerwithin...``: the weightings within one standard deviation of the best, in words;
         - ``\\Answervsfull...`` (ablations only): the best clean fraction minus the full scenario's, points;
+        - ``\\Answerverdict...``: whether calibrating on every baseline does as well, a clause in words
+          (:func:`nonred.answer.verdict`);
 
         and per metric ``\\Answermost<Tag>`` (the ablation whose best clean fraction moves furthest from the
-        full scenario's) with ``\\Answermostshift<Tag>`` (by how much, points), and ``\\Answerseeds`` (the
-        number of seeds). A scenario with several points (a cross product) gets no macros (a comment says so).
+        full scenario's) with ``\\Answermostshift<Tag>`` (by how much, points), ``\\Answershifts<Tag>`` (a
+        clause: which ablation raises and which lowers it most, :func:`nonred.answer.shift_sentence`), and
+        ``\\Answerseeds`` (the number of seeds) with ``\\Answerseedphrase`` (``3 seeds``, ``1 seed``). A scenario
+        with several points (a cross product) gets no macros (a comment says so).
     """
+    from nonred.answer import shift_sentence, verdict
+
     lines = ["% generated by nonred.manuscript.answer_latex from results/study/answer.csv; do not edit"]
     if answer.empty:
         return "\n".join(lines + ["% the study slice hera was not run: no answer macros"]) + "\n"
-    lines.append(f"\\newcommand{{\\Answerseeds}}{{{int(answer['n_seeds'].max())}}}")
+    n_seeds = int(answer["n_seeds"].max())
+    lines.append(f"\\newcommand{{\\Answerseeds}}{{{n_seeds}}}")
+    lines.append(f"\\newcommand{{\\Answerseedphrase}}{{{n_seeds} seed{'s' if n_seeds != 1 else ''}}}")
     counts = answer.groupby(["scenario", "metric"], sort=False).size()
     for metric, part in answer.groupby("metric", sort=False):
         tag = ANSWER_TAGS.get(str(metric), str(metric))
@@ -262,6 +332,7 @@ def answer_latex(answer: pd.DataFrame) -> str:
             define("within", _latex_escape(", ".join(within)) or "n/a")
             if scenario != "full":
                 define("vsfull", _pct(r["vs_full"], signed=True))
+            define("verdict", _minus(_latex_escape(verdict(r))))
         ablations = part[(part["scenario"] != "full") & part["vs_full"].astype(str).ne("")]
         shifts = pd.to_numeric(ablations["vs_full"], errors="coerce").abs()
         if shifts.notna().any():
@@ -269,4 +340,12 @@ def answer_latex(answer: pd.DataFrame) -> str:
             lines.append(f"\\newcommand{{\\{macro_name('Answermost', tag)}}}{{{_latex_escape(str(most['scenario']))}}}")
             shift = _pct(most["vs_full"], signed=True)
             lines.append(f"\\newcommand{{\\{macro_name('Answermostshift', tag)}}}{{{shift}}}")
+        sentence = shift_sentence(
+            answer,
+            str(metric),
+            code=lambda s: rf"\texttt{{{_latex_escape(s)}}}",
+            text=lambda s: _minus(_latex_escape(s)),
+        )
+        if sentence:
+            lines.append(f"\\newcommand{{\\{macro_name('Answershifts', tag)}}}{{{sentence}}}")
     return "\n".join(lines) + "\n"
