@@ -7,6 +7,8 @@ rule paper:
         macros=R("paper/numbers.tex"),
         claims=R("paper/claims.tex"),
         study=R("paper/study.tex"),
+        study_table=R("paper/study_table.tex"),
+        answer_table=R("paper/answer_table.tex"),
         study_figures=[R(f"figures/{name}.pdf") for name in STUDY_FIGURES],
         tables=rules.tables.input,
         figures=rules.figures.input,
@@ -35,7 +37,7 @@ rule paper:
 
 rule paper_numbers:
     input:
-        code=code("manuscript.py", "metrics.py", "study.py"),
+        code=code("manuscript.py", "metrics.py", "study.py", "answer.py"),
         window=R("metrics/window.csv"),
         cutoffs=R("tables/cutoffs.csv"),
         catalog=R("sky/catalog.nc"),
@@ -49,6 +51,7 @@ rule paper_numbers:
         claims=R("paper/claims.tex"),
         study=R("paper/study.tex"),
         study_table=R("paper/study_table.tex"),
+        answer_table=R("paper/answer_table.tex"),
     params:
         seed=config["figure_seed"],
     log:

@@ -1,7 +1,8 @@
-"""Rule `paper_numbers`: LaTeX macros and the claims table quoted by paper/ms.tex."""
+"""Rule `paper_numbers`: LaTeX macros and the claims, study and answer tables quoted by paper/ms.tex."""
 
 import pandas as pd
 
+from nonred.answer import answer_latex_table
 from nonred.io import read_dataset, write_text
 from nonred.manuscript import answer_latex, claims_latex, paper_macros, study_latex
 from nonred.workflow import start
@@ -22,6 +23,7 @@ write_text(
 macros, table = study_latex(
     pd.read_csv(inp.optimum, keep_default_na=False), window=pd.read_csv(inp.study_window, keep_default_na=False)
 )
-answer = answer_latex(pd.read_csv(inp.answer, keep_default_na=False))
-write_text(f"% config_sha256 {config_hash}\n" + macros + answer, snakemake.output.study)
+answer_rows = pd.read_csv(inp.answer, keep_default_na=False)
+write_text(f"% config_sha256 {config_hash}\n" + macros + answer_latex(answer_rows), snakemake.output.study)
 write_text(f"% config_sha256 {config_hash}\n" + table, snakemake.output.study_table)
+write_text(f"% config_sha256 {config_hash}\n" + answer_latex_table(answer_rows), snakemake.output.answer_table)
