@@ -42,6 +42,7 @@ __all__ = [
     "answer_table",
     "ablation_shifts",
     "nocut_ties",
+    "shift_clause",
     "shift_sentence",
     "verdict",
 ]
@@ -367,6 +368,35 @@ def ablation_shifts(answer: pd.DataFrame, metric: str) -> tuple[dict[str, Any] |
     return best_up, best_down
 
 
+def shift_clause(
+    up: dict[str, Any] | None,
+    down: dict[str, Any] | None,
+    *,
+    code: Callable[[str], str] = lambda s: f"`{s}`",
+    text: Callable[[str], str] = lambda s: s,
+) -> str:
+    """The clause of :func:`shift_sentence` from the two rows of :func:`ablation_shifts` (or None each).
+
+    Each row needs ``scenario``, ``vs_full`` and, optionally, ``changed``.
+    """
+    if up is None and down is None:
+        return text("none moves the best clean fraction")
+
+    def name(r: dict[str, Any]) -> str:
+        changed = str(r.get("changed", "") or "")
+        return code(str(r["scenario"])) + (text(f" ({changed})") if changed else "")
+
+    if up is None:
+        assert down is not None
+        return name(down) + text(
+            f" lowers the best clean fraction most, by {_points(down['vs_full'])} points, and none raises it"
+        )
+    clause = name(up) + text(f" raises the best clean fraction most, by {_points(up['vs_full'])} points, and ")
+    if down is None:
+        return clause + text("none lowers it")
+    return clause + name(down) + text(f" lowers it most, by {_points(down['vs_full'])} points")
+
+
 def shift_sentence(
     answer: pd.DataFrame,
     metric: str,
@@ -382,28 +412,13 @@ def shift_sentence(
     backticks by default, ``\\texttt`` for LaTeX) and ``text`` escapes plain text (the identity by default).
     Empty when the answer has no ablation at ``metric``.
     """
-    up, down = ablation_shifts(answer, metric)
     has_ablations = not answer.empty and bool(
         ((answer["metric"] == metric) & (answer["scenario"].astype(str) != FULL_SCENARIO)).any()
     )
     if not has_ablations:
         return ""
-    if up is None and down is None:
-        return text("none moves the best clean fraction")
-
-    def name(r: dict[str, Any]) -> str:
-        changed = str(r.get("changed", ""))
-        return code(str(r["scenario"])) + (text(f" ({changed})") if changed else "")
-
-    if up is None:
-        assert down is not None
-        return name(down) + text(
-            f" lowers the best clean fraction most, by {_points(down['vs_full'])} points, and none raises it"
-        )
-    clause = name(up) + text(f" raises the best clean fraction most, by {_points(up['vs_full'])} points, and ")
-    if down is None:
-        return clause + text("none lowers it")
-    return clause + name(down) + text(f" lowers it most, by {_points(down['vs_full'])} points")
+    up, down = ablation_shifts(answer, metric)
+    return shift_clause(up, down, code=code, text=text)
 
 
 def answer_latex_table(answer: pd.DataFrame, *, metrics: Sequence[str] = ANSWER_METRICS) -> str:

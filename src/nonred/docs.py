@@ -1,6 +1,6 @@
-"""Generated pages of ``docs/``: the configuration reference and the results.
+"""Generated pages of ``docs/``: the configuration reference, the results and the README's findings.
 
-Two pages are written by this module, never by hand:
+These are written by this module, never by hand:
 
 - ``docs/config.md`` from the ``description`` of every key of
   ``config/schema.yaml``, with the paper's value of each key read from
@@ -9,13 +9,24 @@ Two pages are written by this module, never by hand:
   Table 2 (``results/tables/cutoffs.csv``), the window metrics
   (``results/metrics/window.csv``) and the study's tables
   (``results/study/optimum.md``, ``answer.md``) where they exist; a file
-  that is absent is reported as "not run".
+  that is absent is reported as "not run";
+- ``docs/findings.csv``, the numbers behind the README's findings (how many
+  of the paper's claims hold, Table 2, the study's answer for HERA), from
+  ``results/claims.csv`` and ``results/study/answer.csv``
+  (:func:`findings_rows`), only on request (``findings``): the full results
+  are not in the repository, so the table is committed;
+- the block of ``README.md`` between :data:`FINDINGS_BEGIN` and
+  :data:`FINDINGS_END`, rendered from ``docs/findings.csv``
+  (:func:`findings_markdown`), so that the README states what the table
+  says and the table what the results say (``tests/test_docs.py``).
 
 Command line (from the repository root)::
 
-    python -m nonred.docs                       # both pages, results from results/
+    python -m nonred.docs                       # docs/config.md, docs/results.md, README's findings block
     python -m nonred.docs config                # docs/config.md only
     python -m nonred.docs results --results DIR # docs/results.md from another results directory
+    python -m nonred.docs findings              # docs/findings.csv from results/, then README's block
+    python -m nonred.docs findings --answer FILE  # ... with the answer of another run (e.g. a named run)
     python -m nonred.docs --check               # exit 1 if a page differs from what would be written
 """
 
@@ -36,6 +47,15 @@ __all__ = [
     "missing_descriptions",
     "config_markdown",
     "results_markdown",
+    "FINDINGS_BEGIN",
+    "FINDINGS_COLUMNS",
+    "FINDINGS_END",
+    "findings_rows",
+    "findings_from_results",
+    "findings_csv",
+    "read_findings",
+    "findings_markdown",
+    "replace_findings_block",
     "main",
 ]
 
@@ -411,11 +431,256 @@ def _runs_side_by_side(results: Path, window: list[dict[str, str]] | None) -> li
     return [*lines, *_table(rows, [*keys, *columns]), ""]
 
 
+# --- the README's findings ------------------------------------------------------------------------------------------
+
+#: The markers of the README's generated findings block.
+FINDINGS_BEGIN = "<!-- findings:begin -->"
+FINDINGS_END = "<!-- findings:end -->"
+#: Columns of ``docs/findings.csv``: a finding's name, its value (as the results file spells it) and where it is read.
+FINDINGS_COLUMNS = ("finding", "value", "source")
+#: The answer's metrics in the findings: (tag in a finding's name, metric, words).
+_FINDING_METRICS = (("lowk", "f_clean_lowk_1", "the low-k corner"), ("window", "f_clean_1", "the whole window"))
+#: Columns of the full scenario's answer row copied into the findings, per metric.
+_ANSWER_FIELDS = ("best_weighting", "best_mean", "best_std", "nocut_mean", "gain_mean", "gain_std", "within_1sd")
+
+
+def findings_rows(
+    claims: list[dict[str, str]], answer: list[dict[str, str]] | None, *, answer_file: str = "study/answer.csv"
+) -> list[dict[str, str]]:
+    """The rows of ``docs/findings.csv`` from the rows of ``results/claims.csv`` and ``results/study/answer.csv``.
+
+    Parameters
+    ----------
+    claims : list of dict
+        ``claims.csv`` as read by :class:`csv.DictReader` (columns ``claim``, ``holds``, ``config_sha256``).
+    answer : list of dict or None
+        ``answer.csv`` likewise (:func:`nonred.answer.answer_table`); None or empty when the study's ``hera``
+        slice was not run.
+    answer_file : str, optional
+        Where the answer was read, relative to the results directory (``study/answer.csv`` for the default
+        run; ``runs/NAME/study/answer.csv`` for a named one): the finding ``answer_file``.
+
+    Returns
+    -------
+    list of dict
+        Columns :data:`FINDINGS_COLUMNS`, values as strings copied from the files (no rounding):
+        ``claims_held``, ``claims_total``, ``table2_holds`` (``true``/``false``, empty without the claim) and
+        ``claims_config_sha256``; with an answer, ``answer_seeds`` and, per metric tag (``lowk``, ``window``),
+        the full scenario's ``<tag>_best_weighting``, ``_best_mean``, ``_best_std``, ``_nocut_mean``,
+        ``_gain_mean``, ``_gain_std``, ``_within_1sd``, and the ablations that raise and lower its best clean
+        fraction most (:func:`nonred.answer.ablation_shifts`): ``<tag>_raise``, ``_raise_changed``,
+        ``_raise_shift`` and ``<tag>_lower``, ... (empty where none does), then ``answer_file`` and
+        ``answer_config_sha256``.
+    """
+    import pandas as pd
+
+    from nonred.answer import ablation_shifts
+
+    def row(name: str, value: object, source: str) -> dict[str, str]:
+        return {"finding": name, "value": "" if value is None else str(value), "source": source}
+
+    held = sum(str(r.get("holds", "")) == "true" for r in claims)
+    table2 = [str(r.get("holds", "")) for r in claims if r.get("claim") == "table2_exact"]
+    rows = [
+        row("claims_held", held, "claims.csv: holds == true"),
+        row("claims_total", len(claims), "claims.csv: rows"),
+        row("table2_holds", table2[0] if table2 else "", "claims.csv: claim table2_exact, holds"),
+        row("claims_config_sha256", _one_hash(claims), "claims.csv: config_sha256"),
+    ]
+    if not answer:
+        return rows
+    frame = pd.DataFrame(answer, dtype=str)
+    seeds = max(int(float(r["n_seeds"])) for r in answer if str(r.get("n_seeds", "")).strip())
+    rows.append(row("answer_seeds", seeds, "answer.csv: n_seeds, max"))
+    for tag, metric, _ in _FINDING_METRICS:
+        full = [r for r in answer if r.get("scenario") == "full" and r.get("metric") == metric]
+        if len(full) != 1:
+            continue
+        where = f"answer.csv: scenario full, metric {metric}"
+        rows += [row(f"{tag}_{field}", full[0].get(field, ""), f"{where}, {field}") for field in _ANSWER_FIELDS]
+        for kind, picked in zip(("raise", "lower"), ablation_shifts(frame, metric)):
+            extreme = "largest" if kind == "raise" else "most negative"
+            source = f"answer.csv: metric {metric}, the ablation with the {extreme} vs_full"
+            pick = picked or {}
+            rows += [
+                row(f"{tag}_{kind}", pick.get("scenario", ""), f"{source}, scenario"),
+                row(f"{tag}_{kind}_changed", pick.get("changed", ""), f"{source}, changed"),
+                row(f"{tag}_{kind}_shift", pick.get("vs_full", ""), f"{source}, vs_full"),
+            ]
+    rows.append(row("answer_file", answer_file, "the answer's path in the results directory"))
+    rows.append(row("answer_config_sha256", _one_hash(answer), "answer.csv: config_sha256"))
+    return rows
+
+
+def _one_hash(rows: list[dict[str, str]]) -> str:
+    hashes = sorted({str(r.get("config_sha256", "")) for r in rows} - {""})
+    return ";".join(hashes)
+
+
+def findings_from_results(results: Path, *, answer: Path | None = None) -> list[dict[str, str]]:
+    """:func:`findings_rows` from ``results/claims.csv`` and ``results/study/answer.csv`` (or ``answer``).
+
+    Raises
+    ------
+    FileNotFoundError
+        If the claims file is absent (run the default target first); an absent answer gives the findings
+        without the study.
+    """
+    results = Path(results)
+    claims = _read_csv(results / "claims.csv")
+    if claims is None:
+        raise FileNotFoundError(f"{results / 'claims.csv'} not found: run the default target (make all) first")
+    path = Path(answer) if answer is not None else results / "study" / "answer.csv"
+    try:
+        name = path.resolve().relative_to(results.resolve()).as_posix()
+    except ValueError:
+        name = path.as_posix()
+    return findings_rows(claims, _read_csv(path), answer_file=name)
+
+
+def findings_csv(rows: list[dict[str, str]]) -> str:
+    """``docs/findings.csv`` as text (header :data:`FINDINGS_COLUMNS`, ``\\n`` line ends)."""
+    import io
+
+    out = io.StringIO()
+    writer = csv.DictWriter(out, fieldnames=list(FINDINGS_COLUMNS), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return out.getvalue()
+
+
+def read_findings(text: str) -> list[dict[str, str]]:
+    """The rows of a ``docs/findings.csv`` text."""
+    return [dict(r) for r in csv.DictReader(text.splitlines())]
+
+
+def _pct(value: str) -> str:
+    try:
+        return f"{100 * float(value):.1f}"
+    except (TypeError, ValueError):
+        return "n/a"
+
+
+def findings_markdown(rows: list[dict[str, str]]) -> str:
+    """The README's findings block (markers included) rendered from the rows of ``docs/findings.csv``.
+
+    A few bullets: how many of the paper's claims hold, Table 2 among them or not; with the study's answer,
+    the best weighting with every axis on for the low-k corner and the whole window, its clean fraction, the
+    gain over calibrating on every baseline and whether that does as well (:func:`nonred.answer.verdict`); and
+    which ablation moves the best clean fraction most (:func:`nonred.answer.shift_clause`). Numbers are
+    per cent with one decimal; nothing is typed by hand.
+    """
+    from nonred.answer import shift_clause, verdict
+    from nonred.names import weighting_label
+
+    f = {r["finding"]: r["value"] for r in rows}
+    lines = [
+        FINDINGS_BEGIN,
+        _GENERATED.format(args=" findings", source="docs/findings.csv"),
+        "",
+    ]
+    held, total = f.get("claims_held", "?"), f.get("claims_total", "?")
+    table2 = {
+        "true": "Table 2 among them, number for number",
+        "false": "but not Table 2 (claim `table2_exact`)",
+    }.get(f.get("table2_holds", ""), "")
+    lines.append(
+        f"- **The paper, reproduced**: {held} of the {total} claims of Orosz et al. that the pipeline tests hold"
+        + (f", {table2}" if table2 else "")
+        + " ([docs/results.md](docs/results.md), `results/claims.md`)."
+    )
+    if "answer_seeds" not in f:
+        lines.append("- **The study's answer for HERA**: not run (`make study`, slice `hera`).")
+    else:
+        seeds = f["answer_seeds"]
+        parts = []
+        for tag, _, words in _FINDING_METRICS:
+            if f"{tag}_best_weighting" not in f:
+                continue
+            best = f[f"{tag}_best_weighting"]
+            row = {
+                "best_weighting": best,
+                "within_1sd": f.get(f"{tag}_within_1sd", ""),
+                "n_seeds": seeds,
+                "gain_mean": f.get(f"{tag}_gain_mean", ""),
+                "gain_std": f.get(f"{tag}_gain_std", ""),
+            }
+            gain = _pct(f.get(f"{tag}_gain_mean", ""))
+            gain = gain if gain.startswith("-") or gain == "n/a" else f"+{gain}"
+            parts.append(
+                f"{words} is cleanest with the {weighting_label(best) if best else 'n/a'} "
+                f"({_pct(f.get(f'{tag}_best_mean', ''))} % clean, against {_pct(f.get(f'{tag}_nocut_mean', ''))} % "
+                f"on every baseline: {gain} points), and {verdict(row)}"
+            )
+        lines.append(
+            f"- **The study's answer for HERA** (slice `hera`: HERA's fitted beam with per-dish perturbations, "
+            f"the diffuse sky, a tracked cable reflection, a season of noise over a 2 h track, smoothed solutions "
+            f"and the delay filter, all at once; {seeds} seed{'s' if seeds != '1' else ''}): " + "; ".join(parts) + "."
+        )
+        clauses = []
+        for tag, _, words in _FINDING_METRICS:
+            if f"{tag}_raise" not in f:
+                continue
+            picks = []
+            for kind in ("raise", "lower"):
+                name = f.get(f"{tag}_{kind}", "")
+                picks.append(
+                    {
+                        "scenario": name,
+                        "changed": f.get(f"{tag}_{kind}_changed", ""),
+                        "vs_full": f[f"{tag}_{kind}_shift"],
+                    }
+                    if name
+                    else None
+                )
+            clauses.append(f"in {words} " + shift_clause(*picks))
+        if clauses:
+            lines.append(
+                "- **What matters most** (each ablation returns one axis to the paper's choice): "
+                + "; ".join(clauses)
+                + f" (`results/{f.get('answer_file', 'study/answer.csv').removesuffix('.csv')}.md`)."
+            )
+    sources = [f"`results/claims.csv` (config_sha256 {f.get('claims_config_sha256', '')[:12] or 'unknown'})"]
+    if "answer_seeds" in f:
+        answer_hash = f.get("answer_config_sha256", "")[:12] or "unknown"
+        sources.append(f"`results/{f.get('answer_file', 'study/answer.csv')}` (config_sha256 {answer_hash})")
+    lines += ["", f"Read from {' and '.join(sources)} into [docs/findings.csv](docs/findings.csv).", FINDINGS_END]
+    return "\n".join(lines) + "\n"
+
+
+def replace_findings_block(readme: str, block: str) -> str:
+    """``readme`` with its findings block replaced by ``block``.
+
+    The block runs from the line :data:`FINDINGS_BEGIN` to the line :data:`FINDINGS_END`, both included.
+
+    Raises
+    ------
+    ValueError
+        If the markers are missing, repeated or out of order.
+    """
+    lines = readme.splitlines(keepends=True)
+    begins = [i for i, line in enumerate(lines) if line.strip() == FINDINGS_BEGIN]
+    ends = [i for i, line in enumerate(lines) if line.strip() == FINDINGS_END]
+    if len(begins) != 1 or len(ends) != 1 or ends[0] < begins[0]:
+        raise ValueError(f"README needs one {FINDINGS_BEGIN} line and, after it, one {FINDINGS_END} line")
+    return "".join(lines[: begins[0]]) + block + "".join(lines[ends[0] + 1 :])
+
+
 # --- command line ----------------------------------------------------------------------------------------------------
 
 
-def _pages(which: str, results: Path, root: Path) -> dict[Path, str]:
+def _pages(which: str, results: Path, root: Path, answer: Path | None = None) -> dict[Path, str]:
     pages: dict[Path, str] = {}
+    findings_path = root / "docs" / "findings.csv"
+    findings = None
+    if which == "findings":
+        findings = findings_csv(findings_from_results(results, answer=answer))
+        pages[findings_path] = findings
+    if which in ("all", "findings", "readme"):
+        text = findings if findings is not None else _read_text(findings_path)
+        readme = _read_text(root / "README.md")
+        if text is not None and readme is not None:
+            pages[root / "README.md"] = replace_findings_block(readme, findings_markdown(read_findings(text)))
     if which in ("all", "config"):
         schema = yaml.safe_load((root / "config" / "schema.yaml").read_text())
         config = yaml.safe_load((root / "config" / "config.yaml").read_text())
@@ -428,14 +693,22 @@ def _pages(which: str, results: Path, root: Path) -> dict[Path, str]:
 def main(argv: list[str] | None = None) -> int:
     """Write (or with ``--check`` compare) the generated pages; returns the exit status."""
     parser = argparse.ArgumentParser(prog="python -m nonred.docs", description=__doc__.splitlines()[0])
-    parser.add_argument("which", nargs="?", choices=("all", "config", "results"), default="all")
+    parser.add_argument("which", nargs="?", choices=("all", "config", "results", "findings", "readme"), default="all")
     parser.add_argument("--root", type=Path, default=ROOT, help="repository root (default: this checkout)")
     parser.add_argument("--results", type=Path, default=None, help="results directory (default: ROOT/results)")
+    parser.add_argument(
+        "--answer", type=Path, default=None, help="findings: the answer.csv to read (default: RESULTS/study/answer.csv)"
+    )
     parser.add_argument("--check", action="store_true", help="write nothing; exit 1 if a page is out of date")
     args = parser.parse_args(argv)
     results = args.results if args.results is not None else args.root / "results"
     stale = []
-    for path, text in _pages(args.which, results, args.root).items():
+    try:
+        pages = _pages(args.which, results, args.root, answer=args.answer)
+    except (FileNotFoundError, ValueError) as err:
+        print(f"python -m nonred.docs {args.which}: {err}", file=sys.stderr)
+        return 1
+    for path, text in pages.items():
         current = _read_text(path)
         if args.check:
             if current != text:
