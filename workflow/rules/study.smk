@@ -71,6 +71,8 @@ rule study_vis:
 # (~1 GB, as study_vis), the gains, and the snapshots' noise-free data kept for pass 2 (82 MB each, at most 1 GiB:
 # nonred.pipeline.TRACK_CACHE_BYTES; longer tracks simulate each snapshot again instead).
 rule study_track:
+    # the study's longest jobs (minutes each) start first, so that no core idles at the end of `-c2 study`
+    priority: 1
     wildcard_constraints:
         axes=TRACK_AXES_PATTERN,
     input:
