@@ -102,6 +102,11 @@ def fig19_answer(
                 label="full (every axis on)" if full else scenario,
             )
         ax.set_xticks(range(len(names)), [_tick(w) for w in names])
+        if len(names) > 8:  # 13 weightings: upright labels run into each other (g1.5 beside 2.31)
+            ax.tick_params(axis="x", labelsize=7, labelrotation=45)
+            for label in ax.get_xticklabels():
+                label.set_horizontalalignment("right")
+                label.set_rotation_mode("anchor")
         ax.set_xlabel("weighting: cutoff X, Gaussian gX [separations]")
     handles, labels = axes[0][0].get_legend_handles_labels()
     n_seeds = int(stats["n_seeds"].max())
