@@ -171,8 +171,11 @@ def test_readme_findings_are_the_rendering_of_docs_findings_csv():
 def test_docs_findings_csv_is_what_the_results_give():
     """docs/findings.csv is what this checkout's full results give (regenerate: python -m nonred.docs findings)."""
     results = ROOT / "results"
-    missing = [p for p in ("claims.csv", "study/answer.csv") if not (results / p).exists()]
+    table = (ROOT / "docs" / "findings.csv").read_text()
+    # the answer file the table was read from (study/answer.csv, or a named run's runs/NAME/study/answer.csv)
+    recorded = {r["finding"]: r["value"] for r in docs.read_findings(table)}.get("answer_file", "study/answer.csv")
+    missing = [p for p in ("claims.csv", recorded) if not (results / p).exists()]
     if missing:
         pytest.skip(f"no full run in this checkout (results/{', results/'.join(missing)} absent)")
-    expected = docs.findings_csv(docs.findings_from_results(results))
-    assert (ROOT / "docs" / "findings.csv").read_text() == expected
+    expected = docs.findings_csv(docs.findings_from_results(results, answer=results / recorded))
+    assert table == expected
