@@ -2,7 +2,7 @@
 # installed by `make install`). Use from the repository root:
 #   snakemake --profile workflow/profiles/slurm            # the paper (`all`)
 #   snakemake --profile workflow/profiles/slurm export     # uvh5/calfits exports
-#   snakemake --profile workflow/profiles/slurm study      # the weighting study (80 vis files, 80 study jobs)
+#   snakemake --profile workflow/profiles/slurm study      # the weighting study (127 jobs; no vis files)
 # Account and partition: uncomment `slurm_account` / `slurm_partition` below
 # (or copy this folder and edit the copy); README "On a cluster".
 executor: slurm
@@ -73,11 +73,11 @@ set-resources:
   fig12_cutoff_comparison: {mem_mb: 1000, runtime: 5}
   export_vis: {mem_mb: 2000, runtime: 10}
   export_cal: {mem_mb: 1000, runtime: 5}
-  # study_vis: one vis file, up to 16 weightings (calibrate + pspec + metrics each, ~5-10 s per weighting
-  # on the full core; memory as one calibrate job, the vis file read once)
-  study_vis: {mem_mb: 2000, runtime: 30}
-  # study_track: one time track simulated and calibrated in memory, snapshot by snapshot (two passes; peak
-  # 1.1-1.2 GB for the full core, 5 snapshots x 12 tasks: 3.3-4.3 min wall under load)
+  # study_vis: one snapshot scenario simulated in memory, up to 13 weightings (calibrate + pspec + metrics
+  # each); full core, 109 jobs of `snakemake -c2 study` (2026-12-16): 10-86 s wall, peak 0.64-0.89 GB
+  study_vis: {mem_mb: 2500, runtime: 30}
+  # study_track: one time track simulated and calibrated in memory (5 snapshots, up to 13 weightings x 3
+  # tasks; the snapshots' noise-free data kept between the passes): 18 jobs, 92-444 s wall, peak 0.87-1.14 GB
   study_track: {mem_mb: 3000, runtime: 60}
   redundancy_metrics: {mem_mb: 3000, runtime: 10}
   gain_metrics: {mem_mb: 3000, runtime: 10}
