@@ -126,6 +126,7 @@ __all__ = [
     "optimum_table",
     "seed_statistics",
     "slice_costs",
+    "require_columns",
     "study_plan",
     "study_vis_tasks",
     "study_vis_weightings",
@@ -680,10 +681,7 @@ def _check_window(window: pd.DataFrame, metrics: Sequence[str]) -> pd.DataFrame:
     missing_axes = {c: v for c, v in _OPTIONAL_AXES.items() if c not in window.columns}
     if missing_axes:
         window = window.assign(**missing_axes)
-    needed = list(GROUP_COLUMNS) + ["seed"] + list(metrics)
-    missing = [c for c in needed if c not in window.columns]
-    if missing:
-        raise ValueError(f"window lacks column(s) {', '.join(missing)}")
+    require_columns(window, list(GROUP_COLUMNS) + ["seed"] + list(metrics), name="window")
     for col in ("array",):
         if col in window.columns and window[col].nunique() > 1:
             raise ValueError(f"window mixes several {col}s ({sorted(window[col].unique())}); the study has one")
@@ -845,9 +843,7 @@ def optimum_markdown(optimum: pd.DataFrame) -> str:
         and their range of effective length (separations; ``none`` for no
         cutoff). Ends with a newline.
     """
-    missing = [c for c in OPTIMUM_COLUMNS if c not in optimum.columns]
-    if missing:
-        raise ValueError(f"optimum lacks column(s) {', '.join(missing)}")
+    require_columns(optimum, OPTIMUM_COLUMNS, name="optimum")
     lines = [
         "# Best calibration weighting per study point",
         "",
@@ -884,6 +880,13 @@ def optimum_markdown(optimum: pd.DataFrame) -> str:
 # --------------------------------------------------------------------------
 # Cost
 # --------------------------------------------------------------------------
+def require_columns(frame: pd.DataFrame, columns: Iterable[str], *, name: str) -> None:
+    """Stop with a ValueError naming the columns of ``columns`` that the table ``name`` lacks."""
+    missing = [c for c in columns if c not in frame.columns]
+    if missing:
+        raise ValueError(f"{name} lacks column(s) {', '.join(missing)}")
+
+
 def slice_costs(window: pd.DataFrame, job_seconds: Mapping[str, float]) -> pd.DataFrame:
     """The measured cost of each slice of a study, from the study jobs' benchmark files.
 
