@@ -379,7 +379,9 @@ def _study_costs(results: Path) -> list[str]:
         bench = pd.read_csv(tsv, sep="\t")
         if "cpu_time" in bench.columns and len(bench):
             cpu[tsv.stem], wall[tsv.stem] = float(bench["cpu_time"].iloc[-1]), float(bench["s"].iloc[-1])
-    costs = slice_costs(window, cpu).merge(slice_costs(window, wall)[["slice", "seconds"]], on="slice")
+    costs = slice_costs(window, cpu).merge(
+        slice_costs(window, wall)[["slice", "seconds"]], on="slice", suffixes=("_cpu", "_wall")
+    )
     lines += [
         "One job per scenario (rules `study_vis`, `study_track`: simulation, calibration of every weighting, "
         "power spectra, window metrics); a job shared by slices is charged to each in proportion to its rows; "
@@ -392,8 +394,8 @@ def _study_costs(results: Path) -> list[str]:
             "slice": str(r["slice"]),
             "jobs": str(r["n_jobs"]),
             "rows": str(r["n_rows"]),
-            "CPU (min)": f"{r['seconds_x'] / 60:.1f}",
-            "wall, sum over jobs (min)": f"{r['seconds_y'] / 60:.1f}",
+            "CPU (min)": f"{r['seconds_cpu'] / 60:.1f}",
+            "wall, sum over jobs (min)": f"{r['seconds_wall'] / 60:.1f}",
             "missing": str(r["missing"]),
         }
         for r in costs.to_dict("records")

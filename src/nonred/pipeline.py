@@ -724,12 +724,14 @@ def track_rows(
     weights: dict[str, tuple[float | None, np.ndarray]] = {}
     freqs = None
     kept: list[tuple[xr.Dataset, np.ndarray] | None] = []  # per snapshot: (coords and attrs, noise-free observation)
+    keep = True  # whether the track's observations fit in cache_bytes (decided on the first snapshot)
     for k in range(n_snap):
         vis = simulate(k)
         freqs = vis["freq"].values
-        if k == 0 or kept:
+        if keep:
             observed = noise_free_observed(vis, layout)
-            if n_snap * observed.nbytes <= cache_bytes:
+            keep = n_snap * observed.nbytes <= cache_bytes
+            if keep:
                 kept.append((xr.Dataset(coords={"freq": vis["freq"]}, attrs=dict(vis.attrs)), observed))
         for w in weightings:
             if w not in weights:
@@ -753,9 +755,11 @@ def track_rows(
     noise_power = dict.fromkeys(tasks, 0.0)
     template: dict[tuple[str, str, str], xr.Dataset] = {}
     for k in range(n_snap):
-        entry = kept[k] if kept else None
-        vis, observed = entry if entry is not None else (simulate(k), None)
-        if observed is None:
+        if kept:
+            vis, observed = kept[k]  # type: ignore[misc]  # not None: each entry is read once
+            kept[k] = None  # freed once used
+        else:
+            vis = simulate(k)
             observed = noise_free_observed(vis, layout)
         for task in tasks:
             w, sm, fl = task
@@ -772,8 +776,6 @@ def track_rows(
             noise_power[task] += float(ps.attrs.get("noise_power", 0.0))
             template.setdefault(task, ps)
         del vis, observed
-        if kept:
-            kept[k] = None  # freed as soon as used
         if log is not None:
             log.info("pass 2: snapshot %d of %d: %d power spectra", k + 1, n_snap, len(tasks))
     rows: list[dict[str, Any]] = []
