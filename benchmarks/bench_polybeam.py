@@ -1,4 +1,4 @@
-"""Time per-antenna poly beams (nonred.polybeam) against today's per-antenna Airy voltage beams.
+"""Time per-antenna poly beams (nonred.instrument.polybeam) against today's per-antenna Airy voltage beams.
 
 Usage::
 
@@ -6,7 +6,7 @@ Usage::
 
 For each number of sources it times, best of ``--repeat``, the voltage beams
 of 320 antennas at 100 channels (100-200 MHz): Airy with per-antenna
-apertures (``nonred.beams.voltage_beam``), nominal poly beams and poly beams
+apertures (``nonred.instrument.beams.voltage_beam``), nominal poly beams and poly beams
 with every perturbation type on (fiducial levels, uniform rotation). Sources
 are evaluated in blocks of ``--block`` sources, as the simulator calls the
 beam, so that memory stays bounded.
@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
-from nonred.beams import voltage_beam
-from nonred.polybeam import PERTURBATION_LEVELS, PolyBeams, draw_poly_perturbations
+from nonred.instrument.beams import voltage_beam
+from nonred.instrument.polybeam import PERTURBATION_LEVELS, PolyBeams, draw_poly_perturbations
 
 
 def best_time(fn, repeat: int) -> float:

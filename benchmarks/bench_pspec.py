@@ -1,4 +1,4 @@
-"""Benchmark of nonred.pspec.cylindrical_power on the HERA core.
+"""Benchmark of nonred.analyse.pspec.cylindrical_power on the HERA core.
 
 Random complex visibilities of shape (100 channels, 51,040 baselines) with
 the HERA core's baseline lengths; prints the wall time and the peak memory
@@ -16,8 +16,8 @@ import tracemalloc
 
 import numpy as np
 
-from nonred.layout import build_layout
-from nonred.pspec import cylindrical_power
+from nonred.analyse.pspec import cylindrical_power
+from nonred.instrument.layout import build_layout
 
 
 def main() -> None:

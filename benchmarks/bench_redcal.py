@@ -5,15 +5,15 @@ Run with ``.venv/bin/python benchmarks/bench_redcal.py``. It
 1. simulates the 320-antenna HERA core (100 channels, 140-160 MHz, Airy
    beam, fiducial errors; GLEAM sources > 15 Jy above the horizon from
    ``resources/gleam_bright.csv``, else a synthetic 66-source sky) with
-   ``nonred.simulate`` — or, if that module cannot be imported, with a
+   ``nonred.simulate.visibilities`` — or, if that module cannot be imported, with a
    small private generator;
 2. measures this machine (one core: dgemm rate, Cholesky rate, streaming
-   bandwidth) and times :func:`nonred.redcal.lincal` from the true start
+   bandwidth) and times :func:`nonred.calibrate.redcal.lincal` from the true start
    (true gains and error-free unique visibilities) to ``tol = 1e-10`` on
    all 51,040 baselines, the 6x-cutoff subset and the minimum cutoff,
    ``--repeat`` times each (default 3), printing the fastest wall time and
    every run's (the first run also loads the compiled kernels of
-   :mod:`nonred.redcal._kernels` from numba's cache, or compiles them on a
+   :mod:`nonred.calibrate.redcal._kernels` from numba's cache, or compiles them on a
    fresh checkout; a wide spread means a busy machine), the CPU time, the
    load average, iterations,
    factorisations, converged fraction, peak memory (``ru_maxrss``; a
@@ -48,8 +48,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.linalg.lapack  # noqa: E402
 
-from nonred.layout import build_layout, cutoff_group_mask, minimum_cutoff, thermal_gain_error  # noqa: E402
-from nonred.redcal import (  # noqa: E402
+from nonred.calibrate.redcal import (  # noqa: E402
     RedcalPlan,
     calibrate,
     fix_degeneracies,
@@ -59,6 +58,7 @@ from nonred.redcal import (  # noqa: E402
     northwest_antenna,
     relative_gain_error,
 )
+from nonred.instrument.layout import build_layout, cutoff_group_mask, minimum_cutoff, thermal_gain_error  # noqa: E402
 
 GLEAM = Path(__file__).resolve().parents[1] / "resources" / "gleam_bright.csv"
 FREQS = np.linspace(140e6, 160e6, 100)
@@ -109,8 +109,8 @@ def _fallback_scenario(layout, freqs, seed):
 def scenario(layout, freqs, seed, *, errors="fiducial"):
     """Observed, error-free and gain data of one scenario (dict of arrays) and a label."""
     try:
-        from nonred.antennas import DEFAULT_LEVELS, draw_antennas, draw_gains, parse_errors
-        from nonred.simulate import simulate_scenario
+        from nonred.instrument.antennas import DEFAULT_LEVELS, draw_antennas, draw_gains, parse_errors
+        from nonred.simulate.visibilities import simulate_scenario
         from nonred.sky import field_sources, read_catalog, synthetic_catalog
     except ImportError:
         return _fallback_scenario(layout, freqs, seed)
@@ -125,7 +125,7 @@ def scenario(layout, freqs, seed, *, errors="fiducial"):
     gains = draw_gains(freqs, layout.n_ant, seed=seed)
     ds = simulate_scenario(layout, freqs=freqs, lmn=lmn, flux=flux, beam="airy", antennas=ants, gains=gains)
     out = {k: ds[k].values for k in ("vis_obs", "vis_redundant", "gain_true")}
-    return out, f"nonred.simulate, {origin}, {lmn.shape[0]} sources above the horizon"
+    return out, f"nonred.simulate.visibilities, {origin}, {lmn.shape[0]} sources above the horizon"
 
 
 # ------------------------------------------------------------------ parts
@@ -166,7 +166,7 @@ def floor_estimate(layout, w, n_iter, n_factor, rates) -> tuple[float, str]:
     factorisation of ``n_ant^3 / 3`` flops at the potrf rate; every
     iteration must stream the data and weights (complex and real: 24 bytes
     per baseline and channel; the model and residual can be formed from the
-    gains on the fly, as :mod:`nonred.redcal._kernels` does) at least once
+    gains on the fly, as :mod:`nonred.calibrate.redcal._kernels` does) at least once
     at the copy bandwidth. Returns the seconds and a one-line description.
 
     Two approximations, in opposite directions, are kept as they are so
@@ -200,7 +200,7 @@ def time_lincal(layout, data, cutoff, label, rates, target, repeat=3):
 
     The spread of the runs shows how busy the machine is (the first run of
     the process also loads the compiled kernels). Each timed call builds its
-    own :class:`nonred.redcal.RedcalPlan`; the time of building one, and the
+    own :class:`nonred.calibrate.redcal.RedcalPlan`; the time of building one, and the
     fastest call with one plan shared by the ``repeat`` calls (as a time
     track does), are printed after the floor.
     """

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nonred.antennas import (
+from nonred.instrument.antennas import (
     DEFAULT_LEVELS,
     ERROR_TYPES,
     LEVELS,
@@ -47,9 +47,9 @@ from nonred.antennas import (
     draw_scenario_antennas,
     parse_errors,
 )
-from nonred.layout import build_layout
-from nonred.plots.visibility import redundancy_scatter
-from nonred.simulate import simulate_scenario
+from nonred.instrument.layout import build_layout
+from nonred.report.plots.visibility import redundancy_scatter
+from nonred.simulate.visibilities import simulate_scenario
 
 GLEAM = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "gleam_bright_126.csv"
 LST_DEG = 150.0
@@ -140,7 +140,7 @@ def diffuse_inputs(nside: int, layout, ants, freqs: np.ndarray, *, seed: int) ->
 
 def _ours_worker(path: str, precision: str, repeat: int) -> None:
     """Run our simulator on the saved inputs (in its own process); print JSON with time and peak memory."""
-    from nonred.simulate import simulate_visibilities
+    from nonred.simulate.visibilities import simulate_visibilities
 
     d = np.load(path)
     kw = dict(
@@ -168,8 +168,8 @@ def _floor(d: dict[str, np.ndarray], precision: str, *, repeat: int = 3) -> dict
     """Hermitian-product flops at the measured herk rate plus one beam and fringe pass at their measured rate."""
     import scipy.linalg.blas
 
-    from nonred.beams import AnalyticBeams
-    from nonred.simulate import DEFAULT_CHUNK, DEFAULT_SOURCE_CHUNK, _fill_recurrence
+    from nonred.instrument.beams import AnalyticBeams
+    from nonred.simulate.visibilities import DEFAULT_CHUNK, DEFAULT_SOURCE_CHUNK, _fill_recurrence
 
     n_ant, n_src, n_freq = d["antpos"].shape[0], d["lmn"].shape[0], d["freqs"].size
     ns, nc = min(DEFAULT_SOURCE_CHUNK, n_src), DEFAULT_CHUNK

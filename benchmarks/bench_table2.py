@@ -12,8 +12,8 @@ from __future__ import annotations
 import resource
 import time
 
-from nonred.layout import build_layout
-from nonred.tables import cutoff_table
+from nonred.instrument.layout import build_layout
+from nonred.report.tables import cutoff_table
 
 
 def main(repeats: int = 3) -> None:

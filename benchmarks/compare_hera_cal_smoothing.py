@@ -1,4 +1,4 @@
-"""Compare nonred.smoothing / nonred.delay_filter with hera_cal 3.8 smooth_cal and hera_filters' DAYENU.
+"""Compare nonred.calibrate.smoothing / nonred.analyse.delay_filter with hera_cal and hera_filters.
 
 Runs in a separate environment that has both (hera_cal is not a dependency of nonred)::
 
@@ -7,11 +7,11 @@ Runs in a separate environment that has both (hera_cal is not a dependency of no
 
 Cases: random smooth gains plus noise for 320 antennas, 100 channels
 140-160 MHz, smoothed over frequency by hera_cal ``smooth_cal.filter_1d``
-(mode ``dpss_leastsq``) and by :func:`nonred.smoothing.smooth_gains_freq`;
+(mode ``dpss_leastsq``) and by :func:`nonred.calibrate.smoothing.smooth_gains_freq`;
 a 2-h waterfall smoothed over time by hera_cal ``smooth_cal.time_filter``
-(one mirror) and :func:`nonred.smoothing.smooth_gains_time`; a few baselines
+(one mirror) and :func:`nonred.calibrate.smoothing.smooth_gains_time`; a few baselines
 filtered by hera_filters ``dspec.dayenu_filter`` and
-:func:`nonred.delay_filter.dayenu_filter`. Prints the maximum relative
+:func:`nonred.analyse.delay_filter.dayenu_filter`. Prints the maximum relative
 difference and the timings.
 """
 
@@ -23,8 +23,8 @@ import numpy as np
 from hera_cal import smooth_cal
 from hera_filters import dspec
 
-from nonred.delay_filter import dayenu_filter, filter_half_width
-from nonred.smoothing import dpss_basis, smooth_gains_freq, smooth_gains_time
+from nonred.analyse.delay_filter import dayenu_filter, filter_half_width
+from nonred.calibrate.smoothing import dpss_basis, smooth_gains_freq, smooth_gains_time
 
 FREQS = np.linspace(140e6, 160e6, 101)[:-1]
 N_ANT = 320

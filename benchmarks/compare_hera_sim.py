@@ -1,4 +1,4 @@
-"""Compare nonred.polybeam with hera_sim 4.x ``PolyBeam`` / ``PerturbedPolyBeam`` at random directions.
+"""Compare nonred.instrument.polybeam with hera_sim 4.x ``PolyBeam`` / ``PerturbedPolyBeam`` at random directions.
 
 hera_sim is not a dependency of nonred: run this with the python of a side
 environment that has both hera_sim and nonred's own requirements, e.g.::
@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 import hera_sim  # noqa: E402
 from hera_sim.beams import PerturbedPolyBeam, PolyBeam  # noqa: E402
 
-from nonred.polybeam import PolyBeams, poly_voltage  # noqa: E402
+from nonred.instrument.polybeam import PolyBeams, poly_voltage  # noqa: E402
 
 
 def hera_voltage(beam: PolyBeam, za: np.ndarray, az: np.ndarray, freqs: np.ndarray) -> np.ndarray:

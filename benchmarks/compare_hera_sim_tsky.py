@@ -13,7 +13,7 @@ same beam-weighted temperature of our default diffuse sky (config
 
     ``T_beam(LST, nu) = sum_p T_p A_p^2 / sum_p A_p^2``  over pixels above the horizon,
 
-with ``A`` the fitted HERA voltage beam (:func:`nonred.polybeam.poly_voltage`),
+with ``A`` the fitted HERA voltage beam (:func:`nonred.instrument.polybeam.poly_voltage`),
 and prints both, and their ratio, at 150 MHz for every hour of LST and at
 the band's edges for the paper's field (LST 10 h).
 
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nonred.polybeam import poly_voltage
+from nonred.instrument.polybeam import poly_voltage
 from nonred.sky.diffuse import diffuse_sky, field_pixels
 
 HERA_SIM_DATA = Path("/work/side_sim/lib/python3.11/site-packages/hera_sim/data/HERA_Tsky_Reformatted.npz")

@@ -36,7 +36,7 @@ errors:                      # Table 1: standard deviations per antenna and per 
 poly_errors:                 # beam poly: per-antenna perturbations (hera_sim PerturbedPolyBeam), a table like Table 1
   # Choudhuri, Bull & Garsden 2021 (arXiv:2101.02684) perturb with sigma 0.01 or 0.02 (main-lobe scale, stretches),
   # rotation Gaussian 10 deg or uniform in [0, 360) deg, sidelobes perturb_scale 0.05 or 0.2; the other levels are
-  # ours (0.05: 2.5x their larger value; 5 deg; 0.1: hera_sim's default). nonred.polybeam.PERTURBATION_LEVELS.
+  # ours (0.05: 2.5x their larger value; 5 deg; 0.1: hera_sim's default). nonred.instrument.polybeam.PERTURBATION_LEVELS.
   mainlobe: {low: 0.01, fiducial: 0.02, high: 0.05}        # sigma of mainlobe_scale about 1
   stretch:  {low: 0.01, fiducial: 0.02, high: 0.05}        # sigma of xstretch, ystretch about 1 (each)
   rotation: {low: 5.0,  fiducial: 10.0, high: uniform}     # deg; acts only on a stretched beam
@@ -82,7 +82,7 @@ filters:           # name -> foreground delay filter before the power spectrum (
 noise:             # the {noise} axis ("_noise-<name>"): radiometer noise on vis_obs (paper: none)
   # HERA-like SEFD: T_sys = 100 K receiver + 180 K (nu / 180 MHz)^-2.6 sky = 389 K at 150 MHz, over
   # A_eff = 0.6 x pi (7 m)^2 = 92.4 m^2 of a 14 m dish: SEFD = 2 k_B T_sys / A_eff = 11,635 Jy
-  # (nonred.noise.hera_noise_budget). Per real component N = SEFD / sqrt(2 dnu t).
+  # (nonred.instrument.noise.hera_noise_budget). Per real component N = SEFD / sqrt(2 dnu t).
   sefd_jy: 11635.0
   levels:          # name -> integration time, s
     night: 10.7                   # one 10.7 s HERA integration

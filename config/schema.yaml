@@ -2,12 +2,12 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 description: >-
   Configuration of the nonred pipeline. config/config.yaml holds the values of Orosz et al. (2019);
   overlays passed with --configfile change some of them (dicts merge key by key, lists are replaced).
-  docs/config.md is generated from the descriptions below (python -m nonred.docs).
+  docs/config.md is generated from the descriptions below (python -m nonred.report.docs).
 type: object
 additionalProperties: false
 definitions:
   positive: {type: number, exclusiveMinimum: 0}
-  scenario_axes:  # the axes of an ablation slice's scenario and of each of its ablations (nonred.study.SCENARIO_AXES)
+  scenario_axes:  # the axes of an ablation slice's scenario and of each of its ablations (nonred.study.plan.SCENARIO_AXES)
     type: object
     additionalProperties: false
     properties:

@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from nonred.layout import Layout, build_layout
+from nonred.instrument.layout import Layout, build_layout
 
 #: The repository's root directory.
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""The study's answer (nonred.answer): a constructed window table with a known answer, and Fig. 19."""
+"""The study's answer (nonred.study.answer): a constructed window table with a known answer, and Fig. 19."""
 
 from __future__ import annotations
 
@@ -10,7 +10,10 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
-from nonred.answer import (
+from nonred.report.captions import study_captions
+from nonred.report.manuscript import answer_latex
+from nonred.report.plots.answer import fig19_answer
+from nonred.study.answer import (
     ANSWER_COLUMNS,
     ablation_shifts,
     answer_latex_table,
@@ -20,10 +23,7 @@ from nonred.answer import (
     shift_sentence,
     verdict,
 )
-from nonred.captions import study_captions
-from nonred.manuscript import answer_latex
-from nonred.plots.answer import fig19_answer
-from nonred.study import optimum_table
+from nonred.study.plan import optimum_table
 
 #: Low-k clean fractions per scenario and weighting, seeds 1, 2, 3 (the whole window: half of them).
 #: full: cut3 best (mean 0.6, std 0.1), cut6 within one sd (0.54), gauss3 not (0.4), nocut 0.3;
@@ -195,7 +195,7 @@ def test_fig19_one_curve_per_scenario_full_in_bold():
 
 
 def test_fig19_is_registered():
-    from nonred.plots.make import FIGURES
+    from nonred.report.plots.make import FIGURES
 
     assert "fig19_answer" in FIGURES
 

@@ -1,11 +1,11 @@
-"""Tests of nonred.antennas: error scenarios, antenna errors and gains."""
+"""Tests of nonred.instrument.antennas: error scenarios, antenna errors and gains."""
 
 import re
 
 import numpy as np
 import pytest
 
-from nonred.antennas import (
+from nonred.instrument.antennas import (
     DEFAULT_LEVELS,
     ERROR_TYPES,
     ERRORS_PATTERN,
@@ -23,7 +23,7 @@ from nonred.antennas import (
     standard_deviates,
     stream_rng,
 )
-from nonred.beams import C_LIGHT, fwhm_deg, half_power_argument
+from nonred.instrument.beams import C_LIGHT, fwhm_deg, half_power_argument
 
 FREQS = np.linspace(140e6, 160e6, 100)
 
@@ -391,7 +391,7 @@ def test_gain_ripple_rms_and_components():
 
 
 def test_cable_reflection_peaks_at_its_delay():
-    from nonred.pspec import delay_transform
+    from nonred.analyse.pspec import delay_transform
 
     freqs = 140e6 + 1e5 * np.arange(200)  # delay bins of exactly 50 ns
     tau = 0.8e-6  # 16 bins
@@ -399,7 +399,7 @@ def test_cable_reflection_peaks_at_its_delay():
     np.testing.assert_allclose(np.abs(fac - 1.0), 0.01, rtol=1e-12)
     delays, vt = delay_transform(fac - 1.0, freqs, taper="blackmanharris")
     peak = delays[np.argmax(np.abs(vt), axis=0)]
-    # kernel exp(+2 pi i nu tau) of nonred.pspec: exp(+2 pi i nu tau0) sits at -tau0
+    # kernel exp(+2 pi i nu tau) of nonred.analyse.pspec: exp(+2 pi i nu tau0) sits at -tau0
     np.testing.assert_allclose(peak, -tau, rtol=0, atol=1e-12)
     # the per-antenna phases: uniform, distinct, from their own stream
     phi = np.angle((fac[0] - 1.0) * np.exp(-2j * np.pi * tau * freqs[0]))
@@ -408,7 +408,7 @@ def test_cable_reflection_peaks_at_its_delay():
 
 
 def test_cable_reflection_in_a_visibility_appears_at_both_delays():
-    from nonred.pspec import delay_transform
+    from nonred.analyse.pspec import delay_transform
 
     freqs = 140e6 + 1e5 * np.arange(200)
     tau, amp = 1.0e-6, 0.05  # 20 bins

@@ -1,11 +1,11 @@
-"""Tests of nonred.beams: Airy and Gaussian power beams, widths and solid angles."""
+"""Tests of nonred.instrument.beams: Airy and Gaussian power beams, widths and solid angles."""
 
 import numpy as np
 import pytest
 import scipy.integrate
 import scipy.special
 
-from nonred.beams import (
+from nonred.instrument.beams import (
     C_LIGHT,
     airy_power,
     aperture_for_fwhm,
@@ -203,7 +203,7 @@ def test_solid_angle_dense_2d_grid():
 @pytest.mark.parametrize("baseline", ["sqrt_power", "voltage"])
 def test_tabulated_beams_match_the_exact_profile_to_rounding(kind, baseline):
     """Cubic Hermite table (h = 2^-10): below 2e-15 absolute of the exact pattern, sidelobes included."""
-    from nonred.beams import AnalyticBeams
+    from nonred.instrument.beams import AnalyticBeams
 
     rng = np.random.default_rng(8)
     n_ant = 9
@@ -229,7 +229,7 @@ def test_tabulated_beams_match_the_exact_profile_to_rounding(kind, baseline):
 
 
 def test_analytic_beams_check_their_parameters():
-    from nonred.beams import AnalyticBeams
+    from nonred.instrument.beams import AnalyticBeams
 
     with pytest.raises(ValueError, match="unknown beam kind"):
         AnalyticBeams("dipole", a_x=[6.0], a_y=[6.0])

@@ -1,4 +1,4 @@
-"""Tests of nonred.claims and the `claims` rule on constructed results where claims hold and where they fail."""
+"""Tests of nonred.report.claims and the `claims` rule on constructed results where claims hold and where they fail."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ import pandas as pd
 import pytest
 import yaml
 
-from nonred.claims import CLAIM_COLUMNS, claims_markdown, claims_table, evaluate_claims
 from nonred.config import deep_merge
 from nonred.io import write_csv
+from nonred.report.claims import CLAIM_COLUMNS, claims_markdown, claims_table, evaluate_claims
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())

@@ -1,4 +1,4 @@
-"""Tests of nonred.delay_filter: the DAYENU matrix, its suppression, grouping of baselines, flags."""
+"""Tests of nonred.analyse.delay_filter: the DAYENU matrix, its suppression, grouping of baselines, flags."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 import scipy.signal.windows
 from scipy.constants import c
 
-from nonred.delay_filter import WIDTH_ROUND_S, dayenu_filter, filter_half_width, filter_matrix
+from nonred.analyse.delay_filter import WIDTH_ROUND_S, dayenu_filter, filter_half_width, filter_matrix
 
 FREQS = np.linspace(140e6, 160e6, 101)[:-1]  # 100 channels of 200 kHz, 20 MHz
 OPTS = {"horizon": 1.0, "standoff_ns": 15.0, "tol": 1.0e-9}
@@ -113,8 +113,8 @@ def test_bad_filter_inputs_raise():
 
 def test_filter_matrices_are_reused_and_the_output_unchanged():
     """A second filtering of the same baselines reuses the cached matrices and gives the same bytes."""
-    from nonred import delay_filter
-    from nonred.layout import build_layout
+    from nonred.analyse import delay_filter
+    from nonred.instrument.layout import build_layout
 
     layout = build_layout(3, 14.6, split=True)
     freqs = np.linspace(140e6, 160e6, 32)

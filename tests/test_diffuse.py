@@ -5,8 +5,8 @@ import pytest
 import scipy.special
 from astropy import units as u
 
-from nonred.beams import C_LIGHT, AnalyticBeams, power_beam
-from nonred.simulate import simulate_visibilities
+from nonred.instrument.beams import C_LIGHT, AnalyticBeams, power_beam
+from nonred.simulate.visibilities import simulate_visibilities
 from nonred.sky.diffuse import (
     combine_sources,
     diffuse_dataset,

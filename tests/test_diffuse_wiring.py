@@ -11,8 +11,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from nonred.antennas import draw_antennas, draw_gains, parse_errors
-from nonred.captions import diffuse_captions, study_captions
+from nonred.analyse.metrics import metrics_table, paper_field_rows
 from nonred.config import (
     ConfigError,
     check_config,
@@ -24,14 +23,15 @@ from nonred.config import (
     parse_axes,
     sweep_scenarios,
 )
-from nonred.layout import build_layout
-from nonred.metrics import metrics_table, paper_field_rows
-from nonred.plots.diffuse import fig18_diffuse
-from nonred.simulate import simulate_redundant, simulate_scenario, simulate_visibilities
+from nonred.instrument.antennas import draw_antennas, draw_gains, parse_errors
+from nonred.instrument.layout import build_layout
+from nonred.report.captions import diffuse_captions, study_captions
+from nonred.report.plots.diffuse import fig18_diffuse
+from nonred.simulate.visibilities import simulate_redundant, simulate_scenario, simulate_visibilities
 from nonred.sky import field_sources, read_catalog
 from nonred.sky.diffuse import diffuse_sky, pixel_solid_angle, rayleigh_jeans_factor, with_diffuse
-from nonred.study import GROUP_COLUMNS, WINDOW_COLUMNS, optimum_table, study_plan
-from nonred.workflow import scenario_attrs
+from nonred.study.plan import GROUP_COLUMNS, WINDOW_COLUMNS, optimum_table, study_plan
+from nonred.workflow.jobs import scenario_attrs
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())

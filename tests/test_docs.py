@@ -1,6 +1,6 @@
 """The generated docs are current, every config key is described, and the reproducibility promise holds.
 
-docs/config.md and docs/results.md are written by ``python -m nonred.docs``;
+docs/config.md and docs/results.md are written by ``python -m nonred.report.docs``;
 docs/design.md and docs/performance.md state what is reproduced bit for bit:
 the same inputs on the same machine with the same installed build give the
 same bytes. The last tests check that promise for calibration, whose compiled
@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 import yaml
 
-from nonred import docs
+from nonred.report import docs
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = yaml.safe_load((ROOT / "config" / "schema.yaml").read_text())
@@ -47,7 +47,7 @@ def test_missing_description_is_found():
 
 
 def test_config_md_is_current():
-    """docs/config.md is what `python -m nonred.docs config` writes from the schema (regenerate it if this fails)."""
+    """docs/config.md is what `python -m nonred.report.docs config` writes from the schema (else regenerate it)."""
     expected = docs.config_markdown(SCHEMA, CONFIG)
     assert (ROOT / "docs" / "config.md").read_text() == expected
     for key in docs.schema_keys(SCHEMA):
@@ -114,8 +114,8 @@ _CALIBRATE = textwrap.dedent(
     import hashlib, sys
     import numpy as np
     from nonred.io import write_dataset
-    from nonred.layout import build_layout
-    from nonred.redcal import calibrate
+    from nonred.instrument.layout import build_layout
+    from nonred.calibrate.redcal import calibrate
 
     lay = build_layout(4, 14.6)
     freqs = np.linspace(140e6, 160e6, 4)
@@ -152,8 +152,8 @@ def test_calibration_is_byte_identical_across_processes(tmp_path, cutoff):
 
 def test_compiled_kernels_repeat_exactly():
     """The fastmath kernels are deterministic: the same call twice gives the same bits."""
-    from nonred.layout import build_layout
-    from nonred.redcal import _kernels, linsys
+    from nonred.calibrate.redcal import _kernels, linsys
+    from nonred.instrument.layout import build_layout
 
     lay = build_layout(4, 14.6)
     order = np.argsort(lay.bl_group, kind="stable")

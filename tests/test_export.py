@@ -12,10 +12,10 @@ from pyuvdata import UVCal, UVData
 from pyuvdata.telescopes import KNOWN_TELESCOPES
 from pyuvdata.utils.phasing import transform_app_to_icrs
 
-from nonred import export as ex
-from nonred.layout import build_layout, cutoff_group_mask, minimum_cutoff
-from nonred.redcal import calibrate
-from nonred.simulate import simulate_visibilities
+from nonred.calibrate.redcal import calibrate
+from nonred.instrument.layout import build_layout, cutoff_group_mask, minimum_cutoff
+from nonred.report import export as ex
+from nonred.simulate.visibilities import simulate_visibilities
 
 FIELD = {"ra0_deg": 150.0, "lat_deg": -30.722}
 SEP = 14.6

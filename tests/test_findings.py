@@ -1,4 +1,4 @@
-"""The README's findings (nonred.docs): docs/findings.csv from the results, and the README block from the table.
+"""The README's findings (nonred.report.docs): docs/findings.csv from the results, and the README block from the table.
 
 The full results are not in the repository, so the numbers behind the
 README's findings are committed as docs/findings.csv. Two checks keep them
@@ -14,8 +14,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from nonred import docs
-from nonred.answer import answer_table
+from nonred.report import docs
+from nonred.study.answer import answer_table
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -161,7 +161,7 @@ def test_cli_writes_the_table_then_the_readme_and_checks_them(tmp_path, capsys):
 
 
 def test_readme_findings_are_the_rendering_of_docs_findings_csv():
-    """README.md's findings block is what docs/findings.csv renders to (regenerate: python -m nonred.docs readme)."""
+    """README.md's findings block is what docs/findings.csv renders to (python -m nonred.report.docs readme)."""
     table = docs.read_findings((ROOT / "docs" / "findings.csv").read_text())
     readme = (ROOT / "README.md").read_text()
     assert docs.replace_findings_block(readme, docs.findings_markdown(table)) == readme
@@ -169,7 +169,7 @@ def test_readme_findings_are_the_rendering_of_docs_findings_csv():
 
 
 def test_docs_findings_csv_is_what_the_results_give():
-    """docs/findings.csv is what this checkout's full results give (regenerate: python -m nonred.docs findings)."""
+    """docs/findings.csv is what this checkout's full results give (python -m nonred.report.docs findings)."""
     results = ROOT / "results"
     table = (ROOT / "docs" / "findings.csv").read_text()
     # the answer file the table was read from (study/answer.csv, or a named run's runs/NAME/study/answer.csv)

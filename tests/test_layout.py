@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from nonred.layout import (
+from nonred.instrument.layout import (
     GROUP_TOL,
     build_layout,
     cutoff_group_mask,

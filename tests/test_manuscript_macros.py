@@ -1,4 +1,4 @@
-"""Every study macro the manuscript quotes is one the configured study writes (nonred.manuscript.study_latex)."""
+"""Every study macro the manuscript quotes is one the configured study writes (nonred.report.manuscript.study_latex)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from nonred.manuscript import study_latex
-from nonred.study import optimum_table, study_plan, study_vis_tasks, study_window
+from nonred.report.manuscript import study_latex
+from nonred.study.plan import optimum_table, study_plan, study_vis_tasks, study_window
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -54,8 +54,8 @@ def test_study_macros_are_unique_across_beams_and_diffuse(paper_config):
 
 
 def test_every_answer_macro_of_the_manuscript_is_generated(paper_config):
-    from nonred.answer import answer_table
-    from nonred.manuscript import answer_latex
+    from nonred.report.manuscript import answer_latex
+    from nonred.study.answer import answer_table
 
     used = set(re.findall(r"\\(Answer[A-Za-z]+)", (ROOT / "paper" / "ms.tex").read_text()))
     assert used, "the manuscript quotes no answer macro"
@@ -87,7 +87,7 @@ def test_study_macros_of_the_configured_study_are_unique(paper_config):
 
 def test_claims_table_wraps_within_its_columns():
     """The claims table's columns are ragged-right paragraphs, so long names and values wrap instead of overflowing."""
-    from nonred.manuscript import claims_latex
+    from nonred.report.manuscript import claims_latex
 
     claims = pd.DataFrame(
         [

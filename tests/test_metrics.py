@@ -1,4 +1,4 @@
-"""Tests of nonred.metrics on synthetic spectra with known answers."""
+"""Tests of nonred.analyse.metrics on synthetic spectra with known answers."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 import xarray as xr
 
-from nonred import metrics
+from nonred.analyse import metrics
 
 KPERP = np.array([0.01, 0.02, 0.04, 0.08])
 KPAR = np.linspace(0.0, 1.0, 11)  # 0, 0.1, ..., 1.0

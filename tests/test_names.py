@@ -190,7 +190,7 @@ def test_poly_fiducial_is_positions_and_the_four_perturbations():
 
 
 def test_default_poly_levels_are_the_librarys():
-    from nonred.polybeam import PERTURBATION_LEVELS
+    from nonred.instrument.polybeam import PERTURBATION_LEVELS
 
     assert names.DEFAULT_POLY_LEVELS == PERTURBATION_LEVELS
 
@@ -279,24 +279,3 @@ def test_track_name_round_trip(name):
     assert parse_axes(text, defaults=AXIS_DEFAULTS) == {
         "noise": "none", "field": "lst10h", "track": name, "gains": "smooth", "diffuse": "none"
     }  # fmt: skip
-
-
-# ------------------------------------------------------------------ old import paths
-
-
-def test_old_import_paths_still_work():
-    import importlib
-    import sys
-
-    from nonred import antennas, config, streams
-
-    assert config.parse_weighting is parse_weighting and config.ConfigError is ConfigError
-    assert antennas.parse_errors is names.parse_errors and antennas.stream_rng is streams.stream_rng
-    for old, new, attr in (
-        ("nonred.report", "nonred.manuscript", "paper_macros"),
-        ("nonred.redcal.cutoff", "nonred.redcal.calibration", "calibrate"),
-    ):
-        sys.modules.pop(old, None)
-        with pytest.warns(DeprecationWarning, match=new.rsplit(".", 1)[-1]):
-            module = importlib.import_module(old)
-        assert getattr(module, attr) is getattr(importlib.import_module(new), attr)

@@ -1,10 +1,10 @@
-"""Tests of nonred.noise: radiometer equation, HERA-like budget, noise draws."""
+"""Tests of nonred.instrument.noise: radiometer equation, HERA-like budget, noise draws."""
 
 import numpy as np
 import pytest
 
-from nonred.antennas import STREAM, standard_deviates
-from nonred.noise import (
+from nonred.instrument.antennas import STREAM, standard_deviates
+from nonred.instrument.noise import (
     HERA_DEFAULT,
     NoiseBudget,
     add_noise,

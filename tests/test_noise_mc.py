@@ -14,10 +14,10 @@ The sky is one 1 Jy source at zenith seen by ideal antennas, so every
 visibility is ``S = 1`` Jy and has the same S/N; the gains are phase-only
 (``amp_sigma = 0``: with amplitude gains the noise added after the gains
 would give each baseline its own S/N). Noise ``N = 0.01`` Jy (S/N = 100)
-is added by :func:`nonred.simulate.simulate_scenario`, the pipeline's
+is added by :func:`nonred.simulate.visibilities.simulate_scenario`, the pipeline's
 simulation, and every channel is an independent calibration problem, so
 the ``R`` channels are ``R`` realisations. Calibration is
-:func:`nonred.redcal.calibrate` from the true start with uniform weights.
+:func:`nonred.calibrate.redcal.calibrate` from the true start with uniform weights.
 
 Statistics. With R = 300 the std of one antenna has a relative error of
 ``1/sqrt(2 (R-1)) = 4.1 %``; the median over 85 antennas scattered by
@@ -28,11 +28,11 @@ deviation 2.7 %), so 15 % is ~10 standard errors away. Run time about 12 s.
 import numpy as np
 import pytest
 
-from nonred.antennas import AntennaErrors, draw_gains
-from nonred.layout import build_layout, cutoff_group_mask, logcal_schur, minimum_cutoff, thermal_gain_error
-from nonred.noise import noise_rng
-from nonred.redcal import calibrate
-from nonred.simulate import simulate_scenario
+from nonred.calibrate.redcal import calibrate
+from nonred.instrument.antennas import AntennaErrors, draw_gains
+from nonred.instrument.layout import build_layout, cutoff_group_mask, logcal_schur, minimum_cutoff, thermal_gain_error
+from nonred.instrument.noise import noise_rng
+from nonred.simulate.visibilities import simulate_scenario
 
 R = 300  # realisations = channels
 S, N = 1.0, 0.01

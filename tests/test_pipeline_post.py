@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 import yaml
 
-from nonred.antennas import AntennaErrors, draw_gains
 from nonred.config import ConfigError, Scenario, check_config, parse_post, post_suffix
-from nonred.layout import build_layout
-from nonred.pipeline import calibrate_vis, pspec_of, smooth_cal
-from nonred.simulate import simulate_scenario
+from nonred.instrument.antennas import AntennaErrors, draw_gains
+from nonred.instrument.layout import build_layout
+from nonred.simulate.visibilities import simulate_scenario
+from nonred.workflow.pipeline import calibrate_vis, pspec_of, smooth_cal
 
 LAYOUT = build_layout(4, 14.6, split=True)
 FREQS = np.linspace(140e6, 160e6, 32)
@@ -111,7 +111,7 @@ def test_delay_filter_empties_the_wedge(redundant):
 
 def test_mean_inverse_gain_power_is_the_mean_over_baselines():
     """The pair-count form of <|g_i g_j|^-2> equals the direct mean over the (freq, bl) array (1e-13)."""
-    from nonred.pipeline import mean_inverse_gain_power
+    from nonred.workflow.pipeline import mean_inverse_gain_power
 
     layout = build_layout(4, 14.6, split=True)
     rng = np.random.default_rng(3)

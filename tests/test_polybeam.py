@@ -1,4 +1,4 @@
-"""Tests of nonred.polybeam: the fitted HERA voltage beam, its perturbations, widths and solid angles."""
+"""Tests of nonred.instrument.polybeam: the fitted HERA voltage beam, its perturbations, widths and solid angles."""
 
 import numpy as np
 import pytest
@@ -6,8 +6,8 @@ import scipy.integrate
 import xarray as xr
 from numpy.polynomial import chebyshev
 
-from nonred import polybeam as pb
-from nonred.polybeam import (
+from nonred.instrument import polybeam as pb
+from nonred.instrument.polybeam import (
     FAGNONI19_COEFFS,
     MAX_FREQ_HZ,
     PERTURBATION_LEVELS,

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from nonred.antennas import draw_antennas, draw_gains, draw_scenario_antennas, parse_errors
 from nonred.config import ConfigError, check_config, deep_merge, figure_scenarios, paper_scenarios
-from nonred.layout import build_layout
-from nonred.pipeline import nominal_omega_pp
-from nonred.polybeam import OUTLIER_STRETCH, PolyBeams, draw_poly_perturbations, poly_omega_pp
-from nonred.simulate import simulate_redundant, simulate_scenario
+from nonred.instrument.antennas import draw_antennas, draw_gains, draw_scenario_antennas, parse_errors
+from nonred.instrument.layout import build_layout
+from nonred.instrument.polybeam import OUTLIER_STRETCH, PolyBeams, draw_poly_perturbations, poly_omega_pp
+from nonred.simulate.visibilities import simulate_redundant, simulate_scenario
+from nonred.workflow.pipeline import nominal_omega_pp
 
 DATA = Path(__file__).parent / "data"
 HEX3 = build_layout(3, 14.6, split=False)  # 19 antennas, 30 groups
@@ -139,7 +139,7 @@ def test_poly_beams_only_with_beam_poly():
 
 
 def test_power_spectrum_normalisation_dispatches_on_the_beam():
-    from nonred.beams import omega_pp
+    from nonred.instrument.beams import omega_pp
 
     f = 150e6
     assert nominal_omega_pp("poly", f) == pytest.approx(float(poly_omega_pp(np.array([f]))[0]), rel=1e-15)
@@ -197,7 +197,7 @@ def test_a_written_poly_vis_file_reads_back_with_xarray(tmp_path):
 
 
 def test_the_beams_slice_crosses_beams_with_the_errors_that_apply():
-    from nonred.study import study_plan
+    from nonred.study.plan import study_plan
 
     plan = study_plan(_config())
     sl = plan[plan["slice"] == "beams"]
@@ -243,7 +243,7 @@ def _beams_window():
 
 
 def test_the_optimum_is_per_beam():
-    from nonred.study import GROUP_COLUMNS, optimum_table
+    from nonred.study.plan import GROUP_COLUMNS, optimum_table
 
     assert "beam" in GROUP_COLUMNS
     opt = optimum_table(_beams_window())
@@ -255,9 +255,9 @@ def test_fig17_and_the_poly_figures_draw():
     from matplotlib.figure import Figure
 
     from nonred.names import POLY_ERROR_TYPES
-    from nonred.plots.make import FIGURES
-    from nonred.plots.study import fig17_beams
-    from nonred.plots.visibility import fig02_redundancy_scatter
+    from nonred.report.plots.make import FIGURES
+    from nonred.report.plots.study import fig17_beams
+    from nonred.report.plots.visibility import fig02_redundancy_scatter
 
     fig = fig17_beams(_beams_window())
     assert isinstance(fig, Figure) and len(fig.axes) == 2
@@ -272,7 +272,7 @@ def test_fig17_and_the_poly_figures_draw():
 def test_fig04_caption_names_the_poly_beam_when_it_ran():
     import pandas as pd
 
-    from nonred.captions import ReportTables, _run_fig04
+    from nonred.report.captions import ReportTables, _run_fig04
 
     rows = [
         {"array": "hera", "beam": b, "errors": "none", "cut": "nocut", "seed": 1, "noise": "none", "gains": "smooth",
@@ -290,7 +290,7 @@ def test_fig04_caption_names_the_poly_beam_when_it_ran():
 def test_study_captions_take_a_single_seed_slice():
     import pandas as pd
 
-    from nonred.captions import study_captions
+    from nonred.report.captions import study_captions
 
     opt = pd.DataFrame(
         [{"slice": "beams", "beam": "poly", "errors": "fiducial", "metric": "f_clean_lowk_1", "best_weighting": "cut3",

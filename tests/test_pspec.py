@@ -1,4 +1,4 @@
-"""Tests of nonred.pspec: delay transform, cosmology, normalisation, binning."""
+"""Tests of nonred.analyse.pspec: delay transform, cosmology, normalisation, binning."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import scipy.constants as sc
 import xarray as xr
 from astropy.cosmology import WMAP9, Planck18
 
-from nonred import pspec
+from nonred.analyse import pspec
 
 FREQS = np.linspace(140e6, 160e6, 100)
 DNU = FREQS[1] - FREQS[0]
@@ -288,7 +288,7 @@ def test_pspec_figures_build():
     from matplotlib.collections import QuadMesh
     from matplotlib.figure import Figure
 
-    from nonred.plots import pspec as pp
+    from nonred.report.plots import pspec as pp
 
     sig = _toy_signal()
     a, b = _toy_pspec(1), _toy_pspec(2)
@@ -306,7 +306,7 @@ def test_pspec_figures_build():
     panels = [ax for ax in fig.axes if ax.get_title()]
     assert len(panels) == 3
     # compressed range from the signal in the window
-    from nonred.metrics import signal_on_grid, window_mask
+    from nonred.analyse.metrics import signal_on_grid, window_mask
 
     s = signal_on_grid(a, sig).values[window_mask(a).values]
     clim = [c for c in panels[0].collections if isinstance(c, QuadMesh)][0].get_clim()
@@ -340,8 +340,8 @@ def test_pspec_figures_build():
 def test_pspec_panel_contours_and_errors():
     from matplotlib.contour import ContourSet
 
-    from nonred.plots import pspec as pp
-    from nonred.plots.style import new_figure
+    from nonred.report.plots import pspec as pp
+    from nonred.report.plots.style import new_figure
 
     fig, ax = new_figure(width=3, height=3)
     pp.pspec_panel(ax, _toy_pspec(5), signal=_toy_signal(), vmin=0, vmax=10)
@@ -355,7 +355,7 @@ def test_pspec_panel_contours_and_errors():
 
 
 def test_squared_blackman_harris_taper_lowers_far_leakage():
-    from nonred.pspec import delay_transform, taper_window
+    from nonred.analyse.pspec import delay_transform, taper_window
 
     n = 100
     freqs = np.linspace(140e6, 160e6, n)

@@ -1,4 +1,4 @@
-"""Tests of nonred.redcal (logcal, lincal, degeneracies, cutoffs) and Figs. 3, 10."""
+"""Tests of nonred.calibrate.redcal (logcal, lincal, degeneracies, cutoffs) and Figs. 3, 10."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from nonred import redcal as rc
-from nonred.layout import build_layout, cutoff_group_mask, minimum_cutoff, thermal_gain_error
+from nonred.calibrate import redcal as rc
+from nonred.instrument.layout import build_layout, cutoff_group_mask, minimum_cutoff, thermal_gain_error
 
 FREQS = np.linspace(140e6, 160e6, 4)
 
@@ -355,7 +355,7 @@ def test_calibrate_fills_excluded_groups(small_layout, monkeypatch):
     rng = np.random.default_rng(42)
     gt, vt = _truth(small_layout, rng)
     flipped, _, flip = _flip_some(small_layout, np.zeros((1, small_layout.n_bl)), rng)
-    # nonred.layout's rank test assumes bl_sign = +1; the flipped description
+    # nonred.instrument.layout's rank test assumes bl_sign = +1; the flipped description
     # is the same array, so take its minimum cutoff from the original.
     monkeypatch.setattr(rc.calibration, "minimum_cutoff", lambda layout: minimum_cutoff(small_layout))
     m = rc.model_visibilities(gt, vt, **_bl(flipped))
@@ -446,7 +446,7 @@ def test_northwest_antenna(hex3_layout):
 def test_gain_figures(hex3_layout):
     import xarray as xr
 
-    from nonred.plots.gains import fig03_gain_errors_by_array, fig10_gain_errors_by_cutoff
+    from nonred.report.plots.gains import fig03_gain_errors_by_array, fig10_gain_errors_by_cutoff
 
     rng = np.random.default_rng(51)
     gt, _ = _truth(hex3_layout, rng)

@@ -1,12 +1,12 @@
-"""The compiled passes of lincal (nonred.redcal._kernels) against their numpy formulas."""
+"""The compiled passes of lincal (nonred.calibrate.redcal._kernels) against their numpy formulas."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from nonred.layout import build_layout, cutoff_group_mask
-from nonred.redcal import _kernels, linsys
+from nonred.calibrate.redcal import _kernels, linsys
+from nonred.instrument.layout import build_layout, cutoff_group_mask
 
 
 @pytest.fixture(scope="module")

@@ -1,14 +1,14 @@
-"""Tests of lincal's linear algebra (nonred.redcal.linsys) and of the factorisation reuse."""
+"""Tests of lincal's linear algebra (nonred.calibrate.redcal.linsys) and of the factorisation reuse."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from nonred import redcal as rc
-from nonred.layout import cutoff_group_mask
-from nonred.redcal import _gauss_newton as gn
-from nonred.redcal import linsys
+from nonred.calibrate import redcal as rc
+from nonred.calibrate.redcal import _gauss_newton as gn
+from nonred.calibrate.redcal import linsys
+from nonred.instrument.layout import cutoff_group_mask
 
 
 def _plan(layout, mask=None):

@@ -1,13 +1,13 @@
-"""Tests of the per-(layout, weighting) plans of nonred.redcal (RedcalPlan, calibration_plan)."""
+"""Tests of the per-(layout, weighting) plans of nonred.calibrate.redcal (RedcalPlan, calibration_plan)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from nonred import redcal as rc
-from nonred.layout import cutoff_group_mask
-from nonred.redcal import plan as plan_mod
+from nonred.calibrate import redcal as rc
+from nonred.calibrate.redcal import plan as plan_mod
+from nonred.instrument.layout import cutoff_group_mask
 
 # lincal before the plans, the fused step pass and the streamed Schur assembly
 # (commit b356123, main), on the problem of _problem(): chi^2 and

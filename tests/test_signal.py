@@ -1,4 +1,4 @@
-"""Tests of nonred.signal (no 21cmFAST needed) and of the Fig. 5 function."""
+"""Tests of nonred.analyse.signal (no 21cmFAST needed) and of the Fig. 5 function."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from nonred import signal
-from nonred.signal import (
+from nonred.analyse import signal
+from nonred.analyse.signal import (
     read_signal_table,
     signal_dataset,
     signal_power_at,
@@ -326,7 +326,7 @@ def test_run_21cmfast_validates_before_importing():
 def test_fig05_signal():
     from matplotlib.figure import Figure
 
-    from nonred.plots.signal import fig05_signal
+    from nonred.report.plots.signal import fig05_signal
 
     t = _toy_table()
     ds = signal_dataset(t["k"], t["delta2"])

@@ -1,14 +1,22 @@
-"""Tests of nonred.simulate and the figure-2 scatter (nonred.plots.visibility)."""
+"""Tests of nonred.simulate.visibilities and the figure-2 scatter (nonred.report.plots.visibility)."""
 
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from nonred.antennas import DEFAULT_LEVELS, ERROR_TYPES, LEVELS, AntennaErrors, draw_antennas, draw_gains, parse_errors
-from nonred.beams import C_LIGHT, power_beam
-from nonred.layout import build_layout
-from nonred.plots.visibility import fig02_redundancy_scatter, redundancy_scatter
-from nonred.simulate import apply_gains, simulate_redundant, simulate_scenario, simulate_visibilities
+from nonred.instrument.antennas import (
+    DEFAULT_LEVELS,
+    ERROR_TYPES,
+    LEVELS,
+    AntennaErrors,
+    draw_antennas,
+    draw_gains,
+    parse_errors,
+)
+from nonred.instrument.beams import C_LIGHT, power_beam
+from nonred.instrument.layout import build_layout
+from nonred.report.plots.visibility import fig02_redundancy_scatter, redundancy_scatter
+from nonred.simulate.visibilities import apply_gains, simulate_redundant, simulate_scenario, simulate_visibilities
 
 FREQS = np.linspace(140e6, 160e6, 12)
 HEX3 = build_layout(3, 14.6, split=False)  # 19 antennas, 30 groups
@@ -347,8 +355,8 @@ def test_fig02_builds_three_log_panels():
 
 def test_voltage_baseline_beam_keeps_the_sign_of_sidelobes():
     """A_i A_j equals sqrt(B_i B_j) where both beams share a sign, and differs only in sign elsewhere."""
-    from nonred.beams import power_beam, voltage_beam
-    from nonred.simulate import simulate_visibilities
+    from nonred.instrument.beams import power_beam, voltage_beam
+    from nonred.simulate.visibilities import simulate_visibilities
 
     freqs = np.array([150e6])
     # one source between the first nulls of a 6.0 m and a 6.6 m Airy beam
@@ -413,7 +421,7 @@ def test_default_scenario_is_noise_free_and_unchanged():
 
 
 def test_noise_goes_into_vis_obs_only():
-    from nonred.noise import noise_rng, noise_std
+    from nonred.instrument.noise import noise_rng, noise_std
 
     clean = _scenario()
     n = noise_std(sefd_jy=11_000.0, channel_width_hz=FREQS[1] - FREQS[0], integration_s=100.0)
@@ -451,7 +459,7 @@ def _full_product(antpos, freqs, lmn, flux, beams, ant1, ant2):
 
 @pytest.mark.parametrize("baseline", ["sqrt_power", "voltage"])
 def test_chunked_hermitian_product_matches_the_full_product(baseline):
-    from nonred.beams import AnalyticBeams
+    from nonred.instrument.beams import AnalyticBeams
 
     ants = draw_antennas(HEX3.n_ant, sigmas=parse_errors("fiducialx5", DEFAULT_LEVELS), seed=21)
     lmn, flux = random_sky(300, FREQS, seed=22, max_theta_deg=89.0)
@@ -496,7 +504,7 @@ def test_single_precision_error_is_below_its_stated_bound():
 
 
 def test_beams_object_reproduces_the_classic_keywords_and_is_checked():
-    from nonred.beams import AnalyticBeams
+    from nonred.instrument.beams import AnalyticBeams
 
     ants = draw_antennas(HEX3.n_ant, sigmas=parse_errors("fiducial", DEFAULT_LEVELS), seed=25)
     lmn, flux = random_sky(30, FREQS, seed=26)

@@ -1,4 +1,4 @@
-"""Tests of nonred.smoothing: DPSS gain smoothing over frequency, Gaussian smoothing over time, the cal dataset."""
+"""Tests of nonred.calibrate.smoothing: DPSS smoothing over frequency, Gaussian over time, the cal dataset."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 import scipy.signal.windows
 import xarray as xr
 
-from nonred.smoothing import (
+from nonred.calibrate.smoothing import (
     dpss_basis,
     fit_delay,
     smooth_gains_freq,

@@ -12,12 +12,12 @@ from matplotlib.figure import Figure
 
 from nonred.config import ConfigError, make_scenario
 from nonred.names import weighting_kind
-from nonred.plots.study import (
+from nonred.report.plots.study import (
     fig13_weighting_curves,
     fig14_optimum_vs_level,
     fig15_optimum_fields_gains,
 )
-from nonred.study import (
+from nonred.study.plan import (
     OPTIMUM_COLUMNS,
     PLAN_COLUMNS,
     effective_length,
@@ -431,7 +431,7 @@ def test_figures_with_missing_slices(small_config, slices):
 
 
 def test_figures_are_reproducible(small_config, tmp_path):
-    from nonred.plots.style import save_figure
+    from nonred.report.plots.style import save_figure
 
     window = _study_window(small_config)
     opt = optimum_table(window)
@@ -442,7 +442,7 @@ def test_figures_are_reproducible(small_config, tmp_path):
 
 
 def test_study_window_joins_plan_and_rows(small_config):
-    from nonred.study import WINDOW_COLUMNS, study_window
+    from nonred.study.plan import WINDOW_COLUMNS, study_window
 
     plan = study_plan(small_config)
     rows = {

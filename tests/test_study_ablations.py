@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from nonred.config import ConfigError, deep_merge, scenario_sigmas
-from nonred.study import (
+from nonred.study.plan import (
     FULL_SCENARIO,
     GROUP_COLUMNS,
     PLAN_COLUMNS,

@@ -11,8 +11,8 @@ import pytest
 from matplotlib.figure import Figure
 
 from nonred.config import ConfigError
-from nonred.plots.practice import fig16_practice
-from nonred.study import GROUP_COLUMNS, WINDOW_COLUMNS, optimum_table, study_plan, study_vis_tasks, study_window
+from nonred.report.plots.practice import fig16_practice
+from nonred.study.plan import GROUP_COLUMNS, WINDOW_COLUMNS, optimum_table, study_plan, study_vis_tasks, study_window
 
 SLICES = {
     "practice": {
@@ -113,7 +113,7 @@ def test_fig16_draws_one_curve_per_smoothing_and_gains(config):
 def test_manuscript_macros_stay_unique_with_the_new_axes(config):
     import re
 
-    from nonred.manuscript import study_latex
+    from nonred.report.manuscript import study_latex
 
     macros, table = study_latex(optimum_table(_window(config)))
     names = re.findall(r"\\newcommand\{\\(\w+)\}", macros)
@@ -127,7 +127,7 @@ def test_manuscript_macros_stay_unique_with_the_new_axes(config):
 def test_manuscript_nocut_macros(config):
     import re
 
-    from nonred.manuscript import study_latex
+    from nonred.report.manuscript import study_latex
 
     window = _window(config)
     macros, _ = study_latex(optimum_table(window), window=window)
@@ -151,7 +151,7 @@ def test_select_runs_only_the_named_slices(config):
 
 
 def test_slice_costs_split_shared_jobs():
-    from nonred.study import slice_costs
+    from nonred.study.plan import slice_costs
 
     window = pd.DataFrame(
         {"slice": ["a", "a", "b", "b", "b"], "vis_stem": ["v1", "v1", "v1", "v2", "v2"], "f_clean_1": 0.5}

@@ -2,8 +2,8 @@
 
 import pytest
 
-from nonred.layout import build_layout
-from nonred.tables import cutoff_table, cutoff_table_latex, errors_table_latex
+from nonred.instrument.layout import build_layout
+from nonred.report.tables import cutoff_table, cutoff_table_latex, errors_table_latex
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +47,7 @@ def test_table1_latex():
 def test_paper_macros():
     import pandas as pd
 
-    from nonred.manuscript import macro_name, paper_macros
+    from nonred.report.manuscript import macro_name, paper_macros
 
     assert macro_name("fclean", "hera", "airy", "position-low", "cut12") == "FcleanHeraAiryPositionLowCutOneTwo"
     window = pd.DataFrame(

@@ -9,15 +9,14 @@ import numpy as np
 import pytest
 import yaml
 
+from nonred.analyse.pspec import cylindrical_power
+from nonred.analyse.signal import read_signal_table
 from nonred.config import ConfigError, check_config, make_scenario, parse_axes, track_params
-from nonred.layout import build_layout
-from nonred.noise import HERA_T_INT_S, noise_rng, noise_std
-from nonred.pipeline import draw_instrument, simulate_snapshot, study_rows, track_rows
-from nonred.pspec import cylindrical_power
-from nonred.signal import read_signal_table
+from nonred.instrument.layout import build_layout
+from nonred.instrument.noise import HERA_T_INT_S, noise_rng, noise_std
 from nonred.sky import read_catalog
-from nonred.study import GROUP_COLUMNS, WINDOW_COLUMNS, study_plan, study_vis_tasks, study_window
-from nonred.tracks import (
+from nonred.study.plan import GROUP_COLUMNS, WINDOW_COLUMNS, study_plan, study_vis_tasks, study_window
+from nonred.study.tracks import (
     MAX_SNAPSHOTS,
     check_tracks,
     smooth_track_gains,
@@ -27,6 +26,7 @@ from nonred.tracks import (
     snapshot_times_s,
     track_integration_s,
 )
+from nonred.workflow.pipeline import draw_instrument, simulate_snapshot, study_rows, track_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
@@ -198,7 +198,7 @@ def test_snapshot_noise_std_and_streams(sky):
 
 
 def _gvis(ds):
-    from nonred.simulate import apply_gains
+    from nonred.simulate.visibilities import apply_gains
 
     return apply_gains(ds["vis_true"].values, ds["gain_true"].values, LAYOUT.ant1, LAYOUT.ant2)
 
@@ -344,8 +344,8 @@ def test_manuscript_macros_name_the_track():
 
     import pandas as pd
 
-    from nonred.manuscript import study_latex
-    from nonred.study import OPTIMUM_COLUMNS
+    from nonred.report.manuscript import study_latex
+    from nonred.study.plan import OPTIMUM_COLUMNS
 
     base = dict.fromkeys(OPTIMUM_COLUMNS, "none") | {
         "slice": "track", "errors": "fiducial", "noise": "season", "gains": "smooth", "beam": "airy",

@@ -1,12 +1,12 @@
-"""Tests of nonred.uvbeam: a beam FITS file built from the poly beam, read back and interpolated."""
+"""Tests of nonred.instrument.uvbeam: a beam FITS file built from the poly beam, read back and interpolated."""
 
 import numpy as np
 import pytest
 
 pyuvdata = pytest.importorskip("pyuvdata")
 
-from nonred.polybeam import PolyBeams, direction_angles, poly_voltage  # noqa: E402
-from nonred.uvbeam import UVBeamBeams  # noqa: E402
+from nonred.instrument.polybeam import PolyBeams, direction_angles, poly_voltage  # noqa: E402
+from nonred.instrument.uvbeam import UVBeamBeams  # noqa: E402
 
 FREQ_GRID = np.arange(100e6, 200.1e6, 5e6)
 ZA = np.radians(np.arange(0.0, 90.01, 0.5))

@@ -1,16 +1,16 @@
-"""Tests of nonred.weighting: binary, uniform and Gaussian baseline weights, through lincal."""
+"""Tests of nonred.calibrate.weighting: binary, uniform and Gaussian baseline weights, through lincal."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from nonred.antennas import draw_antennas, draw_gains
+from nonred.calibrate.redcal import calibrate
+from nonred.calibrate.weighting import MIN_WEIGHT, gaussian_weights, solve_weights
 from nonred.config import ConfigError
-from nonred.layout import build_layout, cutoff_group_mask, minimum_cutoff
-from nonred.redcal import calibrate
-from nonred.simulate import simulate_scenario
-from nonred.weighting import MIN_WEIGHT, gaussian_weights, solve_weights
+from nonred.instrument.antennas import draw_antennas, draw_gains
+from nonred.instrument.layout import build_layout, cutoff_group_mask, minimum_cutoff
+from nonred.simulate.visibilities import simulate_scenario
 
 LAYOUT = build_layout(4, 14.6, split=True)
 FREQS = np.linspace(140e6, 160e6, 8)

@@ -13,7 +13,7 @@ import pytest
 
 from nonred.config import paper_scenarios
 from nonred.io import read_dataset
-from nonred.study import study_plan
+from nonred.study.plan import study_plan
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY_FIGURE_NAMES = (

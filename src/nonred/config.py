@@ -421,9 +421,9 @@ def track_params(config: Mapping[str, Any], name: str) -> dict[str, Any]:
     Raises
     ------
     ConfigError
-        If ``name`` is not defined under ``tracks`` or its entry is invalid (:func:`nonred.tracks.snapshot_lsts`).
+        If ``name`` is not defined under ``tracks`` or its entry is invalid (:func:`nonred.study.tracks.snapshot_lsts`).
     """
-    from nonred.tracks import snapshot_fields, snapshot_lsts, snapshot_times_s
+    from nonred.study.tracks import snapshot_fields, snapshot_lsts, snapshot_times_s
 
     spec = (config.get("tracks") or {}).get(name)
     if spec is None:
@@ -439,7 +439,7 @@ def track_params(config: Mapping[str, Any], name: str) -> dict[str, Any]:
 
 
 def _check_smoothing(config: Mapping[str, Any]) -> None:
-    from nonred.tracks import smoother_parts
+    from nonred.study.tracks import smoother_parts
 
     for name, spec in (config.get("smoothing") or {}).items():
         smoother_parts({"name": name, **(spec or {})})
@@ -551,7 +551,7 @@ def check_config(config: Mapping[str, Any]) -> None:
       (:func:`check_uvbeam_config`).
     - ``smoothing`` entries with a frequency part, a time part or both;
     - ``tracks`` entries with ``start_h < stop_h``, ``step_min > 0`` and at
-      most :data:`nonred.tracks.MAX_SNAPSHOTS` snapshots.
+      most :data:`nonred.study.tracks.MAX_SNAPSHOTS` snapshots.
     """
     f = config["frequency"]
     if not float(f["stop"]) > float(f["start"]):
@@ -569,7 +569,7 @@ def check_config(config: Mapping[str, Any]) -> None:
         raise ConfigError(f"error_sets: {err}") from err
     _check_diffuse(config)
     _check_smoothing(config)
-    from nonred.tracks import check_tracks
+    from nonred.study.tracks import check_tracks
 
     check_tracks(config)
     _check_poly(config)
@@ -588,7 +588,7 @@ def check_uvbeam_config(config: Mapping[str, Any], *, needed: bool = False) -> A
 
     Returns
     -------
-    nonred.uvbeam.UVBeamBeams or None
+    nonred.instrument.uvbeam.UVBeamBeams or None
         One unperturbed antenna of the file's beam; None when the key is not set.
 
     Raises
@@ -597,7 +597,7 @@ def check_uvbeam_config(config: Mapping[str, Any], *, needed: bool = False) -> A
         Naming the key and the path: the key missing while needed, no such file,
         a file pyuvdata's UVBeam cannot read or that is not an az-za beam with an
         X feed, or a band that does not cover ``frequency``
-        (:func:`nonred.uvbeam.check_uvbeam_file`). Raised when the config is read,
+        (:func:`nonred.instrument.uvbeam.check_uvbeam_file`). Raised when the config is read,
         before any job runs, so that nothing is half-written.
     """
     path = (config.get("beam") or {}).get("uvbeam_file")
@@ -608,7 +608,7 @@ def check_uvbeam_config(config: Mapping[str, Any], *, needed: bool = False) -> A
                 "beam FITS file that pyuvdata's UVBeam reads (az-za, E-field or power)"
             )
         return None
-    from nonred.uvbeam import check_uvbeam_file
+    from nonred.instrument.uvbeam import check_uvbeam_file
 
     try:
         return check_uvbeam_file(path, frequencies(config))
@@ -645,7 +645,7 @@ def _check_poly(config: Mapping[str, Any]) -> None:
 def check_cutoffs(config: Mapping[str, Any]) -> dict[str, float]:
     """Stop early if any configured cutoff is below an array's minimum calibratable one.
 
-    The minimum (:func:`nonred.layout.minimum_cutoff`, in multiples of the
+    The minimum (:func:`nonred.instrument.layout.minimum_cutoff`, in multiples of the
     separation) depends only on the shape of the array, so it is computed
     once per ``(hex_num, split)``.
 
@@ -659,7 +659,7 @@ def check_cutoffs(config: Mapping[str, Any]) -> dict[str, float]:
     ConfigError
         Naming the key, the cutoff, the array and its minimum.
     """
-    from nonred.layout import build_layout, minimum_cutoff
+    from nonred.instrument.layout import build_layout, minimum_cutoff
 
     cache: dict[tuple[int, bool], float] = {}
     minima: dict[str, float] = {}

@@ -414,7 +414,7 @@ DEFAULT_LEVELS: dict[str, dict[str, float]] = {
     "pointing": {"low": 0.04, "fiducial": 0.2, "high": 1.0},
 }
 
-#: Levels of the poly-beam perturbations, as :data:`nonred.polybeam.PERTURBATION_LEVELS`
+#: Levels of the poly-beam perturbations, as :data:`nonred.instrument.polybeam.PERTURBATION_LEVELS`
 #: (kept equal by the tests; sources there): ``mainlobe`` and ``stretch`` the standard
 #: deviation about 1, ``rotation`` in deg or ``"uniform"`` in [0, 360) deg,
 #: ``sidelobe`` the ``perturb_scale``.
@@ -617,7 +617,7 @@ def parse_errors(
     Notes
     -----
     A scaled sigma is ``F * fiducial`` in floating point; as
-    :func:`nonred.antennas.draw_antennas` only scales fixed deviates by
+    :func:`nonred.instrument.antennas.draw_antennas` only scales fixed deviates by
     it, ``fiducialx1`` gives exactly the ``fiducial`` antennas.
     """
     types = beam_error_types(beam)

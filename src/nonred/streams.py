@@ -16,7 +16,7 @@ __all__ = ["STREAM", "standard_deviates", "stream_rng"]
 
 #: Fixed identifiers of the random streams (second entry of the seed
 #: sequence). Every random quantity of a scenario has its own entry here,
-#: including the thermal noise of :mod:`nonred.noise`, so that no two share
+#: including the thermal noise of :mod:`nonred.instrument.noise`, so that no two share
 #: a stream. Never renumber an entry: that would change every output.
 STREAM: dict[str, int] = {
     "position": 1,
@@ -27,7 +27,7 @@ STREAM: dict[str, int] = {
     "reflection": 6,
     "noise": 7,
     "diffuse": 21,  # the statistical diffuse sky (seeded by its config entry, not the scenario)
-    "polybeam": 20,  # the poly beam's per-antenna perturbations (nonred.antennas.draw_scenario_antennas)
+    "polybeam": 20,  # the poly beam's per-antenna perturbations (nonred.instrument.antennas.draw_scenario_antennas)
 }
 
 

@@ -3,7 +3,7 @@
 
 rule calibrate:
     input:
-        code=code("layout.py", "redcal", "weighting.py", "pipeline.py", "config.py"),
+        code=code_of("calibrate.py"),
         layout=R("layout/{array}.nc"),
         vis=R("vis/{array}_{beam}_{errors}_s{seed}{axes}.nc"),
     output:
@@ -28,7 +28,7 @@ rule calibrate:
 # "low-pass filtering" of the solutions): results/cal/{stem}_{cut}_smooth-{name}.nc, name a key of `smoothing`.
 rule smooth:
     input:
-        code=code("smoothing.py", "pipeline.py"),
+        code=code_of("smooth.py"),
         cal=R("cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc"),
     output:
         R("cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}_smooth-{smoothing}.nc"),

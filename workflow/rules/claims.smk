@@ -3,7 +3,7 @@
 
 rule redundancy_metrics:
     input:
-        code=code("metrics.py"),
+        code=code_of("redundancy_metrics.py"),
         layout=R("layout/hera.nc"),
         vis=_files("vis", FIGS["fig02"]),
     output:
@@ -23,7 +23,7 @@ rule redundancy_metrics:
 
 rule gain_metrics:
     input:
-        code=code("metrics.py", "redcal"),
+        code=code_of("gain_metrics.py"),
         vis=[R(f"vis/{sc.vis_stem}.nc") for sc in GAIN_SCENARIOS],
         cal=[R(f"cal/{sc.cal_stem}.nc") for sc in GAIN_SCENARIOS],
     output:
@@ -46,7 +46,7 @@ rule gain_metrics:
 
 rule claims:
     input:
-        code=code("claims.py", "metrics.py"),
+        code=code_of("claims.py"),
         cutoffs=R("tables/cutoffs.csv"),
         window=R("metrics/window.csv"),
         scatter=R("metrics/redundancy.csv"),
@@ -72,7 +72,7 @@ rule claims:
 
 rule captions:
     input:
-        code=code("captions.py", "metrics.py"),
+        code=code_of("captions.py"),
         window=R("metrics/window.csv"),
         cutoffs=R("tables/cutoffs.csv"),
         scatter=R("metrics/redundancy.csv"),

@@ -2,6 +2,7 @@
 from nonred.config import figure_scenarios, paper_scenarios, parse_axes, parse_post
 from nonred.config import DIFFUSE_FIGURES, diffuse_params, diffuse_scenarios, track_params
 from nonred.names import SNAPSHOT_AXES_PATTERN, parse_field
+from nonred.workflow.code import code_inputs
 
 # Where this run writes: results/ (the default run) or, with `--config run=NAME` (or `run:` in an
 # overlay), results/runs/NAME/, logs and benchmarks included, so that named runs sit side by side.
@@ -15,36 +16,30 @@ def R(path):
 
 
 SRC = Path(workflow.basedir) / "src" / "nonred"
+SCRIPTS = Path(workflow.basedir) / "workflow" / "scripts"
 FIGS = figure_scenarios(config)
 SCENARIOS = paper_scenarios(config)
 
 
-def code(*modules):
-    """Package modules a rule depends on (a change to them reruns the rule).
+def code_of(script):
+    """The package files rule script ``script`` runs, read from its imports (a change to one reruns the rule).
 
-    A name without ``.py`` is a subpackage (every module in it counts) or,
-    if there is no such directory, the module of that name.
+    The transitive closure within the package of the script's imports (:func:`nonred.workflow.code.code_inputs`),
+    never a hand-typed list.
     """
-    files = []
-    for m in ("__init__.py", "io.py", "workflow.py", "names.py", *modules):
-        path = SRC / m
-        if path.is_dir():
-            files += sorted(str(f) for f in path.glob("*.py"))
-        else:
-            files.append(str(path if path.suffix == ".py" else path.with_suffix(".py")))
-    return files
+    return code_inputs(SCRIPTS / script, SRC)
 
 
 def sky_inputs(wildcards):
     extra = [config["sky"]["path"]] if config["sky"]["source"] == "file" else []
-    return code("sky") + extra
+    return code_of("sky.py") + extra
 
 
 def diffuse_sky_inputs(wildcards):
     """Code of the diffuse sky, and the user's map for a ``file`` model."""
     spec = diffuse_params(config, wildcards.diffuse)
     extra = [spec["path"]] if spec["model"] == "file" else []
-    return code("sky", "streams.py") + extra
+    return code_of("diffuse_sky.py") + extra
 
 
 def diffuse_input(wildcards):
@@ -65,7 +60,7 @@ def uvbeam_input(wildcards):
 
 def signal_inputs(wildcards):
     extra = [config["signal"]["path"]] if config["signal"]["source"] == "table" else []
-    return code("signal.py") + extra
+    return code_of("eor_signal.py") + extra
 
 
 def _files(kind, scenarios):

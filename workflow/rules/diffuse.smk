@@ -5,7 +5,7 @@ DIFFUSE_SCENARIOS = diffuse_scenarios(config)
 
 rule diffuse_metrics:
     input:
-        code=code("metrics.py"),
+        code=code_of("metrics.py"),
         signal=R("signal/eor21.nc"),
         pspec=[R(f"pspec/{sc.stem}.nc") for sc in DIFFUSE_SCENARIOS],
     output:
@@ -28,7 +28,7 @@ rule diffuse_metrics:
 
 rule diffuse_captions:
     input:
-        code=code("captions.py"),
+        code=code_of("diffuse_captions.py"),
         window=R("metrics/window_diffuse.csv"),
     output:
         [R(f"report/captions/{name}.rst") for name in DIFFUSE_FIGURE_NAMES],

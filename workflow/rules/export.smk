@@ -16,7 +16,7 @@ rule export:
 
 rule export_vis:
     input:
-        code=code("export.py"),
+        code=code_of("export_vis.py"),
         layout=R("layout/{array}.nc"),
         vis=R("vis/{array}_{beam}_{errors}_s{seed}{axes}.nc"),
     output:
@@ -39,7 +39,7 @@ rule export_vis:
 
 rule export_cal:
     input:
-        code=code("export.py"),
+        code=code_of("export_cal.py"),
         layout=R("layout/{array}.nc"),
         cal=R("cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.nc"),
     output:

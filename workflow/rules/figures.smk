@@ -7,9 +7,7 @@ for _name, _inputs in FIGURE_INPUTS.items():
         name:
             _name
         input:
-            code=code("plots/__init__.py", "plots/style.py", "plots/make.py", "plots/layout.py", "plots/visibility.py",
-                      "plots/gains.py", "plots/pspec.py", "plots/signal.py", "layout.py", "redcal", "metrics.py",
-                      "signal.py"),
+            code=code_of("figure.py"),
             **_inputs,
         output:
             pdf=R(f"figures/{_name}.pdf"),

@@ -3,7 +3,7 @@
 
 rule layout:
     input:
-        code=code("layout.py"),
+        code=code_of("layout.py"),
         script="workflow/scripts/layout.py",
     output:
         R("layout/{array}.nc"),

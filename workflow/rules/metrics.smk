@@ -3,7 +3,7 @@
 
 rule metrics:
     input:
-        code=code("metrics.py"),
+        code=code_of("metrics.py"),
         signal=R("signal/eor21.nc"),
         pspec=[R(f"pspec/{sc.stem}.nc") for sc in SCENARIOS],
     output:

@@ -37,7 +37,7 @@ rule paper:
 
 rule paper_numbers:
     input:
-        code=code("manuscript.py", "metrics.py", "study.py", "answer.py"),
+        code=code_of("paper_numbers.py"),
         window=R("metrics/window.csv"),
         cutoffs=R("tables/cutoffs.csv"),
         catalog=R("sky/catalog.nc"),

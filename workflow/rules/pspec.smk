@@ -3,7 +3,7 @@
 
 rule pspec:
     input:
-        code=code("layout.py", "beams.py", "polybeam.py", "redcal", "pspec.py", "simulate.py", "pipeline.py", "delay_filter.py"),
+        code=code_of("pspec.py"),
         layout=R("layout/{array}.nc"),
         vis=R("vis/{array}_{beam}_{errors}_s{seed}{axes}.nc"),
         cal=R("cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}.nc"),

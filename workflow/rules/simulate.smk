@@ -5,8 +5,7 @@ rule simulate:
     wildcard_constraints:
         axes=SNAPSHOT_AXES_PATTERN,  # a time track has no vis file (rule study_track simulates it in memory)
     input:
-        code=code("sky", "layout.py", "antennas.py", "streams.py", "beams.py", "simulate.py", "noise.py", "config.py",
-                  "polybeam.py", "uvbeam.py", "workflow.py"),
+        code=code_of("simulate.py"),
         layout=R("layout/{array}.nc"),
         catalog=R("sky/catalog.nc"),
         diffuse=diffuse_input,

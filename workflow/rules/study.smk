@@ -3,7 +3,7 @@
 # calibrates every weighting, forms the power spectra and measures the window, keeping only the numbers (no vis
 # file: the study's disk is its rows; `snakemake results/vis/<scenario>.nc` writes one scenario's data on request).
 from nonred.names import SNAPSHOT_AXES_PATTERN, TRACK_AXES_PATTERN
-from nonred.study import study_plan, study_vis_tasks
+from nonred.study.plan import study_plan, study_vis_tasks
 
 STUDY_PLAN = study_plan(config)
 STUDY_VIS = study_vis_tasks(STUDY_PLAN)
@@ -40,9 +40,7 @@ rule study_vis:
     wildcard_constraints:
         axes=SNAPSHOT_AXES_PATTERN,  # a track (`_track-{name}`): rule study_track
     input:
-        code=code("sky", "layout.py", "antennas.py", "streams.py", "beams.py", "simulate.py", "noise.py", "config.py",
-                  "polybeam.py", "redcal", "weighting.py", "pipeline.py", "metrics.py", "pspec.py", "smoothing.py",
-                  "delay_filter.py", "uvbeam.py", "workflow.py"),
+        code=code_of("study_vis.py"),
         layout=R("layout/{array}.nc"),
         catalog=R("sky/catalog.nc"),
         diffuse=diffuse_input,
@@ -69,16 +67,14 @@ rule study_vis:
 # A time track (`_track-{name}`, config `tracks`): its snapshots simulated and calibrated in memory, in two passes
 # (gains, then power spectra with the smoothed gains); only the rows are written. Memory: one full-core snapshot
 # (~1 GB, as study_vis), the gains, and the snapshots' noise-free data kept for pass 2 (82 MB each, at most 1 GiB:
-# nonred.pipeline.TRACK_CACHE_BYTES; longer tracks simulate each snapshot again instead).
+# nonred.workflow.pipeline.TRACK_CACHE_BYTES; longer tracks simulate each snapshot again instead).
 rule study_track:
     # the study's longest jobs (minutes each) start first, so that no core idles at the end of `-c2 study`
     priority: 1
     wildcard_constraints:
         axes=TRACK_AXES_PATTERN,
     input:
-        code=code("sky", "layout.py", "antennas.py", "streams.py", "beams.py", "simulate.py", "noise.py", "config.py",
-                  "polybeam.py", "redcal", "weighting.py", "pipeline.py", "metrics.py", "pspec.py", "smoothing.py",
-                  "delay_filter.py", "tracks.py", "uvbeam.py", "workflow.py"),
+        code=code_of("study_track.py"),
         layout=R("layout/{array}.nc"),
         catalog=R("sky/catalog.nc"),
         diffuse=diffuse_input,
@@ -104,7 +100,7 @@ rule study_track:
 
 rule study_tables:
     input:
-        code=code("study.py", "metrics.py", "answer.py"),
+        code=code_of("study_tables.py"),
         rows=[R(f"study/rows/{stem}.csv") for stem in STUDY_VIS],
     output:
         window=report(R("study/window.csv"), caption="../report/study_window.rst", category="Study"),
@@ -133,8 +129,7 @@ for _name in STUDY_FIGURES:
         name:
             _name
         input:
-            code=code("study.py", "config.py", "plots/__init__.py", "plots/style.py", "plots/make.py",
-                      "plots/study.py", "plots/practice.py", "plots/diffuse.py", "plots/answer.py", "answer.py"),
+            code=code_of("figure.py"),
             window=R("study/window.csv"),
             optimum=R("study/optimum.csv"),
         output:
@@ -164,7 +159,7 @@ for _name in STUDY_FIGURES:
 
 rule study_captions:
     input:
-        code=code("study.py", "captions.py", "answer.py"),
+        code=code_of("study_captions.py"),
         optimum=R("study/optimum.csv"),
         window=R("study/window.csv"),
         answer=R("study/answer.csv"),

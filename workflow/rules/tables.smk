@@ -3,7 +3,7 @@
 
 rule table_cutoffs:
     input:
-        code=code("layout.py", "tables.py"),
+        code=code_of("table_cutoffs.py"),
         layout=R("layout/hera.nc"),
     output:
         csv=report(R("tables/cutoffs.csv"), caption="../report/cutoffs.rst", category="Tables"),
@@ -25,7 +25,7 @@ rule table_cutoffs:
 
 rule table_errors:
     input:
-        code=code("tables.py"),
+        code=code_of("table_errors.py"),
     output:
         tex=R("tables/errors.tex"),
     params:

@@ -4,9 +4,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from nonred.captions import captions_from_files, figure_captions, table_caption
 from nonred.io import read_dataset, write_text
-from nonred.workflow import start
+from nonred.report.captions import captions_from_files, figure_captions, table_caption
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 inp = snakemake.input

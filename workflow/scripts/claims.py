@@ -2,9 +2,9 @@
 
 import pandas as pd
 
-from nonred.claims import claims_markdown, claims_table, evaluate_claims
 from nonred.io import write_csv, write_text
-from nonred.workflow import start
+from nonred.report.claims import claims_markdown, claims_table, evaluate_claims
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 inp = snakemake.input

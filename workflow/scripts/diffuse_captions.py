@@ -4,9 +4,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from nonred.captions import diffuse_captions
 from nonred.io import write_text
-from nonred.workflow import start
+from nonred.report.captions import diffuse_captions
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 captions = diffuse_captions(pd.read_csv(snakemake.input.window), seed=snakemake.params.seed)

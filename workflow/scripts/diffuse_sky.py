@@ -4,7 +4,7 @@ import numpy as np
 
 from nonred.io import write_dataset
 from nonred.sky.diffuse import diffuse_sky
-from nonred.workflow import start
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 p = snakemake.params

@@ -1,8 +1,8 @@
 """Rule `eor_signal`: the 21 cm power spectrum (committed 21cmFAST table, or a fresh run)."""
 
+from nonred.analyse.signal import read_signal_table, run_21cmfast, signal_dataset
 from nonred.io import write_dataset
-from nonred.signal import read_signal_table, run_21cmfast, signal_dataset
-from nonred.workflow import start
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 s = snakemake.params.signal

@@ -1,8 +1,8 @@
 """Rule `export_cal`: one calibration solution as calfits (degeneracies as fixed by the pipeline)."""
 
-from nonred.export import export_context, gain_to_uvcal, provenance_history, write_calfits
 from nonred.io import read_dataset
-from nonred.workflow import start
+from nonred.report.export import export_context, gain_to_uvcal, provenance_history, write_calfits
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 field = snakemake.params.field

@@ -1,8 +1,15 @@
 """Rule `export_vis`: one vis file as uvh5 (observed visibilities) and calfits (true gains)."""
 
-from nonred.export import export_context, gain_to_uvcal, provenance_history, vis_to_uvdata, write_calfits, write_uvh5
 from nonred.io import read_dataset
-from nonred.workflow import start
+from nonred.report.export import (
+    export_context,
+    gain_to_uvcal,
+    provenance_history,
+    vis_to_uvdata,
+    write_calfits,
+    write_uvh5,
+)
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 field = snakemake.params.field

@@ -1,8 +1,8 @@
 """Figure rules: draw one figure (the paper's 1-12, the study's 13-15) from its input files."""
 
-from nonred.plots.make import make_figure
-from nonred.plots.style import save_figure
-from nonred.workflow import start
+from nonred.report.plots.make import make_figure
+from nonred.report.plots.style import save_figure
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 inputs = {

@@ -2,9 +2,9 @@
 
 import pandas as pd
 
+from nonred.analyse.metrics import gain_metrics
 from nonred.io import read_dataset, write_csv
-from nonred.metrics import gain_metrics
-from nonred.workflow import start
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 rows = []

@@ -1,8 +1,8 @@
 """Rule `layout`: build an array's nominal layout and redundant groups."""
 
+from nonred.instrument.layout import build_layout, hex_sectors, layout_to_dataset
 from nonred.io import write_dataset
-from nonred.layout import build_layout, hex_sectors, layout_to_dataset
-from nonred.workflow import start
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 spec = snakemake.params.spec

@@ -1,8 +1,8 @@
 """Rule `metrics`: window.csv, the clean fraction of the EoR window per scenario."""
 
+from nonred.analyse.metrics import metrics_table, window_metrics
 from nonred.io import read_dataset, write_csv
-from nonred.metrics import metrics_table, window_metrics
-from nonred.workflow import start
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 m = snakemake.params.metrics

@@ -2,10 +2,10 @@
 
 import pandas as pd
 
-from nonred.answer import answer_latex_table
 from nonred.io import read_dataset, write_text
-from nonred.manuscript import answer_latex, claims_latex, paper_macros, study_latex
-from nonred.workflow import start
+from nonred.report.manuscript import answer_latex, claims_latex, paper_macros, study_latex
+from nonred.study.answer import answer_latex_table
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 inp = snakemake.input

@@ -1,8 +1,8 @@
 """Rule `redundancy_metrics`: Fig. 2 as numbers (scatter of the shortest group per error type and level)."""
 
+from nonred.analyse.metrics import scatter_table
 from nonred.io import read_dataset, write_csv
-from nonred.metrics import scatter_table
-from nonred.workflow import start
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 layout = read_dataset(snakemake.input.layout)

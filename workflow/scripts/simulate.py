@@ -1,8 +1,9 @@
-"""Rule `simulate`: non-redundant antennas, gains and visibilities of one scenario (nonred.pipeline)."""
+"""Rule `simulate`: non-redundant antennas, gains and visibilities of one scenario (nonred.workflow.pipeline)."""
 
+from nonred.instrument.noise import noise_rng
 from nonred.io import write_dataset
-from nonred.noise import noise_rng
-from nonred.workflow import scenario_attrs, snapshot_simulator, start
+from nonred.workflow.jobs import scenario_attrs, snapshot_simulator
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 p, wc = snakemake.params, snakemake.wildcards

@@ -4,7 +4,7 @@ import numpy as np
 
 from nonred.io import write_dataset
 from nonred.sky import read_catalog, sky_label, synthetic_catalog
-from nonred.workflow import start
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 sky = snakemake.params.sky

@@ -1,8 +1,8 @@
-"""Rule `smooth`: the gain solutions of one calibration smoothed over frequency (see nonred.pipeline.smooth_cal)."""
+"""Rule `smooth`: one calibration's gain solutions smoothed over frequency (nonred.workflow.pipeline.smooth_cal)."""
 
 from nonred.io import read_dataset, write_dataset
-from nonred.pipeline import smooth_cal
-from nonred.workflow import start
+from nonred.workflow.pipeline import smooth_cal
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 cal = read_dataset(snakemake.input.cal)

@@ -4,9 +4,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from nonred.captions import study_captions
 from nonred.io import write_text
-from nonred.workflow import start
+from nonred.report.captions import study_captions
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 captions = study_captions(

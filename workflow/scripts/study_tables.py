@@ -4,10 +4,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from nonred.answer import answer_markdown, answer_table
 from nonred.io import write_csv, write_text
-from nonred.study import optimum_markdown, optimum_table, study_window
-from nonred.workflow import start
+from nonred.study.answer import answer_markdown, answer_table
+from nonred.study.plan import optimum_markdown, optimum_table, study_window
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 rows = {Path(path).name.removesuffix(".csv"): pd.read_csv(path) for path in snakemake.input.rows}

@@ -1,16 +1,18 @@
-"""Rule `study_track`: every study task of one time track, down to its window metrics (nonred.pipeline.track_rows).
+"""Rule `study_track`: a time track's study tasks, to their window metrics (nonred.workflow.pipeline.track_rows).
 
-The snapshots are simulated in memory (nonred.pipeline.simulate_snapshot at each snapshot's field, noise of
-integration nonred.tracks.track_integration_s from nonred.tracks.snapshot_noise_rng); no vis file is written.
+The snapshots are simulated in memory (nonred.workflow.pipeline.simulate_snapshot at each snapshot's field, noise of
+integration nonred.study.tracks.track_integration_s
+from nonred.study.tracks.snapshot_noise_rng); no vis file is written.
 """
 
 import numpy as np
 import pandas as pd
 
 from nonred.io import read_dataset, write_csv
-from nonred.pipeline import track_rows
-from nonred.tracks import snapshot_noise_rng, track_integration_s
-from nonred.workflow import scenario_attrs, snapshot_simulator, start
+from nonred.study.tracks import snapshot_noise_rng, track_integration_s
+from nonred.workflow.jobs import scenario_attrs, snapshot_simulator
+from nonred.workflow.pipeline import track_rows
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 p, wc = snakemake.params, snakemake.wildcards

@@ -1,15 +1,17 @@
 """Rule `study_vis`: every study task of one snapshot scenario (weighting, smoothing, filter), to its window metrics.
 
-The snapshot is simulated in memory, exactly as rule `simulate` would write it (nonred.workflow.snapshot_simulator);
+The snapshot is simulated in memory, exactly as rule `simulate` would write it
+(nonred.workflow.jobs.snapshot_simulator);
 no vis file is written or read (`snakemake results/vis/<name>.nc` still writes one on request).
 """
 
 import pandas as pd
 
+from nonred.instrument.noise import noise_rng
 from nonred.io import read_dataset, write_csv
-from nonred.noise import noise_rng
-from nonred.pipeline import study_rows
-from nonred.workflow import scenario_attrs, snapshot_simulator, start
+from nonred.workflow.jobs import scenario_attrs, snapshot_simulator
+from nonred.workflow.pipeline import study_rows
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 p, wc = snakemake.params, snakemake.wildcards

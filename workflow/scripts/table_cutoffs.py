@@ -1,9 +1,9 @@
 """Rule `table_cutoffs`: Table 2 of the paper for the HERA core."""
 
+from nonred.instrument.layout import layout_from_dataset
 from nonred.io import read_dataset, write_csv, write_text
-from nonred.layout import layout_from_dataset
-from nonred.tables import cutoff_table, cutoff_table_latex
-from nonred.workflow import start
+from nonred.report.tables import cutoff_table, cutoff_table_latex
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 layout = layout_from_dataset(read_dataset(snakemake.input.layout))

@@ -1,8 +1,8 @@
 """Rule `table_errors`: Table 1 of the paper (the configured error levels)."""
 
 from nonred.io import write_text
-from nonred.tables import errors_table_latex
-from nonred.workflow import start
+from nonred.report.tables import errors_table_latex
+from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 write_text(

@@ -1,0 +1,1 @@
+"""Calibration: redundant calibration, baseline weightings, smoothing of the solutions."""

@@ -1,0 +1,326 @@
+"""Compiled loops of lincal: the per-baseline passes of one iteration and the Schur-complement assembly.
+
+Every lincal iteration needs a handful of sums over the ~10^4-10^5
+baselines of a channel (group sums, antenna sums, the exact change of
+``chi^2``). Written with numpy, each sum and each product is its own pass
+over per-baseline arrays (about 45 per iteration). Here each kernel makes
+one pass over the data and weights only: ``c = g_a conj(g_b)``, the model
+``c V_g`` and the residual are formed per baseline from the gains and
+group visibilities (which stay in the cache), so no per-baseline state is
+stored or updated. An iteration whose full step is accepted (the usual
+case) makes a single pass: :func:`full_step` forms the visibility step,
+evaluates the full step and the gradient at the point it steps to, group by
+group while the group's baselines are in the cache. The formulas are those of
+:mod:`nonred.calibrate.redcal._gauss_newton`; the results agree with the former
+numpy passes to rounding.
+
+Conventions. All baselines are ``s = +1`` ones ordered by group: the
+baselines of group ``g`` are ``gstart[g]:gstart[g + 1]``, which makes every
+group sum a short, cache-resident loop. ``a``, ``b`` are the antennas of each
+baseline; 2-D arrays have one row per channel; ``rows`` selects the rows a
+kernel works on (the channels still iterating, or those being halved).
+The kernels are compiled with ``fastmath`` (reassociation lets the compiler
+vectorise the sums, contraction uses FMA), which changes results only at
+the rounding level. The rounding then depends on the CPU the kernels are
+compiled for (its SIMD width, whether it has FMA), not on the run: on one
+machine with one build the kernels are deterministic, call after call and
+process after process (``tests/test_docs.py``), which is the
+reproducibility the project promises (``docs/design.md``, "Reproducibility").
+Across CPUs the results differ in the last bits anyway, through OpenBLAS's
+per-CPU kernels, so dropping reassociation would not buy bit-identical
+results there.
+
+The kernels are compiled by numba on first use and cached on disk
+(``cache=True``, one build per CPU model), so later processes only load them.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+_jit = numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+
+
+@_jit
+def gradient(d, w, g, v, gstart, a, b, big, rho, rhs):  # pragma: no cover - compiled
+    """Group elimination and antenna right-hand sides of the Gauss-Newton step.
+
+    Per row and group, with ``c = g_a conj(g_b)`` and ``r = d - c V_g``:
+    ``Omega_g = sum w |c|^2``, ``rho_g = sum w r conj(c) / Omega_g`` (0 for
+    an unweighted group); then for every baseline
+    ``e = conj(V_g) (w r conj(c) - w |c|^2 rho_g)`` is added to ``rhs[a]``
+    and its conjugate to ``rhs[b]``. Writes ``big`` (``Omega``), ``rho`` and
+    ``rhs`` (amplitude part real, phase part imaginary).
+    """
+    n_row, n_grp = big.shape
+    size = 0
+    for gg in range(n_grp):
+        size = max(size, gstart[gg + 1] - gstart[gg])
+    u_b = np.empty(size, dtype=np.complex128)  # w r conj(c) of the group's baselines
+    om_b = np.empty(size)  # w |c|^2
+    for r in range(n_row):
+        rhs[r, :] = 0.0
+        for gg in range(n_grp):
+            lo, hi = gstart[gg], gstart[gg + 1]
+            vg = v[r, gg]
+            om = 0.0
+            u = 0.0j
+            for k in range(lo, hi):
+                ck = g[r, a[k]] * g[r, b[k]].conjugate()
+                wk = w[r, k]
+                uk = (wk * (d[r, k] - ck * vg)) * ck.conjugate()
+                ok = wk * (ck.real * ck.real + ck.imag * ck.imag)
+                u_b[k - lo] = uk
+                om_b[k - lo] = ok
+                om += ok
+                u += uk
+            rh = u / om if om > 0.0 else 0.0j
+            big[r, gg] = om
+            rho[r, gg] = rh
+            vc = vg.conjugate()
+            for k in range(lo, hi):
+                e = (u_b[k - lo] - om_b[k - lo] * rh) * vc
+                rhs[r, a[k]] += e
+                rhs[r, b[k]] += e.conjugate()
+
+
+@_jit
+def visibility_step(w, g, v, big, rho, eps, gstart, a, b, dv):  # pragma: no cover - compiled
+    """``dV_g = rho_g - V_g sum_g w |c|^2 (eps_a + conj(eps_b)) / Omega_g`` (0 for unweighted groups)."""
+    n_row, n_grp = big.shape
+    g2 = np.empty(g.shape[1])
+    for r in range(n_row):
+        for i in range(g.shape[1]):
+            g2[i] = g[r, i].real * g[r, i].real + g[r, i].imag * g[r, i].imag
+        for gg in range(n_grp):
+            if not big[r, gg] > 0.0:
+                dv[r, gg] = 0.0
+                continue
+            s = 0.0j
+            for k in range(gstart[gg], gstart[gg + 1]):
+                s += (w[r, k] * (g2[a[k]] * g2[b[k]])) * (eps[r, a[k]] + eps[r, b[k]].conjugate())
+            dv[r, gg] = rho[r, gg] - v[r, gg] * (s / big[r, gg])
+
+
+@_jit
+def trial(d, w, g, v, dv, eps, rows, t, gstart, a, b, dchi, chi_new):  # pragma: no cover - compiled
+    """The step scaled by ``t[k]`` on row ``rows[k]``: the exact change of ``chi^2`` and the new ``chi^2``.
+
+    With ``c = g_a conj(g_b)``, ``m = c V_g``, ``r = d - m`` and
+    ``f = t (eps_a + conj(eps_b)) + t^2 eps_a conj(eps_b)``, the step
+    changes ``c`` to ``c (1 + f)`` and the model by
+    ``dm = m f + c (1 + f) t dV_g``, exactly; ``dchi = sum w (|dm|^2 - 2
+    Re(conj(r) dm))`` is then free of the cancellation of a difference of
+    two large sums, and ``chi_new = sum w |r - dm|^2``.
+    """
+    n_grp = dv.shape[1]
+    for k_row in range(rows.size):
+        r = rows[k_row]
+        tt = t[k_row]
+        unit = tt == 1.0
+        acc_dm = 0.0
+        acc_cross = 0.0
+        acc_new = 0.0
+        for gg in range(n_grp):
+            vg = v[r, gg]
+            dvg = tt * dv[r, gg]
+            for k in range(gstart[gg], gstart[gg + 1]):
+                ea = eps[r, a[k]]
+                ebc = eps[r, b[k]].conjugate()
+                if unit:
+                    f = ea * ebc + (ea + ebc)
+                else:
+                    f = tt * (ea + ebc) + (tt * tt) * (ea * ebc)
+                ck = g[r, a[k]] * g[r, b[k]].conjugate()
+                mk = ck * vg
+                dm = mk * f + dvg * (ck * f + ck)
+                res = d[r, k] - mk
+                wk = w[r, k]
+                acc_dm += wk * (dm.real * dm.real + dm.imag * dm.imag)
+                acc_cross += wk * (res.real * dm.real + res.imag * dm.imag)
+                rn = res - dm
+                acc_new += wk * (rn.real * rn.real + rn.imag * rn.imag)
+        dchi[k_row] = acc_dm - 2.0 * acc_cross
+        chi_new[k_row] = acc_new
+
+
+@_jit
+def residual_power(d, w, g, v, rows, gstart, a, b, out):  # pragma: no cover - compiled
+    """``out[k] = sum_b w |d - g_a conj(g_b) V_g|^2`` on row ``rows[k]`` (``chi^2``)."""
+    for k_row in range(rows.size):
+        r = rows[k_row]
+        acc = 0.0
+        for gg in range(gstart.size - 1):
+            vg = v[r, gg]
+            for k in range(gstart[gg], gstart[gg + 1]):
+                res = d[r, k] - g[r, a[k]] * g[r, b[k]].conjugate() * vg
+                acc += w[r, k] * (res.real * res.real + res.imag * res.imag)
+        out[k_row] = acc
+
+
+@_jit
+def model_weights(w, g, v, rows, gstart, a, b, out):  # pragma: no cover - compiled
+    """``out[k, b] = w |g_a g_b V_g|^2`` on row ``rows[k]``: the baseline weights of the normal matrices."""
+    for k_row in range(rows.size):
+        r = rows[k_row]
+        for gg in range(gstart.size - 1):
+            vg = v[r, gg]
+            v2 = vg.real * vg.real + vg.imag * vg.imag
+            for k in range(gstart[gg], gstart[gg + 1]):
+                ga, gb = g[r, a[k]], g[r, b[k]]
+                amp2 = (ga.real * ga.real + ga.imag * ga.imag) * (gb.real * gb.real + gb.imag * gb.imag)
+                out[k_row, k] = w[r, k] * (amp2 * v2)
+
+
+@_jit
+def schur_terms(q, gstart, a, b, dense_col, row_start, pair_order, s_amp, s_ph, mh_amp, mh_ph):  # pragma: no cover
+    """Assemble one channel's Schur complements, all but the Gram product of the dense groups.
+
+    For baseline weights ``q`` (one channel) writes, in the upper triangle
+    (``s[x, y]``, ``x <= y``) of ``s_amp`` / ``s_ph``, the pair terms
+    ``+-q`` and the degrees of ``P^T Q P`` minus the Gram terms
+    ``q_b q_b' / D_g`` of the groups with ``dense_col[g] < 0`` (every
+    ordered baseline pair of the group, entries below the diagonal
+    dropped), and for the other groups row ``dense_col[g]`` of
+    ``(B D^-1/2)^T`` (``mh_amp``: ``+`` on both antennas, ``mh_ph``: ``+``
+    on ``a``, ``-`` on ``b``; one contiguous row per group). The pair terms
+    are written row by row as the upper triangle is cleared
+    (``pair_order[row_start[x]:row_start[x + 1]]`` are the baselines whose
+    smaller antenna is ``x``), so that pass streams through the matrices.
+    The upper triangles and ``mh`` are overwritten; the lower triangles are
+    not referenced.
+    """
+    n_ant = s_amp.shape[0]
+    for x in range(n_ant):
+        for y in range(x, n_ant):
+            s_amp[x, y] = 0.0
+            s_ph[x, y] = 0.0
+        for p in range(row_start[x], row_start[x + 1]):
+            k = pair_order[p]
+            y = max(a[k], b[k])
+            s_amp[x, y] += q[k]
+            s_ph[x, y] -= q[k]
+    deg = np.zeros(n_ant)
+    for g in range(gstart.size - 1):
+        lo, hi = gstart[g], gstart[g + 1]
+        col = dense_col[g]
+        if col >= 0:
+            mh_amp[col, :] = 0.0
+            mh_ph[col, :] = 0.0
+        tot = 0.0
+        for k in range(lo, hi):
+            qk = q[k]
+            tot += qk
+            deg[a[k]] += qk
+            deg[b[k]] += qk
+        if not tot > 0.0:
+            continue
+        inv_sqrt = 1.0 / np.sqrt(tot)
+        if col >= 0:
+            for k in range(lo, hi):
+                qs = q[k] * inv_sqrt
+                mh_amp[col, a[k]] += qs
+                mh_amp[col, b[k]] += qs
+                mh_ph[col, a[k]] += qs
+                mh_ph[col, b[k]] -= qs
+            continue
+        for k1 in range(lo, hi):
+            q1 = q[k1] * inv_sqrt
+            a1, b1 = a[k1], b[k1]
+            for k2 in range(lo, hi):
+                p = q1 * (q[k2] * inv_sqrt)
+                a2, b2 = a[k2], b[k2]
+                if a1 <= a2:
+                    s_amp[a1, a2] -= p
+                    s_ph[a1, a2] -= p
+                if a1 <= b2:
+                    s_amp[a1, b2] -= p
+                    s_ph[a1, b2] += p
+                if b1 <= a2:
+                    s_amp[b1, a2] -= p
+                    s_ph[b1, a2] += p
+                if b1 <= b2:
+                    s_amp[b1, b2] -= p
+                    s_ph[b1, b2] -= p
+    for i in range(n_ant):
+        s_amp[i, i] += deg[i]
+        s_ph[i, i] += deg[i]
+
+
+@_jit
+def full_step(d, w, g, v, big, rho, eps, gstart, a, b, dv, dchi, chi_new, big_new, rho_new, rhs_new):  # noqa: E501  # pragma: no cover
+    """The visibility step, the full step's ``chi^2`` and the gradient at the full step, in one pass.
+
+    Per row and group: ``dV_g`` as :func:`visibility_step` computes it; then,
+    for the step at ``t = 1``, the exact ``dchi`` and ``chi_new`` of
+    :func:`trial`; then the group elimination and antenna right-hand sides
+    of :func:`gradient` at the stepped point ``g (1 + eps)``, ``V + dV``,
+    written to ``big_new``, ``rho_new``, ``rhs_new`` (valid for the next
+    iteration if the full step is accepted). The three use the same
+    baselines of a group one after the other while they are in the cache,
+    so one iteration reads the data and weights once instead of three
+    times; the formulas and their order of operations are those of the
+    three separate kernels.
+    """
+    n_row, n_grp = big.shape
+    n_ant = g.shape[1]
+    size = 0
+    for gg in range(n_grp):
+        size = max(size, gstart[gg + 1] - gstart[gg])
+    u_b = np.empty(size, dtype=np.complex128)
+    om_b = np.empty(size)
+    g2 = np.empty(n_ant)
+    gn = np.empty(n_ant, dtype=np.complex128)
+    for r in range(n_row):
+        for i in range(n_ant):
+            g2[i] = g[r, i].real * g[r, i].real + g[r, i].imag * g[r, i].imag
+            gn[i] = g[r, i] * (1.0 + eps[r, i])
+        rhs_new[r, :] = 0.0
+        acc_dm = 0.0
+        acc_cross = 0.0
+        acc_new = 0.0
+        for gg in range(n_grp):
+            lo, hi = gstart[gg], gstart[gg + 1]
+            vg = v[r, gg]
+            if big[r, gg] > 0.0:
+                s = 0.0j
+                for k in range(lo, hi):
+                    s += (w[r, k] * (g2[a[k]] * g2[b[k]])) * (eps[r, a[k]] + eps[r, b[k]].conjugate())
+                dvg = rho[r, gg] - vg * (s / big[r, gg])
+            else:
+                dvg = 0.0j
+            dv[r, gg] = dvg
+            vn = vg + dvg
+            om = 0.0
+            u = 0.0j
+            for k in range(lo, hi):
+                ea = eps[r, a[k]]
+                ebc = eps[r, b[k]].conjugate()
+                f = ea * ebc + (ea + ebc)
+                ck = g[r, a[k]] * g[r, b[k]].conjugate()
+                mk = ck * vg
+                dm = mk * f + dvg * (ck * f + ck)
+                res = d[r, k] - mk
+                wk = w[r, k]
+                acc_dm += wk * (dm.real * dm.real + dm.imag * dm.imag)
+                acc_cross += wk * (res.real * dm.real + res.imag * dm.imag)
+                rn = res - dm
+                acc_new += wk * (rn.real * rn.real + rn.imag * rn.imag)
+                cn = gn[a[k]] * gn[b[k]].conjugate()
+                uk = (wk * (d[r, k] - cn * vn)) * cn.conjugate()
+                ok = wk * (cn.real * cn.real + cn.imag * cn.imag)
+                u_b[k - lo] = uk
+                om_b[k - lo] = ok
+                om += ok
+                u += uk
+            rh = u / om if om > 0.0 else 0.0j
+            big_new[r, gg] = om
+            rho_new[r, gg] = rh
+            vc = vn.conjugate()
+            for k in range(lo, hi):
+                e = (u_b[k - lo] - om_b[k - lo] * rh) * vc
+                rhs_new[r, a[k]] += e
+                rhs_new[r, b[k]] += e.conjugate()
+        dchi[r] = acc_dm - 2.0 * acc_cross
+        chi_new[r] = acc_new

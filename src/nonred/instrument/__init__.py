@@ -1,0 +1,1 @@
+"""Instruments: the array, the antennas' beams and errors, thermal noise."""

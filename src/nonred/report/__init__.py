@@ -1,0 +1,1 @@
+"""Reporting: figures, tables, claims, captions, the manuscript's numbers, generated docs, export."""

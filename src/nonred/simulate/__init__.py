@@ -1,0 +1,1 @@
+"""Simulation: visibilities of a non-redundant array."""

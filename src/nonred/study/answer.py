@@ -1,0 +1,471 @@
+"""The study's answer for HERA: the best weighting with every axis on, and with each axis switched off in turn.
+
+The study slice ``hera`` (an *ablation slice*, :mod:`nonred.study.plan`) runs
+one scenario with every realism axis on (HERA's fitted beam with its
+per-antenna perturbations and misplaced dishes, the diffuse sky, a cable
+reflection, a season of noise, the H6C smoother and the delay filter) and
+the same scenario with exactly one axis returned to the paper's choice.
+:func:`answer_table` reduces the slice's rows of ``results/study/window.csv``
+to one row per scenario and metric: the best weighting by the seed mean
+(ties as in :func:`nonred.study.plan.optimum_table`), its clean fraction with
+the seed scatter, the gain over calibrating on every baseline (``nocut``,
+HERA's practice), and the weightings within one standard deviation of the
+best. :func:`answer_markdown` writes it as ``results/study/answer.md``,
+:func:`answer_latex_table` as the manuscript's table
+(``results/paper/answer_table.tex``). :func:`verdict` and
+:func:`shift_sentence` put into words what the table says (whether calibrating
+on every baseline does as well as the best weighting; which ablation moves
+the best clean fraction most), so that the manuscript and the README state
+the conclusions the numbers give, whatever they are.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from nonred.names import STUDY_AXIS_DEFAULTS, weighting_label, weighting_order
+from nonred.study.plan import FULL_SCENARIO, GROUP_COLUMNS, optimum_table, require_columns, seed_statistics
+
+__all__ = [
+    "ANSWER_COLUMNS",
+    "ANSWER_METRICS",
+    "ANSWER_SLICE",
+    "METRIC_NAMES",
+    "REFERENCE",
+    "answer_latex_table",
+    "answer_markdown",
+    "answer_table",
+    "ablation_shifts",
+    "nocut_ties",
+    "shift_clause",
+    "shift_sentence",
+    "verdict",
+]
+
+#: The study slice the answer is read from.
+ANSWER_SLICE = "hera"
+#: The clean fractions the answer ranks by: the low-k corner, then the whole window.
+ANSWER_METRICS = ("f_clean_lowk_1", "f_clean_1")
+#: The weighting the gain is measured against: every baseline calibrated (HERA's practice).
+REFERENCE = "nocut"
+#: What each metric measures, in words (the tables, the captions, the figure).
+METRIC_NAMES = {
+    "f_clean_lowk_1": "low-k corner",
+    "f_clean_1": "whole window",
+    "f_clean_0.1": "whole window, 0.1 x signal",
+}
+#: The axes of a scenario (the point columns of the study but its slice and scenario name).
+_AXES = tuple(c for c in GROUP_COLUMNS if c not in ("slice", "scenario"))
+#: Columns of :func:`answer_table`.
+ANSWER_COLUMNS = (
+    ("slice", "scenario", "changed")
+    + _AXES
+    + (
+        "metric",
+        "best_weighting",
+        "best_length",
+        "best_mean",
+        "best_std",
+        "n_seeds",
+        "nocut_mean",
+        "nocut_std",
+        "gain_mean",
+        "gain_std",
+        "vs_full",
+        "within_1sd",
+    )
+)
+
+
+def _changed(sub: pd.DataFrame) -> dict[str, str]:
+    """Per scenario, the axes whose values differ from the full scenario's, as ``axis value`` words."""
+    values = {s: {a: sorted(set(g[a].astype(str))) for a in _AXES} for s, g in sub.groupby("scenario", sort=False)}
+    full = values.get(FULL_SCENARIO)
+    out = {}
+    for scenario, axes in values.items():
+        if full is None or scenario == FULL_SCENARIO:
+            out[scenario] = ""
+            continue
+        out[scenario] = "; ".join(f"{a} {', '.join(v)}" for a, v in axes.items() if v != full[a])
+    return out
+
+
+def _paired_std(sub: pd.DataFrame, point: dict[str, Any], metric: str, best: str) -> float:
+    """Sample std over seeds of best minus reference (same seed); NaN with fewer than two seeds having both."""
+    mask = np.ones(len(sub), dtype=bool)
+    for col in GROUP_COLUMNS:
+        mask &= (sub[col].astype(str) == str(point[col])).to_numpy()
+    rows = sub[mask]
+    pivot = rows.pivot_table(index="seed", columns="weighting", values=metric, aggfunc="first")
+    diff = (pivot[best] - pivot[REFERENCE]).astype(float).dropna()
+    return float(diff.std(ddof=1)) if len(diff) >= 2 else math.nan
+
+
+def answer_table(
+    window: pd.DataFrame,
+    *,
+    slice_name: str = ANSWER_SLICE,
+    metrics: Iterable[str] = ANSWER_METRICS,
+) -> pd.DataFrame:
+    """The best weighting of each scenario of an ablation slice, and its gain over ``nocut``.
+
+    Parameters
+    ----------
+    window : pandas.DataFrame
+        ``results/study/window.csv`` (:func:`nonred.study.plan.study_window`): columns
+        :data:`nonred.study.plan.GROUP_COLUMNS`, ``seed``, ``weighting`` and the metrics.
+    slice_name : str, optional
+        The ablation slice (default :data:`ANSWER_SLICE`).
+    metrics : iterable of str, optional
+        Clean-fraction columns, higher is better (default :data:`ANSWER_METRICS`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`ANSWER_COLUMNS`, one row per point of the slice (one
+        per scenario when each scenario has one value per axis: ``full``
+        first, then the ablations in config order) and metric (in
+        ``metrics`` order):
+
+        - ``changed``: the axes an ablation changed, ``axis value`` joined
+          by ``;`` (empty for ``full``);
+        - ``best_weighting``, ``best_mean``, ``best_std``, ``n_seeds``,
+          ``within_1sd`` as in :func:`nonred.study.plan.optimum_table` (ties go
+          to the shorter effective length; a single seed gives
+          ``best_std`` NaN, and ``within_1sd`` then holds the tied
+          weightings only); ``best_length`` is the best weighting's
+          effective length in separations (``inf`` for ``nocut``);
+        - ``nocut_mean``, ``nocut_std``: the seed mean and std of
+          :data:`REFERENCE`;
+        - ``gain_mean``: ``best_mean - nocut_mean`` (0 when ``nocut`` is
+          best); ``gain_std``: the sample std over seeds of the per-seed
+          difference best minus ``nocut`` (the seeds share antenna errors,
+          gains and noise, so the difference is paired), NaN with fewer
+          than two seeds;
+        - ``vs_full``: ``best_mean`` minus that of the ``full`` scenario at
+          the same metric (what switching the axis off changes; NaN without a
+          ``full`` scenario or when it has several points).
+
+        Empty (with these columns) when the window has no row of the slice.
+
+    Raises
+    ------
+    ValueError
+        If a point of the slice has no finite ``nocut`` value (the gain
+        needs the reference), or the window lacks a needed column.
+    """
+    metrics = list(metrics)
+    if "slice" not in window.columns:
+        raise ValueError("window lacks column slice")
+    sub = window[window["slice"].astype(str) == slice_name]
+    if sub.empty:
+        return pd.DataFrame(columns=list(ANSWER_COLUMNS))
+    optimum = optimum_table(sub, metrics=metrics)
+    later = {**STUDY_AXIS_DEFAULTS, "scenario": FULL_SCENARIO}  # axes a table written before them lacks
+    sub = sub.assign(**{c: v for c, v in later.items() if c not in sub.columns})
+    sub = sub.assign(**{c: sub[c].astype(str) for c in GROUP_COLUMNS if c in sub.columns})
+    stats = seed_statistics(sub, metrics=metrics)
+    ref = stats[stats["weighting"] == REFERENCE].set_index(list(GROUP_COLUMNS) + ["metric"])
+    changed = _changed(sub)
+    rows = []
+    for r in optimum.to_dict("records"):
+        key = tuple(str(r[c]) for c in GROUP_COLUMNS) + (r["metric"],)
+        if key not in ref.index or not np.isfinite(float(ref.loc[key, "mean"])):
+            raise ValueError(
+                f"slice {slice_name!r}, scenario {r['scenario']!r}, {r['metric']}: no finite {REFERENCE!r} row; "
+                f"the answer's gain is measured against {REFERENCE} (add it to the slice's weightings)"
+            )
+        nocut_mean, nocut_std = float(ref.loc[key, "mean"]), float(ref.loc[key, "std"])
+        best = str(r["best_weighting"])
+        gain_std = _paired_std(sub, r, r["metric"], best) if best else math.nan
+        rows.append(
+            {
+                "slice": slice_name,
+                "scenario": r["scenario"],
+                "changed": changed.get(r["scenario"], ""),
+                **{a: r[a] for a in _AXES},
+                "metric": r["metric"],
+                "best_weighting": best,
+                "best_length": float(stats.loc[stats["weighting"] == best, "length"].iloc[0]) if best else math.nan,
+                "best_mean": float(r["best_mean"]),
+                "best_std": float(r["best_std"]),
+                "n_seeds": int(r["n_seeds"]),
+                "nocut_mean": nocut_mean,
+                "nocut_std": nocut_std,
+                "gain_mean": float(r["best_mean"]) - nocut_mean,
+                "gain_std": gain_std,
+                "within_1sd": r["within_1sd"],
+            }
+        )
+    out = pd.DataFrame(rows)
+    full = out[out["scenario"] == FULL_SCENARIO].groupby("metric")
+    full_mean = full["best_mean"].first().where(full.size() == 1)
+    out["vs_full"] = out["best_mean"] - out["metric"].map(full_mean).astype(float)
+    order = {m: i for i, m in enumerate(metrics)}
+    scen = {s: i for i, s in enumerate(dict.fromkeys(out["scenario"]))}
+    out = out.sort_values(
+        ["metric", "scenario"], key=lambda s: s.map(order) if s.name == "metric" else s.map(scen), kind="mergesort"
+    )
+    return out[list(ANSWER_COLUMNS)].reset_index(drop=True).astype({"n_seeds": int})
+
+
+def _pct(value: float, std: float | None = None, *, signed: bool = False) -> str:
+    """A clean fraction (or a difference of two) in per cent, with its scatter; ``n/a`` for NaN."""
+    if not np.isfinite(value):
+        return "n/a"
+    text = f"{100 * value:+.1f}" if signed else f"{100 * value:.1f}"
+    if std is not None and np.isfinite(std):
+        text += f" ± {100 * std:.1f}"
+    return text
+
+
+def answer_markdown(answer: pd.DataFrame, *, metrics: Sequence[str] = ANSWER_METRICS) -> str:
+    """The answer table as Markdown: one table per metric, one row per scenario.
+
+    Parameters
+    ----------
+    answer : pandas.DataFrame
+        :func:`answer_table`.
+    metrics : sequence of str, optional
+        The metrics tabulated, in this order (those absent from ``answer`` are skipped).
+
+    Returns
+    -------
+    str
+        A heading, a sentence on how to read the table, and per metric a pipe
+        table: scenario, what it changed, the best weighting, its clean
+        fraction (per cent, mean ± std over seeds), that of ``nocut``, the
+        gain over ``nocut`` (percentage points, ± the std of the paired
+        per-seed difference), the change against the full scenario, the
+        weightings within one standard deviation (lengths in separations)
+        and the number of seeds. Ends with a newline.
+    """
+    require_columns(answer, ANSWER_COLUMNS, name="answer")
+    lines = [
+        "# The answer for HERA: the best calibration weighting with every axis on, and each axis off in turn",
+        "",
+        (
+            "Clean fraction of the EoR window in per cent, mean ± standard deviation over seeds; the gain is the "
+            "best weighting's mean minus that of no cutoff (percentage points; ± the standard deviation of the "
+            "per-seed difference); 'vs full' is the best clean fraction minus that of the scenario with every axis "
+            "on; 'within 1 sd' lists the weightings whose mean is within one standard deviation (of the best) of "
+            "the best, by effective length in separations (cutoff X, Gaussian gX, none = no cutoff). With one "
+            "seed there is no scatter (n/a) and 'within 1 sd' lists the tied weightings only."
+        ),
+    ]
+    if answer.empty:
+        return "\n".join(lines + ["", f"No answer: study slice '{ANSWER_SLICE}' not run."]) + "\n"
+    for metric in metrics:
+        part = answer[answer["metric"] == metric]
+        if part.empty:
+            continue
+        lines += ["", f"## {METRIC_NAMES.get(metric, metric)} (`{metric}`)", ""]
+        lines += [
+            "| scenario | changed | best | clean (%) | no cutoff (%) | gain (points) | vs full (points) | "
+            "within 1 sd | seeds |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for r in part.to_dict("records"):
+            within = _ticks(r["within_1sd"])
+            cells = [
+                str(r["scenario"]),
+                str(r["changed"]) or "(every axis on)",
+                str(r["best_weighting"]) or "n/a",
+                _pct(float(r["best_mean"]), float(r["best_std"])),
+                _pct(float(r["nocut_mean"]), float(r["nocut_std"])),
+                _pct(float(r["gain_mean"]), float(r["gain_std"]), signed=True),
+                "" if r["scenario"] == FULL_SCENARIO else _pct(float(r["vs_full"]), signed=True),
+                ", ".join(within),
+                str(r["n_seeds"]),
+            ]
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _ticks(names: str) -> list[str]:
+    """Weighting names as short lengths: ``3`` (cutoff), ``g3`` (Gaussian width), ``none``, by effective length."""
+    out = []
+    for w in sorted(filter(None, str(names).split(";")), key=weighting_order):
+        scale = weighting_label(w, style="scale")
+        out.append(f"g{scale}" if w.startswith("gauss") else scale)
+    return out
+
+
+# --- the answer in words -----------------------------------------------------------------------------------------
+
+
+def _finite(value: object) -> float:
+    """``float(value)``, NaN for an empty or non-numeric cell (a csv read with ``keep_default_na=False``)."""
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _points(value: object) -> str:
+    """A difference of clean fractions in signed percentage points (``+18.3``), ``n/a`` for NaN."""
+    return _pct(_finite(value), signed=True)
+
+
+def nocut_ties(row: dict[str, Any]) -> bool:
+    """Whether calibrating on every baseline does as well as the best weighting of an answer row.
+
+    True when ``nocut`` is the best weighting or among the weightings within
+    one standard deviation of the best (``within_1sd``; with one seed, the
+    weightings tied with the best), i.e. by the criterion that
+    :func:`nonred.study.plan.optimum_table` uses for "as good as the best".
+    """
+    within = set(filter(None, str(row.get("within_1sd", "")).split(";")))
+    return str(row.get("best_weighting", "")) == REFERENCE or REFERENCE in within
+
+
+def verdict(row: dict[str, Any]) -> str:
+    """Whether the weighting matters at one answer row, in words (no markup; a clause without a full stop).
+
+    ``calibrating on every baseline does as well (a tie)`` (one seed) or ``... as well, within the scatter over
+    seeds`` when :func:`nocut_ties`; ``... does as well to within 0.05 points`` when the gain over ``nocut``
+    rounds to zero at the quoted precision; otherwise ``calibrating on every baseline keeps <gain> points less of
+    it clean`` (with ``± std`` of the paired per-seed difference where there is one).
+    """
+    if nocut_ties(row):
+        n_seeds = _finite(row.get("n_seeds", 1))
+        if np.isfinite(n_seeds) and n_seeds > 1:
+            return "calibrating on every baseline does as well, within the scatter over seeds"
+        return "calibrating on every baseline does as well (a tie)"
+    gain = _finite(row.get("gain_mean"))
+    if not np.isfinite(gain):
+        return "the gain over calibrating on every baseline is not known"
+    if abs(gain) < 0.0005:  # +0.0 points as quoted
+        return "calibrating on every baseline does as well to within 0.05 points"
+    return f"calibrating on every baseline keeps {_pct(gain, _finite(row.get('gain_std')))} points less of it clean"
+
+
+def ablation_shifts(answer: pd.DataFrame, metric: str) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
+    """The ablations that raise and that lower the best clean fraction most against the ``full`` scenario.
+
+    Returns
+    -------
+    (raise, lower) : tuple of dict or None
+        The answer rows (at ``metric``) with the largest positive and the most
+        negative finite ``vs_full``; None where no ablation moves it that way
+        (ties: the first in the table's order, i.e. config order).
+    """
+    if answer.empty or "metric" not in answer.columns:
+        return None, None
+    rows = answer[(answer["metric"] == metric) & (answer["scenario"].astype(str) != FULL_SCENARIO)]
+    rows = [r for r in rows.to_dict("records") if np.isfinite(_finite(r["vs_full"]))]
+    up = [r for r in rows if _finite(r["vs_full"]) > 0]
+    down = [r for r in rows if _finite(r["vs_full"]) < 0]
+    best_up = max(up, key=lambda r: _finite(r["vs_full"])) if up else None
+    best_down = min(down, key=lambda r: _finite(r["vs_full"])) if down else None
+    return best_up, best_down
+
+
+def shift_clause(
+    up: dict[str, Any] | None,
+    down: dict[str, Any] | None,
+    *,
+    code: Callable[[str], str] = lambda s: f"`{s}`",
+    text: Callable[[str], str] = lambda s: s,
+) -> str:
+    """The clause of :func:`shift_sentence` from the two rows of :func:`ablation_shifts` (or None each).
+
+    Each row needs ``scenario``, ``vs_full`` and, optionally, ``changed``.
+    """
+    if up is None and down is None:
+        return text("none moves the best clean fraction")
+
+    def name(r: dict[str, Any]) -> str:
+        changed = str(r.get("changed", "") or "")
+        return code(str(r["scenario"])) + (text(f" ({changed})") if changed else "")
+
+    if up is None:
+        assert down is not None
+        return name(down) + text(
+            f" lowers the best clean fraction most, by {_points(down['vs_full'])} points, and none raises it"
+        )
+    clause = name(up) + text(f" raises the best clean fraction most, by {_points(up['vs_full'])} points, and ")
+    if down is None:
+        return clause + text("none lowers it")
+    return clause + name(down) + text(f" lowers it most, by {_points(down['vs_full'])} points")
+
+
+def shift_sentence(
+    answer: pd.DataFrame,
+    metric: str,
+    *,
+    code: Callable[[str], str] = lambda s: f"`{s}`",
+    text: Callable[[str], str] = lambda s: s,
+) -> str:
+    """Which ablation raises, and which lowers, the best clean fraction most, as a clause (no capital, no full stop).
+
+    For example "`smooth-gains` (gains smooth) raises the best clean fraction most, by +55.5 points, and
+    `airy-beam` (beam airy) lowers it most, by -39.1 points" (:func:`ablation_shifts`; ``none raises it`` or
+    ``none lowers it`` where no ablation moves it that way). ``code`` marks up a scenario name (Markdown
+    backticks by default, ``\\texttt`` for LaTeX) and ``text`` escapes plain text (the identity by default).
+    Empty when the answer has no ablation at ``metric``.
+    """
+    has_ablations = not answer.empty and bool(
+        ((answer["metric"] == metric) & (answer["scenario"].astype(str) != FULL_SCENARIO)).any()
+    )
+    if not has_ablations:
+        return ""
+    up, down = ablation_shifts(answer, metric)
+    return shift_clause(up, down, code=code, text=text)
+
+
+def answer_latex_table(answer: pd.DataFrame, *, metrics: Sequence[str] = ANSWER_METRICS) -> str:
+    """The answer table as a LaTeX ``tabular`` (booktabs) for the manuscript (``results/paper/answer_table.tex``).
+
+    One block per metric (a spanning heading, then one row per scenario: ``full`` first, then the ablations
+    in config order) with the columns scenario, what it changed, the best weighting (``2.31`` a cutoff,
+    ``g3`` a Gaussian width, ``none`` no cutoff, in separations), its clean fraction (per cent, mean
+    $\\pm$ std over seeds), that of ``nocut``, the gain over ``nocut`` and the change against ``full``
+    (percentage points). The float, its caption and its label are the manuscript's. With no answer (the
+    slice not run) a one-row tabular says so.
+    """
+    from nonred.report.manuscript import _latex_escape
+
+    if not answer.empty:
+        require_columns(answer, ANSWER_COLUMNS, name="answer")
+    head = [
+        "% generated by nonred.study.answer.answer_latex_table from results/study/answer.csv; do not edit",
+        r"\begin{tabular}{@{}l>{\raggedright\arraybackslash}p{0.2\linewidth}lllll@{}}",
+        r"\toprule",
+    ]
+    if answer.empty:
+        return "\n".join(head + [rf"\multicolumn{{7}}{{l}}{{study slice \texttt{{{ANSWER_SLICE}}} not run}} \\",
+                                  r"\bottomrule", r"\end{tabular}"]) + "\n"  # fmt: skip
+    lines = head + [
+        r"scenario & changed & best & clean & no cutoff & gain & vs full \\",
+    ]
+
+    def pct(value: object, std: object = None, *, signed: bool = False) -> str:
+        text = _pct(_finite(value), None if std is None else _finite(std), signed=signed)
+        return text.replace(" ± ", r"\,$\pm$\,").replace("-", "$-$")
+
+    for metric in metrics:
+        part = answer[answer["metric"] == metric]
+        if part.empty:
+            continue
+        name = METRIC_NAMES.get(metric, metric).replace("low-k", "low-$k$")
+        lines += [r"\midrule", rf"\multicolumn{{7}}{{@{{}}l}}{{\emph{{{name}}}}} \\", r"\addlinespace[2pt]"]
+        for r in part.to_dict("records"):
+            best = _ticks(str(r["best_weighting"]))
+            cells = [
+                rf"\texttt{{{_latex_escape(str(r['scenario']))}}}",
+                _latex_escape(str(r["changed"])) or "(every axis on)",
+                best[0] if best else "n/a",
+                pct(r["best_mean"], r["best_std"]),
+                pct(r["nocut_mean"], r["nocut_std"]),
+                pct(r["gain_mean"], r["gain_std"], signed=True),
+                "" if str(r["scenario"]) == FULL_SCENARIO else pct(r["vs_full"], signed=True),
+            ]
+            lines.append(" & ".join(cells) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}"]
+    return "\n".join(lines) + "\n"
