@@ -285,3 +285,28 @@ def test_impossible_cutoff_is_named(run):
     )
     assert proc.returncode != 0
     assert "below the minimum calibratable cutoff" in proc.stdout + proc.stderr
+
+
+def _same_as_recorded(table: Path, recorded: Path, keys: list[str]) -> None:
+    """Every column of ``recorded`` has the same strings in ``table`` (new columns and the config hash may differ)."""
+    now = pd.read_csv(table, dtype=str, keep_default_na=False).drop(columns=["config_sha256"])
+    then = pd.read_csv(recorded, dtype=str, keep_default_na=False)
+    assert set(then.columns) <= set(now.columns), sorted(set(then.columns) - set(now.columns))
+    now = now[list(then.columns)].sort_values(keys).reset_index(drop=True)
+    then = then.sort_values(keys).reset_index(drop=True)
+    pd.testing.assert_frame_equal(now, then)
+
+
+def test_reduced_study_rows_as_recorded(run):
+    """The reduced study's rows are those recorded before the redesign (tests/data, session 7), as strings."""
+    _same_as_recorded(
+        run / "results" / "study" / "window.csv", ROOT / "tests" / "data" / "reduced_study_window.csv", ["slice", "stem"]
+    )
+
+
+def test_reduced_paper_window_as_recorded(run):
+    """The reduced paper DAG's window metrics are those recorded before the redesign, as strings."""
+    _same_as_recorded(
+        run / "results" / "metrics" / "window.csv", ROOT / "tests" / "data" / "reduced_paper_window.csv",
+        ["array", "beam", "errors", "seed", "cut", "noise", "field", "gains", "smoothing", "filter", "diffuse"],
+    )
