@@ -300,13 +300,16 @@ def _same_as_recorded(table: Path, recorded: Path, keys: list[str]) -> None:
 def test_reduced_study_rows_as_recorded(run):
     """The reduced study's rows are those recorded before the redesign (tests/data, session 7), as strings."""
     _same_as_recorded(
-        run / "results" / "study" / "window.csv", ROOT / "tests" / "data" / "reduced_study_window.csv", ["slice", "stem"]
+        run / "results" / "study" / "window.csv",
+        ROOT / "tests" / "data" / "reduced_study_window.csv",
+        ["slice", "stem"],
     )
 
 
 def test_reduced_paper_window_as_recorded(run):
     """The reduced paper DAG's window metrics are those recorded before the redesign, as strings."""
     _same_as_recorded(
-        run / "results" / "metrics" / "window.csv", ROOT / "tests" / "data" / "reduced_paper_window.csv",
+        run / "results" / "metrics" / "window.csv",
+        ROOT / "tests" / "data" / "reduced_paper_window.csv",
         ["array", "beam", "errors", "seed", "cut", "noise", "field", "gains", "smoothing", "filter", "diffuse"],
     )
