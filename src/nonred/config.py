@@ -30,7 +30,6 @@ from nonred.names import (
     PSPEC_AXES_PATTERN,
     WEIGHTING_PATTERN,
     ConfigError,
-    check_error_sets,
     format_axes,
     format_cut,
     format_field,
@@ -41,6 +40,7 @@ from nonred.names import (
     weighting_kind,
 )
 from nonred.names import parse_axes as _parse_axes
+from nonred.settings import Band, read_settings
 
 __all__ = [
     "ConfigError",
@@ -77,8 +77,7 @@ __all__ = [
     "figure_scenarios",
     "DIFFUSE_FIGURES",
     "diffuse_scenarios",
-    "diffuse_params",
-    "track_params",
+    "read_settings",
     "deep_merge",
 ]
 
@@ -225,9 +224,8 @@ def scenario_sigmas(config: Mapping[str, Any], errors: str, beam: str) -> dict[s
 
 
 def frequencies(config: Mapping[str, Any]) -> np.ndarray:
-    """The frequency grid, Hz: ``numpy.linspace(start, stop, n_chan)`` (band edges inclusive)."""
-    f = config["frequency"]
-    return np.linspace(float(f["start"]), float(f["stop"]), int(f["n_chan"]))
+    """The frequency grid, Hz: ``numpy.linspace(start, stop, n_chan)`` (band edges inclusive; :class:`Band`)."""
+    return Band.from_config(config["frequency"]).freqs
 
 
 @dataclass(frozen=True, order=True)
@@ -397,72 +395,6 @@ def diffuse_scenarios(config: Mapping[str, Any]) -> list[Scenario]:
     return sorted(found)
 
 
-def diffuse_params(config: Mapping[str, Any], name: str) -> dict[str, Any] | None:
-    """The config ``diffuse`` entry ``name`` with its name (None for ``none``: no diffuse sky).
-
-    Raises
-    ------
-    ConfigError
-        If ``name`` is not defined under ``diffuse``.
-    """
-    if name == NO_DIFFUSE:
-        return None
-    spec = (config.get("diffuse") or {}).get(name)
-    if spec is None:
-        raise ConfigError(
-            f"diffuse {name!r} is not defined under config 'diffuse' ({sorted(config.get('diffuse') or {})})"
-        )
-    return {"name": name, **spec}
-
-
-def track_params(config: Mapping[str, Any], name: str) -> dict[str, Any]:
-    """The config ``tracks`` entry ``name`` with its name, snapshot fields, LSTs and times (a rule's params).
-
-    Raises
-    ------
-    ConfigError
-        If ``name`` is not defined under ``tracks`` or its entry is invalid (:func:`nonred.study.tracks.snapshot_lsts`).
-    """
-    from nonred.study.tracks import snapshot_fields, snapshot_lsts, snapshot_times_s
-
-    spec = (config.get("tracks") or {}).get(name)
-    if spec is None:
-        raise ConfigError(f"track {name!r} is not defined under config 'tracks' ({sorted(config.get('tracks') or {})})")
-    where = f"tracks.{name}"
-    return {
-        "name": name,
-        **{k: float(v) for k, v in spec.items()},
-        "lst_h": [float(h) for h in snapshot_lsts(spec, where=where)],
-        "fields": snapshot_fields(spec, where=where),
-        "times_s": [float(t) for t in snapshot_times_s(spec, where=where)],
-    }
-
-
-def _check_smoothing(config: Mapping[str, Any]) -> None:
-    from nonred.study.tracks import smoother_parts
-
-    for name, spec in (config.get("smoothing") or {}).items():
-        smoother_parts({"name": name, **(spec or {})})
-
-
-def _check_diffuse(config: Mapping[str, Any]) -> None:
-    for name, spec in (config.get("diffuse") or {}).items():
-        key = f"diffuse.{name}"
-        if name == NO_DIFFUSE or not isinstance(name, str) or not name.isalnum() or not name[:1].isalpha():
-            raise ConfigError(f"{key}: a diffuse sky name is lowercase letters and digits, not {NO_DIFFUSE!r}")
-        model = spec.get("model")
-        if model not in DIFFUSE_MODELS:
-            raise ConfigError(f"{key}.model must be one of {DIFFUSE_MODELS}, got {model!r}")
-        if model == "file" and not spec.get("path"):
-            raise ConfigError(f"{key}.path is required when {key}.model is 'file'")
-        if model == "synchrotron":
-            nside = spec.get("nside")
-            if isinstance(nside, bool) or not isinstance(nside, int) or nside < 1 or nside & (nside - 1):
-                raise ConfigError(f"{key}.nside must be a positive power of two, got {nside!r}")
-    if config.get("figure_diffuse") is not None and config["figure_diffuse"] not in (config.get("diffuse") or {}):
-        raise ConfigError(f"figure_diffuse {config['figure_diffuse']!r} is not defined under 'diffuse'")
-
-
 def sweep_scenarios(config: Mapping[str, Any]) -> list[Scenario]:
     """Scenarios of the ``sweeps`` block: each entry's cartesian product, for every seed."""
     out: list[Scenario] = []
@@ -539,23 +471,21 @@ def _check_scenarios(config: Mapping[str, Any], scenarios: Iterable[Scenario]) -
 def check_config(config: Mapping[str, Any]) -> None:
     """Checks beyond the schema; raises :class:`ConfigError` naming the key.
 
-    - ``frequency.stop`` above ``frequency.start``;
+    The config's definitions (band, beam, noise levels, gain structures,
+    smoothers, delay filters, tracks, diffuse skies, error sets and poly
+    levels) are read and checked by :func:`nonred.settings.read_settings`, the one
+    reading the rules' params come from too; besides that:
+
     - ``figure_seed`` one of ``seeds``;
     - every scenario of ``sweeps`` names a defined array and valid wildcards;
     - ``sky.path`` given when ``sky.source`` is ``file``;
-    - ``error_sets`` names that do not clash with the built-in ``{errors}`` grammar;
-    - ``diffuse`` entries with a known model (a ``path`` for ``file``, a
-      power-of-two ``nside`` for ``synchrotron``) and ``figure_diffuse`` one of them;
+    - ``figure_diffuse`` one of ``diffuse``;
+    - ``poly_errors`` complete and its sidelobes below 1;
     - ``beam.uvbeam_file``, when given, a beam file that pyuvdata's UVBeam reads
       and that covers the band, and given when a sweep asks for beam ``uvbeam``
       (:func:`check_uvbeam_config`).
-    - ``smoothing`` entries with a frequency part, a time part or both;
-    - ``tracks`` entries with ``start_h < stop_h``, ``step_min > 0`` and at
-      most :data:`nonred.study.tracks.MAX_SNAPSHOTS` snapshots.
     """
-    f = config["frequency"]
-    if not float(f["stop"]) > float(f["start"]):
-        raise ConfigError(f"frequency.stop ({f['stop']}) must exceed frequency.start ({f['start']})")
+    settings = read_settings(config)
     if int(config["figure_seed"]) not in [int(s) for s in config["seeds"]]:
         raise ConfigError(f"figure_seed {config['figure_seed']} is not one of seeds {list(config['seeds'])}")
     if config["sky"]["source"] == "file" and not config["sky"].get("path"):
@@ -563,15 +493,8 @@ def check_config(config: Mapping[str, Any]) -> None:
     for key in ("calibration", "tables"):
         for c in config[key]["cutoffs"]:
             format_cut(c)
-    try:
-        check_error_sets(config.get("error_sets") or None)
-    except ValueError as err:
-        raise ConfigError(f"error_sets: {err}") from err
-    _check_diffuse(config)
-    _check_smoothing(config)
-    from nonred.study.tracks import check_tracks
-
-    check_tracks(config)
+    if config.get("figure_diffuse") is not None and config["figure_diffuse"] not in settings.diffuse:
+        raise ConfigError(f"figure_diffuse {config['figure_diffuse']!r} is not defined under 'diffuse'")
     _check_poly(config)
     _check_scenarios(config, sweep_scenarios(config))
     check_uvbeam_config(config, needed=any(sc.beam == "uvbeam" for sc in sweep_scenarios(config)))
@@ -611,15 +534,16 @@ def check_uvbeam_config(config: Mapping[str, Any], *, needed: bool = False) -> A
     from nonred.instrument.uvbeam import check_uvbeam_file
 
     try:
-        return check_uvbeam_file(path, frequencies(config))
+        return check_uvbeam_file(path, read_settings(config).band.freqs)
     except ValueError as err:
         raise ConfigError(f"{UVBEAM_FILE_KEY} {str(path)!r}: {err}") from err
 
 
 def _check_poly(config: Mapping[str, Any]) -> None:
-    """``poly_errors`` complete, non-negative and sidelobes below 1; ``poly_outlier`` a valid index and stretch.
+    """``poly_errors`` complete, non-negative and sidelobes below 1 (its stretches: :func:`read_settings`).
 
-    Whether the outlier antenna exists in an array is checked when the antennas are drawn.
+    ``poly_outlier`` is read by :func:`read_settings`; whether the outlier antenna exists in an array is checked
+    when the antennas are drawn.
     """
     from nonred.names import DEFAULT_POLY_LEVELS
 
@@ -633,13 +557,6 @@ def _check_poly(config: Mapping[str, Any]) -> None:
             raise ConfigError(
                 f"poly_errors.sidelobe.{lv} must be below 1 (perturb_scale), got {levels['sidelobe'][lv]}"
             )
-    outlier = config.get("poly_outlier") or {}
-    if outlier:
-        ant, stretch = int(outlier.get("antenna", 0)), float(outlier.get("stretch", 1.1))
-        if not (np.isfinite(stretch) and stretch > 0):
-            raise ConfigError(f"poly_outlier.stretch must be positive, got {stretch!r}")
-        if ant < 0:
-            raise ConfigError(f"poly_outlier.antenna must be a non-negative antenna index, got {ant}")
 
 
 def check_cutoffs(config: Mapping[str, Any]) -> dict[str, float]:

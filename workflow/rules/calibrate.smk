@@ -9,7 +9,8 @@ rule calibrate:
     output:
         R("cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.nc"),
     params:
-        calibration={k: config["calibration"][k] for k in ("tol", "max_iter")},
+        calibration=as_params(SETTINGS.calibration),
+        band=BAND,
         axes=axis_params,
     log:
         R("logs/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}.log"),
@@ -33,7 +34,8 @@ rule smooth:
     output:
         R("cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}_smooth-{smoothing}.nc"),
     params:
-        smoother=lambda wc: smoother_params(wc.smoothing),
+        smoother=lambda wc: as_params(SETTINGS.smoother(wc.smoothing)),
+        band=BAND,
     log:
         R("logs/cal/{array}_{beam}_{errors}_s{seed}{axes}_{cut}_smooth-{smoothing}.log"),
     benchmark:

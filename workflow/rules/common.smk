@@ -1,8 +1,14 @@
 # Shared definitions: scenario lists, code inputs and input functions.
 from nonred.config import figure_scenarios, paper_scenarios, parse_axes, parse_post
-from nonred.config import DIFFUSE_FIGURES, diffuse_params, diffuse_scenarios, track_params
+from nonred.config import DIFFUSE_FIGURES, diffuse_scenarios
 from nonred.names import SNAPSHOT_AXES_PATTERN, parse_field
+from nonred.settings import RULE_MEM_MB, as_params, read_settings
 from nonred.workflow.code import code_inputs
+
+#: The config's definitions, read and checked once (nonred.settings); rule params are the plain forms
+#: (as_params) of the definitions each job's wildcards name, so that a definition no job uses reruns nothing.
+SETTINGS = read_settings(config)
+BAND = as_params(SETTINGS.band)
 
 # Where this run writes: results/ (the default run) or, with `--config run=NAME` (or `run:` in an
 # overlay), results/runs/NAME/, logs and benchmarks included, so that named runs sit side by side.
@@ -37,8 +43,8 @@ def sky_inputs(wildcards):
 
 def diffuse_sky_inputs(wildcards):
     """Code of the diffuse sky, and the user's map for a ``file`` model."""
-    spec = diffuse_params(config, wildcards.diffuse)
-    extra = [spec["path"]] if spec["model"] == "file" else []
+    sky = SETTINGS.diffuse_sky(wildcards.diffuse)
+    extra = [sky.path] if sky is not None and sky.model == "file" else []
     return code_of("diffuse_sky.py") + extra
 
 
@@ -52,7 +58,7 @@ def uvbeam_input(wildcards):
     """The beam file of a ``uvbeam`` scenario (config ``beam.uvbeam_file``), or nothing for the other beams."""
     if wildcards.beam != "uvbeam":
         return []
-    path = config["beam"].get("uvbeam_file")
+    path = SETTINGS.beam.uvbeam_file
     if not path:
         raise ValueError("beam uvbeam needs config beam.uvbeam_file, the path of a beam file pyuvdata's UVBeam reads")
     return [path]
@@ -115,44 +121,47 @@ GAIN_SCENARIOS = _gain_scenarios()
 
 
 def axis_params(wildcards):
-    """The values of the axes beyond the paper for a scenario's ``{axes}`` wildcard (rule params)."""
+    """The axes beyond the paper a scenario's ``{axes}`` names, as rule params (plain forms of nonred.settings).
+
+    ``noise`` (a NoiseLevel), ``gains`` (a GainStructure), ``diffuse`` (a DiffuseSky): None at the paper's value;
+    ``field``; ``track`` (a Track) for a time track only.
+    """
     axes = parse_axes(wildcards.axes, config)
-    noise = None
-    if axes["noise"] != "none":
-        noise = {"name": axes["noise"], "sefd_jy": float(config["noise"]["sefd_jy"]),
-                 "integration_s": float(config["noise"]["levels"][axes["noise"]])}
-    structure = None
-    if axes["gains"] != "smooth":
-        structure = {"name": axes["gains"], **config["gain_structures"][axes["gains"]]}
-    diffuse = None if axes["diffuse"] == "none" else diffuse_params(config, axes["diffuse"])
-    out = {"noise": noise, "field": axes["field"], "gains": structure, "diffuse": diffuse}
+    out = {
+        "noise": as_params(SETTINGS.noise_level(axes["noise"])),
+        "field": axes["field"],
+        "gains": as_params(SETTINGS.gain_structure(axes["gains"])),
+        "diffuse": as_params(SETTINGS.diffuse_sky(axes["diffuse"])),
+    }
     if axes["track"] != "none":  # a time track (rule study_track); a snapshot's params are as before tracks
-        out["track"] = track_params(config, axes["track"])
+        out["track"] = as_params(SETTINGS.track(axes["track"]))
     return out
+
+
+def instrument_params(wildcards):
+    """What a simulating job draws its antennas and gains from: its ``{errors}``'s sigmas for its beam, the beam
+    model (without the beam file, an input), the gain model, the outlier antenna (None unless its sigmas turn it
+    on) and the latitude (nonred.workflow.pipeline.draw_instrument)."""
+    sigmas = SETTINGS.sigmas(wildcards.errors, wildcards.beam)
+    return {
+        "sigmas": sigmas,
+        "beam": as_params(SETTINGS.beam.simulation()),
+        "gains": as_params(SETTINGS.gains),
+        "outlier": as_params(SETTINGS.outlier_for(sigmas)),
+        "lat_deg": SETTINGS.lat_deg,
+    }
 
 
 def export_field(wildcards):
     """The scenario's field: zenith RA from its ``{axes}`` (the paper's by default) and the latitude."""
-    return {"ra0_deg": parse_field(axis_params(wildcards)["field"]), "lat_deg": config["sky"]["lat_deg"]}
-
-
-def smoother_params(name):
-    """The configured frequency smoother ``name`` (config ``smoothing``), with its name."""
-    try:
-        spec = config["smoothing"][name]
-    except KeyError:
-        raise ValueError(f"smoothing {name!r} is not defined under config 'smoothing'") from None
-    return {"name": name, **spec}
+    return {"ra0_deg": parse_field(axis_params(wildcards)["field"]), "lat_deg": SETTINGS.lat_deg}
 
 
 def post_params(wildcards):
-    """What was done after the gain solve, as rule params -- the smoother and the delay filter, or None each."""
+    """What was done after the gain solve, as rule params -- the smoother and the delay filter (checked on the
+    job's array), or None each."""
     post = parse_post(wildcards.calaxes, wildcards.psaxes)
-    smoothing = None if post["smoothing"] == "none" else smoother_params(post["smoothing"])
-    filt = None
-    if post["filter"] != "none":
-        try:
-            filt = {"name": post["filter"], **config["filters"][post["filter"]]}
-        except KeyError:
-            raise ValueError(f"filter {post['filter']!r} is not defined under config 'filters'") from None
-    return {"smoothing": smoothing, "filter": filt}
+    return {
+        "smoothing": as_params(SETTINGS.smoother(post["smoothing"])),
+        "filter": as_params(SETTINGS.delay_filter(post["filter"], wildcards.array)),
+    }

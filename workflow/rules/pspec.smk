@@ -10,8 +10,9 @@ rule pspec:
     output:
         R("pspec/{array}_{beam}_{errors}_s{seed}{axes}_{cut}{calaxes}{psaxes}.nc"),
     params:
-        pspec=config["pspec"],
-        aperture=config["beam"]["aperture"],
+        pspec=as_params(SETTINGS.pspec),
+        aperture=SETTINGS.beam.aperture,
+        band=BAND,
         axes=axis_params,
         post=post_params,
     log:

@@ -13,21 +13,15 @@ rule simulate:
     output:
         R("vis/{array}_{beam}_{errors}_s{seed}{axes}.nc"),
     params:
-        frequency=config["frequency"],
-        beam=config["beam"],
-        levels=config["errors"],
-        gains=config["gains"],
-        lat_deg=config["sky"]["lat_deg"],
-        error_sets=config["error_sets"],
-        poly_levels=config.get("poly_errors"),
-        poly_outlier=config.get("poly_outlier"),
+        band=BAND,
+        instrument=instrument_params,
         axes=axis_params,
     log:
         R("logs/vis/{array}_{beam}_{errors}_s{seed}{axes}.log"),
     benchmark:
         R("benchmarks/vis/{array}_{beam}_{errors}_s{seed}{axes}.tsv")
     resources:
-        mem_mb=2000,
+        mem_mb=RULE_MEM_MB["simulate"],
         runtime=10,
     conda:
         "../envs/nonred.yaml"

@@ -28,14 +28,14 @@ rule diffuse_sky:
     output:
         R("sky/diffuse-{diffuse}.nc"),
     params:
-        spec=lambda wc: diffuse_params(config, wc.diffuse),
-        frequency=config["frequency"],
+        sky=lambda wc: as_params(SETTINGS.diffuse_sky(wc.diffuse)),
+        band=BAND,
     log:
         R("logs/sky/diffuse-{diffuse}.log"),
     benchmark:
         R("benchmarks/sky/diffuse-{diffuse}.tsv")
     resources:
-        mem_mb=2000,
+        mem_mb=RULE_MEM_MB["diffuse_sky"],
         runtime=10,
     conda:
         "../envs/nonred.yaml"

@@ -7,24 +7,25 @@ from nonred.study.plan import study_plan, study_vis_tasks
 
 STUDY_PLAN = study_plan(config)
 STUDY_VIS = study_vis_tasks(STUDY_PLAN)
-# The params of both study rules: what the simulation needs (as rule simulate's) and what the tasks need.
-STUDY_PARAMS = dict(
-    smoothing=config.get("smoothing") or {},
-    filters=config.get("filters") or {},
-    calibration={k: config["calibration"][k] for k in ("tol", "max_iter")},
-    pspec=config["pspec"],
-    aperture=config["beam"]["aperture"],
-    metrics=config["metrics"],
-    frequency=config["frequency"],
-    beam=config["beam"],
-    levels=config["errors"],
-    gains=config["gains"],
-    lat_deg=config["sky"]["lat_deg"],
-    error_sets=config["error_sets"],
-    poly_levels=config.get("poly_errors"),
-    poly_outlier=config.get("poly_outlier"),
-    axes=axis_params,
-)
+
+
+def study_params(wildcards):
+    """The params of a study job beyond its tasks: the smoothers and filters its tasks name (no others), the
+    calibration, power-spectrum and window settings, and what the simulation needs (as rule simulate's)."""
+    tasks = STUDY_VIS[f"{wildcards.array}_{wildcards.beam}_{wildcards.errors}_s{wildcards.seed}{wildcards.axes}"]
+    smoothers = sorted({sm for _, sm, _ in tasks} - {"none"})
+    filters = sorted({fl for _, _, fl in tasks} - {"none"})
+    return {
+        "tasks": tasks,
+        "smoothers": {name: as_params(SETTINGS.smoother(name)) for name in smoothers},
+        "filters": {name: as_params(SETTINGS.delay_filter(name, wildcards.array)) for name in filters},
+        "calibration": as_params(SETTINGS.calibration),
+        "pspec": as_params(SETTINGS.pspec),
+        "metrics": as_params(SETTINGS.metrics),
+        "aperture": SETTINGS.beam.aperture,
+    }
+
+
 STUDY_FIGURES = [
     "fig13_weighting_curves",
     "fig14_optimum_vs_level",
@@ -49,14 +50,16 @@ rule study_vis:
     output:
         R("study/rows/{array}_{beam}_{errors}_s{seed}{axes}.csv"),
     params:
-        tasks=lambda wc: STUDY_VIS[f"{wc.array}_{wc.beam}_{wc.errors}_s{wc.seed}{wc.axes}"],
-        **STUDY_PARAMS,
+        study=study_params,
+        band=BAND,
+        instrument=instrument_params,
+        axes=axis_params,
     log:
         R("logs/study/{array}_{beam}_{errors}_s{seed}{axes}.log"),
     benchmark:
         R("benchmarks/study/{array}_{beam}_{errors}_s{seed}{axes}.tsv")
     resources:
-        mem_mb=3000,
+        mem_mb=RULE_MEM_MB["study_vis"],
         runtime=30,
     conda:
         "../envs/nonred.yaml"
@@ -83,15 +86,17 @@ rule study_track:
     output:
         R("study/rows/{array}_{beam}_{errors}_s{seed}{axes}.csv"),
     params:
-        tasks=lambda wc: STUDY_VIS[f"{wc.array}_{wc.beam}_{wc.errors}_s{wc.seed}{wc.axes}"],
-        **STUDY_PARAMS,
+        study=study_params,
+        band=BAND,
+        instrument=instrument_params,
+        axes=axis_params,
     log:
         R("logs/study/{array}_{beam}_{errors}_s{seed}{axes}.log"),
     benchmark:
         R("benchmarks/study/{array}_{beam}_{errors}_s{seed}{axes}.tsv")
     resources:
-        mem_mb=3000,
-        runtime=lambda wc: 10 * len(axis_params(wc)["track"]["fields"]),
+        mem_mb=RULE_MEM_MB["study_track"],
+        runtime=lambda wc: 10 * len(SETTINGS.track(parse_axes(wc.axes, config)["track"]).fields),
     conda:
         "../envs/nonred.yaml"
     script:

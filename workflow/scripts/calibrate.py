@@ -2,6 +2,7 @@
 
 from nonred.instrument.layout import layout_from_dataset
 from nonred.io import read_dataset, write_dataset
+from nonred.settings import Band, Calibration
 from nonred.workflow.jobs import scenario_attrs
 from nonred.workflow.pipeline import calibrate_vis, read_vis_for
 from nonred.workflow.rules import start
@@ -9,13 +10,14 @@ from nonred.workflow.rules import start
 log, config_hash = start(snakemake)
 p, wc = snakemake.params, snakemake.wildcards
 layout = layout_from_dataset(read_dataset(snakemake.input.layout))
-vis = read_vis_for(snakemake.input.vis, "calibrate")
+vis = read_vis_for(snakemake.input.vis, "calibrate", band=Band.from_params(p.band))
+calibration = Calibration.from_params(p.calibration)
 cal = calibrate_vis(
     vis,
     layout,
     wc.cut,
-    tol=float(p.calibration["tol"]),
-    max_iter=int(p.calibration["max_iter"]),
+    tol=calibration.tol,
+    max_iter=calibration.max_iter,
     vis_file=snakemake.input.vis,
 )
 cal.attrs.update(**scenario_attrs(wc, p.axes))

@@ -1,15 +1,14 @@
 """Rule `diffuse_sky`: a HEALPix diffuse sky (statistical synchrotron or a user's FITS map) on the channels."""
 
-import numpy as np
-
 from nonred.io import write_dataset
+from nonred.settings import Band, DiffuseSky
 from nonred.sky.diffuse import diffuse_sky
 from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 p = snakemake.params
-freqs = np.linspace(float(p.frequency["start"]), float(p.frequency["stop"]), int(p.frequency["n_chan"]))
-ds = diffuse_sky(p.spec, freqs)
+freqs = Band.from_params(p.band).freqs
+ds = diffuse_sky(DiffuseSky.from_params(p.sky).spec, freqs)
 ds.attrs["diffuse"] = snakemake.wildcards.diffuse
 log.info(
     "diffuse %s: model %s, nside %d, %d pixels, mean %.1f K at %.1f MHz",

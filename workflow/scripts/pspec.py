@@ -2,6 +2,7 @@
 
 from nonred.instrument.layout import layout_from_dataset
 from nonred.io import read_dataset, write_dataset
+from nonred.settings import Band, DelayFilter, PowerSpectrum
 from nonred.workflow.jobs import scenario_attrs
 from nonred.workflow.pipeline import pspec_of, read_vis_for
 from nonred.workflow.rules import start
@@ -9,17 +10,20 @@ from nonred.workflow.rules import start
 log, config_hash = start(snakemake)
 p, wc = snakemake.params, snakemake.wildcards
 layout = layout_from_dataset(read_dataset(snakemake.input.layout))
-vis = read_vis_for(snakemake.input.vis, "pspec")
+band = Band.from_params(p.band)
+vis = read_vis_for(snakemake.input.vis, "pspec", band=band)
 cal = read_dataset(snakemake.input.cal)
+band.check_grid(cal["freq"].values, what=f"cal file {snakemake.input.cal}")
+pspec = PowerSpectrum.from_params(p.pspec)
 ps = pspec_of(
     vis,
     cal,
     layout,
     beam=wc.beam,
     aperture=float(p.aperture),
-    taper=p.pspec["taper"],
-    cosmology=p.pspec["cosmology"],
-    delay_filter=p.post["filter"],
+    taper=pspec.taper,
+    cosmology=pspec.cosmology,
+    delay_filter=DelayFilter.from_params(p.post["filter"]),
 )
 ps.attrs.update(**scenario_attrs(wc, p.axes))
 log.info("%d k_perp bins x %d k_par bins; Omega_pp %.4g sr", ps.sizes["kperp"], ps.sizes["kpar"], ps.attrs["Omega_pp"])

@@ -1,12 +1,14 @@
 """Rule `smooth`: one calibration's gain solutions smoothed over frequency (nonred.workflow.pipeline.smooth_cal)."""
 
 from nonred.io import read_dataset, write_dataset
+from nonred.settings import Band, Smoother
 from nonred.workflow.pipeline import smooth_cal
 from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)
 cal = read_dataset(snakemake.input.cal)
-smoothed = smooth_cal(cal, snakemake.params.smoother)
+Band.from_params(snakemake.params.band).check_grid(cal["freq"].values, what=f"cal file {snakemake.input.cal}")
+smoothed = smooth_cal(cal, Smoother.from_params(snakemake.params.smoother))
 smoothed.attrs.update(smoothing=snakemake.wildcards.smoothing)
 log.info(
     "smoother %s: %d DPSS modes; removed delays %.3g to %.3g ns",

@@ -9,7 +9,7 @@ import pandas as pd
 
 from nonred.instrument.noise import noise_rng
 from nonred.io import read_dataset, write_csv
-from nonred.workflow.jobs import scenario_attrs, snapshot_simulator
+from nonred.workflow.jobs import scenario_attrs, snapshot_simulator, study_settings
 from nonred.workflow.pipeline import study_rows
 from nonred.workflow.rules import start
 
@@ -18,20 +18,7 @@ p, wc = snakemake.params, snakemake.wildcards
 layout, simulate = snapshot_simulator(snakemake, log)
 vis = simulate(field=p.axes["field"], rng=noise_rng(int(wc.seed)) if p.axes["noise"] else None)
 signal = read_dataset(snakemake.input.signal)
-rows = study_rows(
-    vis,
-    layout,
-    signal,
-    p.tasks,
-    beam=wc.beam,
-    aperture=float(p.aperture),
-    calibration=p.calibration,
-    pspec=p.pspec,
-    metrics=p.metrics,
-    smoothing=p.smoothing,
-    filters=p.filters,
-    log=log,
-)
+rows = study_rows(vis, layout, signal, p.study["tasks"], beam=wc.beam, log=log, **study_settings(p.study))
 attrs = scenario_attrs(wc, p.axes)
 table = pd.DataFrame([{**attrs, **row} for row in rows])
 table["config_sha256"] = config_hash

@@ -78,6 +78,7 @@ __all__ = [
     "diffuse_dataset",
     "field_pixels",
     "combine_sources",
+    "diffuse_memory_bytes",
     "DIFFUSE_KEYS",
     "diffuse_sky",
     "with_diffuse",
@@ -513,6 +514,23 @@ def combine_sources(
         raise ValueError("each flux array needs one column per direction")
     kind = np.concatenate([np.zeros(point_lmn.shape[0], np.int8), np.ones(pixel_lmn.shape[0], np.int8)])
     return np.vstack([point_lmn, pixel_lmn]), np.hstack([point_flux, pixel_flux]), kind
+
+
+def diffuse_memory_bytes(nside: int, n_freq: int, *, n_ant: int, n_bl: int) -> int:
+    """An estimate (a lower bound) of the bytes a simulating job holds with a diffuse sky of ``nside``.
+
+    The diffuse dataset (:func:`diffuse_dataset`: ``temperature_k`` and ``flux_jy``, (n_freq, n_pix) float64
+    each, and three pixel vectors), the pixels above the horizon as sources with the point sources
+    (:func:`field_pixels`, :func:`combine_sources`: at most every pixel's flux and ``(l, m, n)``, twice: the
+    field's arrays and their stacked copy), plus the snapshot: the simulator's Gram matrices (``16 n_freq
+    n_ant^2``) and four (freq, bl) complex arrays (``vis_obs``, ``vis_true``, ``vis_redundant`` and the
+    calibrated data). ``n_pix = 12 nside^2``.
+    """
+    n_pix = 12 * _check_nside(nside) ** 2
+    sky = 8 * n_pix * (2 * n_freq + 3)
+    field = 2 * 8 * n_pix * (n_freq + 3)
+    snapshot = 16 * n_freq * (n_ant * n_ant + 4 * n_bl)
+    return int(sky + field + snapshot)
 
 
 #: Keys of a config ``diffuse`` entry besides the model's parameters, per model.

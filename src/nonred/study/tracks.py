@@ -52,21 +52,22 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from nonred.names import TOKEN_PATTERN, ConfigError, format_field
+from nonred.names import ConfigError, format_field
+
+if TYPE_CHECKING:  # nonred.settings reads tracks with this module: the type only, no import cycle
+    from nonred.settings import Smoother
 
 __all__ = [
     "MAX_SNAPSHOTS",
-    "check_tracks",
     "snapshot_lsts",
     "snapshot_fields",
     "snapshot_times_s",
     "track_integration_s",
     "snapshot_noise_rng",
-    "smoother_parts",
     "smooth_track_gains",
 ]
 
@@ -185,56 +186,8 @@ def snapshot_noise_rng(seed: int, k: int) -> np.random.Generator:
     return rng if k == 0 else np.random.Generator(rng.bit_generator.jumped(int(k)))
 
 
-def check_tracks(config: Mapping[str, Any]) -> dict[str, np.ndarray]:
-    """Validate config ``tracks`` (name -> ``{start_h, stop_h, step_min}``); return each track's LSTs.
-
-    Raises
-    ------
-    ConfigError
-        Naming the key (``tracks.<name>.<key>``) for a bad name or entry (:func:`snapshot_lsts`).
-    """
-    import re
-
-    tracks = config.get("tracks") or {}
-    if not isinstance(tracks, Mapping):
-        raise ConfigError(f"tracks must be a mapping name -> {{start_h, stop_h, step_min}}, got {tracks!r}")
-    out = {}
-    for name, spec in tracks.items():
-        if not isinstance(name, str) or name == "none" or re.fullmatch(TOKEN_PATTERN, name) is None:
-            raise ConfigError(f"tracks.{name}: a track name is lowercase letters and digits, not 'none'")
-        out[name] = snapshot_lsts(spec, where=f"tracks.{name}")
-    return out
-
-
-def smoother_parts(smoother: Mapping[str, Any] | None) -> tuple[dict[str, float] | None, float | None]:
-    """A smoother's frequency part (``freq_scale_mhz``, ``eigenval_cutoff``) and time FWHM (s), each or None.
-
-    Raises
-    ------
-    ConfigError
-        If the smoother has neither part, or only one of the two frequency keys.
-    """
-    if smoother is None:
-        return None, None
-    name = smoother.get("name", "?")
-    has = [k in smoother for k in ("freq_scale_mhz", "eigenval_cutoff")]
-    if any(has) and not all(has):
-        raise ConfigError(f"smoothing.{name}: freq_scale_mhz and eigenval_cutoff go together")
-    freq = (
-        {"freq_scale_mhz": float(smoother["freq_scale_mhz"]), "eigenval_cutoff": float(smoother["eigenval_cutoff"])}
-        if all(has)
-        else None
-    )
-    fwhm = float(smoother["time_fwhm_s"]) if smoother.get("time_fwhm_s") is not None else None
-    if freq is None and fwhm is None:
-        raise ConfigError(f"smoothing.{name}: give freq_scale_mhz and eigenval_cutoff, time_fwhm_s, or both")
-    if fwhm is not None and not (math.isfinite(fwhm) and fwhm > 0):
-        raise ConfigError(f"smoothing.{name}.time_fwhm_s must be positive, got {fwhm!r}")
-    return freq, fwhm
-
-
 def smooth_track_gains(
-    gains: np.ndarray, freqs: np.ndarray, times_s: np.ndarray, smoother: Mapping[str, Any] | None
+    gains: np.ndarray, freqs: np.ndarray, times_s: np.ndarray, smoother: Smoother | None
 ) -> np.ndarray:
     """A track's gain solutions smoothed as HERA does: over time (Gaussian), then over frequency (DPSS).
 
@@ -246,8 +199,8 @@ def smooth_track_gains(
         Channel frequencies, Hz.
     times_s : numpy.ndarray
         Snapshot times, s (:func:`snapshot_times_s`).
-    smoother : mapping or None
-        A config ``smoothing`` entry (with ``name``); None: the raw gains.
+    smoother : nonred.settings.Smoother or None
+        The smoother (its frequency part and/or ``time_fwhm_s``); None: the raw gains.
 
     Returns
     -------
@@ -262,7 +215,7 @@ def smooth_track_gains(
     g = np.asarray(gains)
     if g.ndim != 3:
         raise ValueError(f"gains must be (n_time, n_freq, n_ant), got shape {g.shape}")
-    freq, fwhm = smoother_parts(smoother)
+    freq, fwhm = (None, None) if smoother is None else (smoother.freq_part, smoother.time_fwhm_s)
     out = g.astype(np.complex128, copy=True)
     if fwhm is not None and g.shape[0] > 1:
         out = smooth_gains_time(out, np.asarray(times_s, dtype=float), fwhm_s=fwhm)

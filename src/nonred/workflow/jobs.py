@@ -3,19 +3,30 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import partial
 from typing import Any
-
-import numpy as np
 
 from nonred.config import parse_post
 from nonred.instrument.layout import layout_from_dataset
 from nonred.io import read_dataset
 from nonred.names import weighting_kind
+from nonred.settings import (
+    Band,
+    BeamModel,
+    Calibration,
+    DelayFilter,
+    GainModel,
+    GainStructure,
+    NoiseLevel,
+    PolyOutlier,
+    PowerSpectrum,
+    Smoother,
+    WindowMetrics,
+)
 from nonred.workflow.pipeline import draw_instrument, simulate_snapshot
 
-__all__ = ["scenario_attrs", "snapshot_simulator"]
+__all__ = ["scenario_attrs", "snapshot_simulator", "study_settings"]
 
 
 def scenario_attrs(wildcards: Any, axes: dict[str, Any]) -> dict[str, Any]:
@@ -64,9 +75,11 @@ def snapshot_simulator(snakemake: Any, log: logging.Logger | None = None) -> tup
     """The layout of a simulating rule and its scenario's snapshot simulator (rules simulate, study_vis, study_track).
 
     Reads the rule's inputs ``layout``, ``catalog``, ``diffuse`` (when the
-    scenario has a diffuse sky) and ``beam_file`` (beam ``uvbeam``), builds
-    the frequency grid from ``params.frequency`` and draws the scenario's
-    antennas and gains once (:func:`nonred.workflow.pipeline.draw_instrument`).
+    scenario has a diffuse sky) and ``beam_file`` (beam ``uvbeam``), rebuilds
+    the band, the instrument's settings and the scenario's axes from the
+    params ``band``, ``instrument`` and ``axes`` (plain forms of
+    :mod:`nonred.settings` objects) and draws the scenario's antennas and gains
+    once (:func:`nonred.workflow.pipeline.draw_instrument`).
 
     Returns
     -------
@@ -77,14 +90,29 @@ def snapshot_simulator(snakemake: Any, log: logging.Logger | None = None) -> tup
         ``attrs``) bound: ``simulate(field=..., rng=...)`` -> vis dataset.
     """
     p, wc = snakemake.params, snakemake.wildcards
-    params = dict(p.items())
-    freqs = np.linspace(float(p.frequency["start"]), float(p.frequency["stop"]), int(p.frequency["n_chan"]))
+    band = Band.from_params(p.band)
+    inst = p.instrument
+    beam_model = BeamModel.from_params(inst["beam"])
+    freqs = band.freqs
     layout = layout_from_dataset(read_dataset(snakemake.input.layout))
     catalog = read_dataset(snakemake.input.catalog)
-    diffuse = read_dataset(snakemake.input.diffuse[0]) if p.axes.get("diffuse") else None
+    diffuse = None
+    if p.axes.get("diffuse"):
+        diffuse = read_dataset(snakemake.input.diffuse[0])
+        band.check_grid(diffuse["freq"].values, what=f"diffuse sky file {snakemake.input.diffuse[0]}")
     beam_file = snakemake.input.beam_file[0] if snakemake.input.get("beam_file") else None
     instrument = draw_instrument(
-        layout, freqs, beam=wc.beam, errors=wc.errors, seed=int(wc.seed), params=params, beam_file=beam_file, log=log
+        layout,
+        freqs,
+        beam=wc.beam,
+        sigmas=inst["sigmas"],
+        seed=int(wc.seed),
+        beam_model=beam_model,
+        gains=GainModel.from_params(inst["gains"]),
+        structure=GainStructure.from_params(p.axes["gains"]),
+        outlier=PolyOutlier.from_params(inst["outlier"]),
+        beam_file=beam_file,
+        log=log,
     )
     simulate = partial(
         simulate_snapshot,
@@ -93,8 +121,31 @@ def snapshot_simulator(snakemake: Any, log: logging.Logger | None = None) -> tup
         instrument,
         freqs=freqs,
         beam=wc.beam,
-        params=params,
+        beam_model=beam_model,
+        lat_deg=float(inst["lat_deg"]),
+        noise=NoiseLevel.from_params(p.axes["noise"]),
         diffuse=diffuse,
         log=log,
     )
     return layout, simulate
+
+
+def study_settings(params: Mapping[str, Any]) -> dict[str, Any]:
+    """The settings of a study job, rebuilt from its ``params.study`` (rules study_vis and study_track).
+
+    Returns
+    -------
+    dict
+        The keyword arguments of :func:`nonred.workflow.pipeline.study_rows` and
+        :func:`~nonred.workflow.pipeline.track_rows` besides the data, tasks, beam and log:
+        ``aperture``, ``calibration``, ``pspec``, ``metrics``, ``smoothers`` and ``filters`` (those the
+        tasks name) as :mod:`nonred.settings` objects.
+    """
+    return {
+        "aperture": float(params["aperture"]),
+        "calibration": Calibration.from_params(params["calibration"]),
+        "pspec": PowerSpectrum.from_params(params["pspec"]),
+        "metrics": WindowMetrics.from_params(params["metrics"]),
+        "smoothers": {name: Smoother.from_params(s) for name, s in params["smoothers"].items()},
+        "filters": {name: DelayFilter.from_params(f) for name, f in params["filters"].items()},
+    }

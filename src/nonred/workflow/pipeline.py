@@ -17,6 +17,19 @@ import numpy as np
 import xarray as xr
 
 from nonred.instrument.layout import Layout
+from nonred.settings import (
+    Band,
+    BeamModel,
+    Calibration,
+    DelayFilter,
+    GainModel,
+    GainStructure,
+    NoiseLevel,
+    PolyOutlier,
+    PowerSpectrum,
+    Smoother,
+    WindowMetrics,
+)
 
 __all__ = [
     "Instrument",
@@ -51,7 +64,7 @@ class Instrument:
     """What a scenario's seed fixes whatever the sky: antennas (and poly beams) and gains.
 
     ``gains`` are the true gains (with their structure), ``smooth`` the smooth
-    part, ``structure`` the config ``gain_structures`` entry (None: smooth gains);
+    part, ``structure`` the gain structure (None: smooth gains);
     ``uv_beams`` the beam file's pattern per antenna (beam ``uvbeam`` only).
     """
 
@@ -59,7 +72,7 @@ class Instrument:
     poly_beams: Any
     gains: np.ndarray
     smooth: np.ndarray
-    structure: Mapping[str, Any] | None
+    structure: GainStructure | None
     uv_beams: Any = None
 
 
@@ -68,9 +81,12 @@ def draw_instrument(
     freqs: np.ndarray,
     *,
     beam: str,
-    errors: str,
+    sigmas: Mapping[str, Any],
     seed: int,
-    params: Mapping[str, Any],
+    beam_model: BeamModel,
+    gains: GainModel,
+    structure: GainStructure | None = None,
+    outlier: PolyOutlier | None = None,
     beam_file: str | Path | None = None,
     log: Any = None,
 ) -> Instrument:
@@ -81,46 +97,46 @@ def draw_instrument(
     layout : Layout
     freqs : numpy.ndarray
         Channel frequencies, Hz.
-    beam, errors, seed
-        The scenario's wildcards.
-    params : mapping
-        The ``simulate`` rule's params: ``beam``, ``levels``, ``gains``,
-        ``error_sets``, ``poly_levels``, ``poly_outlier`` and ``axes``
-        (:func:`axis_params`, its ``gains`` entry used).
+    beam : str
+        The beam kind (the ``{beam}`` wildcard).
+    sigmas : mapping
+        The error sigmas of the scenario's ``{errors}`` for that beam (:meth:`nonred.settings.Settings.sigmas`).
+    seed : int
+    beam_model : nonred.settings.BeamModel
+        Nominal aperture and the reference frequency of beam-size errors.
+    gains : nonred.settings.GainModel
+        The smooth gains' sigmas.
+    structure : nonred.settings.GainStructure, optional
+        The spectral structure on the gains (None: smooth gains, the paper's).
+    outlier : nonred.settings.PolyOutlier, optional
+        The outlier antenna, when ``sigmas`` turn it on.
     beam_file : str or Path, optional
         The beam file of beam ``uvbeam`` (config ``beam.uvbeam_file``; required for it): its pattern,
         each antenna stretched and rotated as the poly beam's draws for the same seed say.
     log : logging.Logger, optional
     """
-    from nonred.instrument.antennas import add_gain_structure, draw_gains, draw_scenario_antennas, parse_errors
+    from nonred.instrument.antennas import add_gain_structure, draw_gains, draw_scenario_antennas
 
-    outlier = params.get("poly_outlier") or {}
+    outlier = outlier or PolyOutlier()
     antennas, poly_beams = draw_scenario_antennas(
         layout.n_ant,
-        sigmas=parse_errors(
-            errors,
-            params["levels"],
-            sets=params.get("error_sets") or None,
-            beam=beam,
-            poly_levels=params.get("poly_levels"),
-        ),
+        sigmas=dict(sigmas),
         beam=beam,
         seed=int(seed),
-        nominal_aperture=float(params["beam"]["aperture"]),
-        ref_freq=float(params["beam"]["ref_freq"]),
-        outlier_antenna=int(outlier.get("antenna", 0)),
-        outlier_stretch=float(outlier.get("stretch", 1.1)),
+        nominal_aperture=float(beam_model.aperture),
+        ref_freq=float(beam_model.ref_freq),
+        outlier_antenna=int(outlier.antenna),
+        outlier_stretch=float(outlier.stretch),
     )
-    g = params["gains"]
-    smooth = draw_gains(freqs, layout.n_ant, seed=int(seed), amp_sigma=g["amp_sigma"], delay_sigma=g["delay_sigma"])
-    structure = params["axes"]["gains"] or {}
-    gains = add_gain_structure(
+    smooth = draw_gains(freqs, layout.n_ant, seed=int(seed), amp_sigma=gains.amp_sigma, delay_sigma=gains.delay_sigma)
+    shape = structure or GainStructure("smooth")
+    gain = add_gain_structure(
         smooth,
         freqs,
         seed=int(seed),
-        ripple_level=float(structure.get("ripple", 0.0)),
-        reflection_delay_s=float(structure.get("reflection_delay_s", 0.0)),
-        reflection_amplitude=float(structure.get("reflection_amplitude", 0.0)),
+        ripple_level=float(shape.ripple),
+        reflection_delay_s=float(shape.reflection_delay_s),
+        reflection_amplitude=float(shape.reflection_amplitude),
     )
     uv_beams = None
     if beam == "uvbeam":
@@ -133,7 +149,7 @@ def draw_instrument(
         poly_beams = None
         if log is not None:
             log.info("beam file %s (%s, sha256 %s)", uv.source, uv.beam_type, uv.sha256[:12])
-    return Instrument(antennas, poly_beams, gains, smooth, structure or None, uv_beams)
+    return Instrument(antennas, poly_beams, gain, smooth, structure, uv_beams)
 
 
 def simulate_snapshot(
@@ -144,7 +160,9 @@ def simulate_snapshot(
     freqs: np.ndarray,
     beam: str,
     field: str,
-    params: Mapping[str, Any],
+    beam_model: BeamModel,
+    lat_deg: float,
+    noise: NoiseLevel | None = None,
     diffuse: xr.Dataset | None = None,
     noise_integration_s: float | None = None,
     rng: np.random.Generator | None = None,
@@ -161,8 +179,12 @@ def simulate_snapshot(
         Channel frequencies (Hz) and the beam kind.
     field : str
         ``lst{H}h``: the zenith's LST.
-    params : mapping
-        The ``simulate`` rule's params (``beam``, ``lat_deg``, ``axes`` with its ``noise`` entry).
+    beam_model : nonred.settings.BeamModel
+        Nominal aperture and the baseline beam.
+    lat_deg : float
+        The array's latitude, deg.
+    noise : nonred.settings.NoiseLevel, optional
+        The thermal-noise level (None: no noise, the paper's).
     diffuse : xarray.Dataset, optional
         The diffuse sky (``results/sky/diffuse-{name}.nc``), or None.
     noise_integration_s : float, optional
@@ -186,7 +208,7 @@ def simulate_snapshot(
     from nonred.sky.diffuse import with_diffuse
 
     ra0 = parse_field(field)
-    lat = float(params["lat_deg"])
+    lat = float(lat_deg)
     lmn, flux, _ = field_sources(catalog, freqs=freqs, ra0_deg=ra0, lat_deg=lat)
     if log is not None:
         log.info("field %s: %d of %d sources above the horizon", field, lmn.shape[0], catalog.sizes["source"])
@@ -199,18 +221,17 @@ def simulate_snapshot(
         extra["uv_beams"] = instrument.uv_beams
     elif instrument.poly_beams is not None:
         extra["poly_beams"] = instrument.poly_beams
-    noise = params["axes"].get("noise")
-    if noise:
-        t = float(noise["integration_s"] if noise_integration_s is None else noise_integration_s)
-        std = noise_std(sefd_jy=noise["sefd_jy"], channel_width_hz=float(freqs[1] - freqs[0]), integration_s=t)
+    if noise is not None:
+        t = float(noise.integration_s if noise_integration_s is None else noise_integration_s)
+        std = noise_std(sefd_jy=noise.sefd_jy, channel_width_hz=float(freqs[1] - freqs[0]), integration_s=t)
         if rng is None:
             raise ValueError(
                 "a noisy snapshot needs rng (nonred.instrument.noise.noise_rng or "
                 "nonred.study.tracks.snapshot_noise_rng)"
             )
-        extra.update(noise_std=std, rng=rng, noise_sefd_jy=noise["sefd_jy"], noise_integration_s=t)
+        extra.update(noise_std=std, rng=rng, noise_sefd_jy=noise.sefd_jy, noise_integration_s=t)
         if log is not None:
-            log.info("thermal noise: %.4g Jy per real component (SEFD %g Jy, %g s)", std, noise["sefd_jy"], t)
+            log.info("thermal noise: %.4g Jy per real component (SEFD %g Jy, %g s)", std, noise.sefd_jy, t)
     ds = simulate_scenario(
         layout,
         freqs=freqs,
@@ -219,18 +240,18 @@ def simulate_snapshot(
         beam=beam,
         antennas=instrument.antennas,
         gains=instrument.gains,
-        nominal_aperture=float(params["beam"]["aperture"]),
-        baseline_beam=params["beam"].get("baseline", "sqrt_power"),
+        nominal_aperture=float(beam_model.aperture),
+        baseline_beam=beam_model.baseline,
         source_kind=kind,
         **extra,
     )
-    if instrument.structure:
+    if instrument.structure is not None:
         ds["gain_structure"] = (
             ("freq", "ant"),
             instrument.gains / instrument.smooth,
             {"units": "1", "long_name": "spectral structure multiplied into gain_true"},
         )
-        ds.attrs.update(gain_structure_tracked=int(bool(instrument.structure.get("tracked", False))))
+        ds.attrs.update(gain_structure_tracked=int(bool(instrument.structure.tracked)))
     ds.attrs.update(
         **(attrs or {}),
         sky_origin=str(catalog.attrs.get("origin", "")),
@@ -245,18 +266,22 @@ def simulate_snapshot(
     return ds
 
 
-def read_vis_for(path: str | Path, step: str) -> xr.Dataset:
+def read_vis_for(path: str | Path, step: str, *, band: Band | None = None) -> xr.Dataset:
     """Read the variables of a vis file that ``step`` (``calibrate`` or ``pspec``) uses.
 
     With thermal noise (attribute ``noise_std > 0``) the power spectrum also
     needs ``vis_true`` and ``gain_true`` (see :func:`pspec_of`), which are
-    then read as well.
+    then read as well. With ``band`` (the rules pass it), a file whose
+    frequency grid is not the band's is refused (:meth:`nonred.settings.Band.check_grid`):
+    it was written under another config.
     """
     from nonred.io import read_dataset
 
     if step not in ("calibrate", "pspec"):
         raise ValueError(f"unknown step {step!r}: expected 'calibrate' or 'pspec'")
     vis = read_dataset(path, variables=STEP_VARIABLES[step])
+    if band is not None:
+        band.check_grid(vis["freq"].values, what=f"vis file {Path(path).name}")
     if step == "pspec" and float(vis.attrs.get("noise_std", 0.0)) > 0:
         vis = vis.merge(read_dataset(path, variables=STEP_VARIABLES["pspec_noise"]), combine_attrs="override")
     return vis
@@ -333,16 +358,15 @@ def calibrate_vis(
     return cal
 
 
-def smooth_cal(cal: xr.Dataset, smoother: Mapping[str, Any]) -> xr.Dataset:
+def smooth_cal(cal: xr.Dataset, smoother: Smoother) -> xr.Dataset:
     """Smooth a snapshot's gains as HERA does (:func:`nonred.calibrate.smoothing.smoothed_calibration`).
 
     Parameters
     ----------
     cal : xarray.Dataset
         A ``results/cal`` dataset (degeneracies already fixed).
-    smoother : mapping
-        ``name`` and the entry of config ``smoothing``: ``freq_scale_mhz`` and
-        ``eigenval_cutoff`` (the frequency fit) and/or ``time_fwhm_s``.
+    smoother : nonred.settings.Smoother
+        Its frequency part (``freq_scale_mhz`` and ``eigenval_cutoff``) and/or ``time_fwhm_s``.
 
     Returns
     -------
@@ -358,10 +382,9 @@ def smooth_cal(cal: xr.Dataset, smoother: Mapping[str, Any]) -> xr.Dataset:
         ``smooth_eigenval_cutoff`` 0: no frequency fit).
     """
     from nonred.calibrate.smoothing import smoothed_calibration
-    from nonred.study.tracks import smoother_parts
 
-    freq, fwhm = smoother_parts(smoother)
-    name = str(smoother["name"])
+    freq, fwhm = smoother.freq_part, smoother.time_fwhm_s
+    name = str(smoother.name)
     if freq is not None:
         out = smoothed_calibration(cal, cal["freq"].values, name=name, **freq)
     else:
@@ -450,7 +473,7 @@ def pspec_of(
     aperture: float,
     taper: str,
     cosmology: str,
-    delay_filter: Mapping[str, Any] | None = None,
+    delay_filter: DelayFilter | None = None,
     observed: np.ndarray | None = None,
 ) -> xr.Dataset:
     """The cylindrical delay power spectrum of a calibrated scenario (paper Sec. 2.4).
@@ -475,11 +498,10 @@ def pspec_of(
         Nominal aperture radius, m.
     taper, cosmology : str
         As in :func:`nonred.analyse.pspec.cylindrical_power`.
-    delay_filter : mapping, optional
+    delay_filter : nonred.settings.DelayFilter, optional
         A foreground filter applied to the calibrated visibilities before
-        the delay transform: ``name``, ``horizon``, ``standoff_ns`` and
-        ``tol`` of :func:`nonred.analyse.delay_filter.dayenu_filter` (an entry of
-        config ``filters`` with its name). None (the paper): no filter.
+        the delay transform: ``horizon``, ``standoff_ns`` and ``tol`` of
+        :func:`nonred.analyse.delay_filter.dayenu_filter`. None (the paper): no filter.
         The window metrics are then measured on what the filter leaves.
     observed : numpy.ndarray, optional
         :func:`noise_free_observed` of ``vis`` (freq, bl), computed once by a
@@ -502,20 +524,20 @@ def pspec_of(
             calibrated,
             freqs,
             layout.bl_length,
-            horizon=float(delay_filter["horizon"]),
-            standoff_ns=float(delay_filter["standoff_ns"]),
-            tol=float(delay_filter["tol"]),
+            horizon=float(delay_filter.horizon),
+            standoff_ns=float(delay_filter.standoff_ns),
+            tol=float(delay_filter.tol),
         )
     opp = _omega_pp(vis, beam, float(np.mean(freqs)), float(aperture))
     ps = cylindrical_power(calibrated, freqs, layout.bl_length, omega_pp=opp, taper=taper, cosmology=cosmology)
     ps.attrs.update(sky_origin=vis.attrs.get("sky_origin", ""), sky_label=vis.attrs.get("sky_label", ""))
     if delay_filter is not None:
         ps.attrs.update(
-            filter=str(delay_filter["name"]),
+            filter=str(delay_filter.name),
             filter_kind="dayenu",
-            filter_horizon=float(delay_filter["horizon"]),
-            filter_standoff_ns=float(delay_filter["standoff_ns"]),
-            filter_tol=float(delay_filter["tol"]),
+            filter_horizon=float(delay_filter.horizon),
+            filter_standoff_ns=float(delay_filter.standoff_ns),
+            filter_tol=float(delay_filter.tol),
         )
     if "smoothing" in cal.attrs:
         ps.attrs.update(smoothing=str(cal.attrs["smoothing"]))
@@ -539,20 +561,20 @@ def _task_pspec(
     *,
     beam: str,
     aperture: float,
-    pspec: Mapping[str, Any],
-    filters: Mapping[str, Mapping[str, Any]],
+    pspec: PowerSpectrum,
+    filters: Mapping[str, DelayFilter],
     observed: np.ndarray | None = None,
 ) -> xr.Dataset:
-    """:func:`pspec_of` for one study task: config ``pspec`` unpacked, filter ``filt`` (``none``: no filter)."""
+    """:func:`pspec_of` for one study task: the taper and cosmology, filter ``filt`` (``none``: no filter)."""
     return pspec_of(
         vis,
         cal,
         layout,
         beam=beam,
         aperture=float(aperture),
-        taper=pspec["taper"],
-        cosmology=pspec["cosmology"],
-        delay_filter=None if filt == "none" else {"name": filt, **filters[filt]},
+        taper=pspec.taper,
+        cosmology=pspec.cosmology,
+        delay_filter=None if filt == "none" else filters[filt],
         observed=observed,
     )
 
@@ -579,11 +601,11 @@ def study_rows(
     *,
     beam: str,
     aperture: float,
-    calibration: Mapping[str, Any],
-    pspec: Mapping[str, Any],
-    metrics: Mapping[str, Any],
-    smoothing: Mapping[str, Mapping[str, Any]],
-    filters: Mapping[str, Mapping[str, Any]],
+    calibration: Calibration,
+    pspec: PowerSpectrum,
+    metrics: WindowMetrics,
+    smoothers: Mapping[str, Smoother],
+    filters: Mapping[str, DelayFilter],
     log: Any = None,
 ) -> list[dict[str, Any]]:
     """The window metrics of every ``(weighting, smoothing, filter)`` task of one vis file (the study's job).
@@ -602,11 +624,11 @@ def study_rows(
         As :func:`nonred.study.plan.study_vis_tasks` lists them.
     beam, aperture
         Beam kind and nominal aperture (the power-spectrum normalisation).
-    calibration, pspec, metrics
-        The config sections (``tol``/``max_iter``; ``taper``/``cosmology``;
-        ``lowk_kperp``/``lowk_kpar``).
-    smoothing, filters
-        Config ``smoothing`` and ``filters``: name -> parameters.
+    calibration, pspec, metrics : nonred.settings.Calibration, PowerSpectrum, WindowMetrics
+        lincal's ``tol``/``max_iter``; ``taper``/``cosmology``; ``lowk_kperp``/``lowk_kpar``.
+    smoothers, filters : mapping
+        The smoothers and delay filters the tasks name: name -> :class:`nonred.settings.Smoother`,
+        :class:`nonred.settings.DelayFilter`.
     log : logging.Logger, optional
 
     Returns
@@ -623,18 +645,16 @@ def study_rows(
         by_weighting.setdefault(str(weighting), []).append((str(smoother), str(filt)))
     observed = noise_free_observed(vis, layout)
     for weighting, posts in by_weighting.items():
-        raw = calibrate_vis(
-            vis, layout, weighting, tol=float(calibration["tol"]), max_iter=int(calibration["max_iter"])
-        )
+        raw = calibrate_vis(vis, layout, weighting, tol=float(calibration.tol), max_iter=int(calibration.max_iter))
         smoothed: dict[str, xr.Dataset] = {"none": raw}
         for smoother, filt in posts:
             if smoother not in smoothed:
-                smoothed[smoother] = smooth_cal(raw, {"name": smoother, **smoothing[smoother]})
+                smoothed[smoother] = smooth_cal(raw, smoothers[smoother])
             cal = smoothed[smoother]
             ps = _task_pspec(
                 vis, cal, layout, filt, beam=beam, aperture=aperture, pspec=pspec, filters=filters, observed=observed
             )
-            values = window_metrics(ps, signal, lowk_kperp=metrics["lowk_kperp"], lowk_kpar=metrics["lowk_kpar"])
+            values = window_metrics(ps, signal, lowk_kperp=metrics.lowk_kperp, lowk_kpar=metrics.lowk_kpar)
             rows.append(
                 _task_row(
                     weighting,
@@ -660,11 +680,11 @@ def track_rows(
     *,
     beam: str,
     aperture: float,
-    calibration: Mapping[str, Any],
-    pspec: Mapping[str, Any],
-    metrics: Mapping[str, Any],
-    smoothing: Mapping[str, Mapping[str, Any]],
-    filters: Mapping[str, Mapping[str, Any]],
+    calibration: Calibration,
+    pspec: PowerSpectrum,
+    metrics: WindowMetrics,
+    smoothers: Mapping[str, Smoother],
+    filters: Mapping[str, DelayFilter],
     log: Any = None,
     gains_out: dict[tuple[str, str], np.ndarray] | None = None,
     cache_bytes: int = TRACK_CACHE_BYTES,
@@ -692,7 +712,7 @@ def track_rows(
         dataset each time it is called with the same ``k``.
     times_s : numpy.ndarray
         The snapshots' times, s (:func:`nonred.study.tracks.snapshot_times_s`); its length is the number of snapshots.
-    layout, signal, tasks, beam, aperture, calibration, pspec, metrics, smoothing, filters, log
+    layout, signal, tasks, beam, aperture, calibration, pspec, metrics, smoothers, filters, log
         As :func:`study_rows`.
     gains_out : dict, optional
         If given, filled with ``(weighting, smoothing) -> gains`` (n_time, n_freq, n_ant) as applied.
@@ -719,7 +739,7 @@ def track_rows(
         raise ValueError("a track needs at least one snapshot")
     tasks = [(str(w), str(sm), str(fl)) for w, sm, fl in tasks]
     weightings = list(dict.fromkeys(w for w, _, _ in tasks))
-    tol, max_iter = float(calibration["tol"]), int(calibration["max_iter"])
+    tol, max_iter = float(calibration.tol), int(calibration.max_iter)
     # pass 1: the gain solutions of every snapshot and weighting
     raw: dict[str, list[np.ndarray]] = {w: [] for w in weightings}
     n_iter = dict.fromkeys(weightings, 0)
@@ -749,8 +769,8 @@ def track_rows(
     smoothed: dict[tuple[str, str], np.ndarray] = {}
     for w, sm, _ in tasks:
         if (w, sm) not in smoothed:
-            spec = None if sm == "none" else {"name": sm, **smoothing[sm]}
-            smoothed[w, sm] = smooth_track_gains(np.stack(raw[w]), freqs, times, spec)
+            smoother = None if sm == "none" else smoothers[sm]
+            smoothed[w, sm] = smooth_track_gains(np.stack(raw[w]), freqs, times, smoother)
     if gains_out is not None:
         gains_out.update(smoothed)
     # pass 2: each snapshot calibrated with its smoothed gains; the power spectra summed
@@ -786,7 +806,7 @@ def track_rows(
         w, sm, fl = task
         ps = template[task].copy()
         ps["power"] = (("kperp", "kpar"), power[task] / n_snap, ps["power"].attrs)
-        values = window_metrics(ps, signal, lowk_kperp=metrics["lowk_kperp"], lowk_kpar=metrics["lowk_kpar"])
+        values = window_metrics(ps, signal, lowk_kperp=metrics.lowk_kperp, lowk_kpar=metrics.lowk_kpar)
         rows.append(
             _task_row(
                 w,
