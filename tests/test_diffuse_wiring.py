@@ -16,7 +16,6 @@ from nonred.config import (
     ConfigError,
     check_config,
     deep_merge,
-    diffuse_params,
     diffuse_scenarios,
     make_scenario,
     paper_scenarios,
@@ -27,6 +26,7 @@ from nonred.instrument.antennas import draw_antennas, draw_gains, parse_errors
 from nonred.instrument.layout import build_layout
 from nonred.report.captions import diffuse_captions, study_captions
 from nonred.report.plots.diffuse import fig18_diffuse
+from nonred.settings import read_settings
 from nonred.simulate.visibilities import simulate_redundant, simulate_scenario, simulate_visibilities
 from nonred.sky import field_sources, read_catalog
 from nonred.sky.diffuse import diffuse_sky, pixel_solid_angle, rayleigh_jeans_factor, with_diffuse
@@ -202,9 +202,9 @@ def test_config_errors_name_the_diffuse_key():
     with pytest.raises(ConfigError, match="diffuse 'haslam' is not defined under 'diffuse'"):
         check_config(bad)
     with pytest.raises(ConfigError, match="diffuse 'haslam' is not defined"):
-        diffuse_params(CONFIG, "haslam")
-    assert diffuse_params(CONFIG, "none") is None
-    assert diffuse_params(CONFIG, "gsm") == {"name": "gsm", **CONFIG["diffuse"]["gsm"]}
+        read_settings(CONFIG).diffuse_sky("haslam")
+    assert read_settings(CONFIG).diffuse_sky("none") is None
+    assert read_settings(CONFIG).diffuse_sky("gsm").spec == CONFIG["diffuse"]["gsm"]
     with pytest.raises(ConfigError, match=r"diffuse\.mine\.path"):
         check_config(deep_merge(CONFIG, {"diffuse": {"mine": {"model": "file"}}}))
     with pytest.raises(ConfigError, match=r"diffuse\.gsm\.nside"):

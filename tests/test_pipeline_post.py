@@ -11,13 +11,14 @@ import yaml
 from nonred.config import ConfigError, Scenario, check_config, parse_post, post_suffix
 from nonred.instrument.antennas import AntennaErrors, draw_gains
 from nonred.instrument.layout import build_layout
+from nonred.settings import DelayFilter, Smoother
 from nonred.simulate.visibilities import simulate_scenario
 from nonred.workflow.pipeline import calibrate_vis, pspec_of, smooth_cal
 
 LAYOUT = build_layout(4, 14.6, split=True)
 FREQS = np.linspace(140e6, 160e6, 32)
-SMOOTHER = {"name": "dpss30", "freq_scale_mhz": 30.0, "eigenval_cutoff": 1.0e-12}
-FILTER = {"name": "dayenu", "horizon": 1.0, "standoff_ns": 15.0, "tol": 1.0e-9}
+SMOOTHER = Smoother("dpss30", freq_scale_mhz=30.0, eigenval_cutoff=1.0e-12)
+FILTER = DelayFilter("dayenu", horizon=1.0, standoff_ns=15.0, tol=1.0e-9)
 ROOT = Path(__file__).resolve().parents[1]
 PSPEC = {"beam": "airy", "aperture": 6.0, "taper": "blackmanharris", "cosmology": "Planck18"}
 

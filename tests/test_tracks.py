@@ -11,14 +11,14 @@ import yaml
 
 from nonred.analyse.pspec import cylindrical_power
 from nonred.analyse.signal import read_signal_table
-from nonred.config import ConfigError, check_config, make_scenario, parse_axes, track_params
+from nonred.config import ConfigError, check_config, make_scenario, parse_axes
 from nonred.instrument.layout import build_layout
 from nonred.instrument.noise import HERA_T_INT_S, noise_rng, noise_std
+from nonred.settings import NoiseLevel, Smoother, Track, read_settings
 from nonred.sky import read_catalog
 from nonred.study.plan import GROUP_COLUMNS, WINDOW_COLUMNS, study_plan, study_vis_tasks, study_window
 from nonred.study.tracks import (
     MAX_SNAPSHOTS,
-    check_tracks,
     smooth_track_gains,
     snapshot_fields,
     snapshot_lsts,
@@ -32,37 +32,22 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIG = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
 LAYOUT = build_layout(4, 14.6, split=True)
 FREQS = np.linspace(140e6, 160e6, 16)
-SMOOTHING = CONFIG["smoothing"]
-FILTERS = CONFIG["filters"]
+SETTINGS = read_settings(CONFIG)
+SMOOTHERS = SETTINGS.smoothers
 KW = {
     "beam": "airy",
     "aperture": 6.0,
-    "calibration": {"tol": 1e-10, "max_iter": 100},
-    "pspec": CONFIG["pspec"],
-    "metrics": CONFIG["metrics"],
-    "smoothing": SMOOTHING,
-    "filters": FILTERS,
+    "calibration": SETTINGS.calibration,
+    "pspec": SETTINGS.pspec,
+    "metrics": SETTINGS.metrics,
+    "smoothers": SMOOTHERS,
+    "filters": SETTINGS.filters,
 }
 TASKS = [["cut3", "none", "none"], ["nocut", "none", "none"], ["nocut", "dpss30", "none"], ["nocut", "dpss30t", "none"]]
 
 
-def _params(noise: bool) -> dict:
-    sefd = float(CONFIG["noise"]["sefd_jy"])
-    return {
-        "beam": CONFIG["beam"],
-        "levels": CONFIG["errors"],
-        "gains": CONFIG["gains"],
-        "lat_deg": CONFIG["sky"]["lat_deg"],
-        "error_sets": CONFIG["error_sets"],
-        "poly_levels": CONFIG.get("poly_errors"),
-        "poly_outlier": CONFIG.get("poly_outlier"),
-        "axes": {
-            "noise": {"name": "season", "sefd_jy": sefd, "integration_s": 1070.0} if noise else None,
-            "field": "lst10h",
-            "gains": None,
-            "diffuse": None,
-        },
-    }
+def _noise(noise: bool) -> NoiseLevel | None:
+    return NoiseLevel("season", float(CONFIG["noise"]["sefd_jy"]), 1070.0) if noise else None
 
 
 @pytest.fixture(scope="module")
@@ -73,8 +58,15 @@ def sky():
 
 
 def _snapshots(catalog, fields, *, noise, step_min, seed=1):
-    params = _params(noise)
-    inst = draw_instrument(LAYOUT, FREQS, beam="airy", errors="fiducial", seed=seed, params=params)
+    inst = draw_instrument(
+        LAYOUT,
+        FREQS,
+        beam="airy",
+        sigmas=SETTINGS.sigmas("fiducial", "airy"),
+        seed=seed,
+        beam_model=SETTINGS.beam,
+        gains=SETTINGS.gains,
+    )
     t = track_integration_s(step_min, 1070.0) if noise else None
 
     def simulate(k):
@@ -85,7 +77,9 @@ def _snapshots(catalog, fields, *, noise, step_min, seed=1):
             freqs=FREQS,
             beam="airy",
             field=fields[k],
-            params=params,
+            beam_model=SETTINGS.beam,
+            lat_deg=SETTINGS.lat_deg,
+            noise=_noise(noise),
             noise_integration_s=t,
             rng=snapshot_noise_rng(seed, k) if noise else None,
         )
@@ -128,9 +122,7 @@ def test_bad_tracks_name_the_key(spec, key):
 
 
 def test_max_snapshots_allowed():
-    assert (
-        check_tracks({"tracks": {"t": {"start_h": 0.0, "stop_h": 23.5, "step_min": 30.0}}})["t"].size == MAX_SNAPSHOTS
-    )
+    assert Track.from_config("t", {"start_h": 0.0, "stop_h": 23.5, "step_min": 30.0}).lsts.size == MAX_SNAPSHOTS
 
 
 def test_field_and_track_both_refused():
@@ -237,17 +229,17 @@ def test_time_smoothing_of_constant_gains_is_the_identity():
     )
     track = np.repeat(g, 5, axis=0)
     times = np.arange(5) * 1800.0
-    out = smooth_track_gains(track, FREQS, times, {"name": "t", "time_fwhm_s": 3600.0})
+    out = smooth_track_gains(track, FREQS, times, Smoother("t", time_fwhm_s=3600.0))
     np.testing.assert_allclose(out, track, rtol=1e-13, atol=0)
     # time + frequency equals frequency alone on constant gains (the time part changes nothing)
-    both = smooth_track_gains(track, FREQS, times, {"name": "dpss30t", **SMOOTHING["dpss30t"]})
-    freq = smooth_track_gains(track, FREQS, times, {"name": "dpss30", **SMOOTHING["dpss30"]})
+    both = smooth_track_gains(track, FREQS, times, SMOOTHERS["dpss30t"])
+    freq = smooth_track_gains(track, FREQS, times, SMOOTHERS["dpss30"])
     np.testing.assert_allclose(both, freq, rtol=1e-12, atol=0)
     # one snapshot: the time part is the identity
-    np.testing.assert_array_equal(smooth_track_gains(g, FREQS, times[:1], {"name": "t", "time_fwhm_s": 3600.0}), g)
+    np.testing.assert_array_equal(smooth_track_gains(g, FREQS, times[:1], Smoother("t", time_fwhm_s=3600.0)), g)
     # white noise over time shrinks
     noisy = track * (1 + 0.01 * rng.standard_normal(track.shape))
-    sm = smooth_track_gains(noisy, FREQS, times, {"name": "t", "time_fwhm_s": 3600.0})
+    sm = smooth_track_gains(noisy, FREQS, times, Smoother("t", time_fwhm_s=3600.0))
     assert np.std(sm - track) < 0.75 * np.std(noisy - track)
 
 
@@ -292,9 +284,9 @@ def test_track_rows_and_window(sky):
     catalog, signal = sky
     cfg = copy.deepcopy(CONFIG)
     cfg["tracks"]["t3"] = {"start_h": 9.5, "stop_h": 10.9, "step_min": 40.0}
-    spec = track_params(cfg, "t3")
-    simulate = _snapshots(catalog, spec["fields"], noise=True, step_min=spec["step_min"])
-    rows = track_rows(simulate, np.asarray(spec["times_s"]), LAYOUT, signal, TASKS, **KW)
+    spec = read_settings(cfg).track("t3")
+    simulate = _snapshots(catalog, spec.fields, noise=True, step_min=spec.step_min)
+    rows = track_rows(simulate, spec.times_s, LAYOUT, signal, TASKS, **KW)
     assert [r["n_snapshots"] for r in rows] == [3] * len(TASKS)
     assert all(0 <= r["f_clean_1"] <= 1 and r["noise_power"] > 0 for r in rows)
     plan = pd.DataFrame(
