@@ -452,6 +452,7 @@ def _check_scenarios(config: Mapping[str, Any], scenarios: Iterable[Scenario]) -
             raise ConfigError(f"sweeps: beam {sc.beam!r} is not one of {BEAMS}")
         try:
             check_errors_name(sc.errors, config, beam=sc.beam)
+            read_settings(config).sigmas(sc.errors, sc.beam)  # the poly stretches' bound too
         except ConfigError as err:
             raise ConfigError(f"sweeps: {err}") from err
         parse_weighting(sc.cut)

@@ -559,9 +559,10 @@ def _check_map_file(key: str, spec: Mapping[str, Any], band: Band) -> int:
     except ImportError as err:
         raise ConfigError(f"{where}: reading a HEALPix map needs healpy ({err})") from err
     except Exception as err:  # astropy / healpy raise OSError, ValueError, TypeError, KeyError for bad files
-        raise ConfigError(f"{where}: not a readable HEALPix map ({type(err).__name__}: {err})") from err
-    if np.any(maps < 0):
-        raise ConfigError(f"{where}: the map has {int(np.sum(maps < 0))} negative pixels (a brightness temperature)")
+        raise ConfigError(
+            f"{where}: not a readable HEALPix map of non-negative pixels ({type(err).__name__}: {err})"
+        ) from err
+    del maps  # read to check it (UNSEEN and negative pixels are refused by read_healpix_fits); the rule reads it again
     return int(nside)
 
 
@@ -761,7 +762,7 @@ def _build(config: Mapping[str, Any]) -> Settings:
         gain_structures={n: GainStructure.from_config(n, s) for n, s in (config.get("gain_structures") or {}).items()},
         smoothers={n: Smoother.from_config(n, s, band) for n, s in (config.get("smoothing") or {}).items()},
         filters={
-            n: DelayFilter.from_config(n, s, band, {a: arrays[a] for a in _filter_arrays(config, n) if a in arrays})
+            n: DelayFilter.from_config(n, s, band, _filter_arrays(config, n, arrays))
             for n, s in (config.get("filters") or {}).items()
         },
         tracks=_tracks(config),
@@ -790,17 +791,23 @@ def _named_in(block: Any, axis: str, name: str) -> bool:
     return False
 
 
-def _filter_arrays(config: Mapping[str, Any], name: str) -> list[str]:
-    """The arrays the config's scenarios filter with filter ``name``: the sweeps' and the study's.
+def _filter_arrays(config: Mapping[str, Any], name: str, arrays: Mapping[str, ArrayShape]) -> dict[str, ArrayShape]:
+    """The arrays a filter is checked on when the config is read: those the config's scenarios filter with it.
 
-    A job asking for the filter on another array (a target given on the command line) is checked when its
-    params are formed (:meth:`Settings.delay_filter` with ``array``).
+    Those of the sweeps naming it and the study's array if a study slice names it; a filter no scenario names
+    is checked on the array with the shortest longest baseline (if it is too wide there, it is too wide for every
+    array). A job asking for the filter on another array (a target given on the command line) is checked when
+    its params are formed (:meth:`Settings.delay_filter` with ``array``).
     """
     found = [a for entry in config.get("sweeps") or [] if name in (entry.get("filters") or []) for a in entry["arrays"]]
     study = config.get("study") or {}
     if _named_in(study, "filters", name):
         found.append(study.get("array", "hera"))
-    return list(dict.fromkeys(found))
+    used = {a: arrays[a] for a in dict.fromkeys(found) if a in arrays}
+    if used or not arrays:
+        return used
+    smallest = min(arrays.values(), key=lambda a: a.longest_bl_m)
+    return {smallest.name: smallest}
 
 
 def _tracks(config: Mapping[str, Any]) -> dict[str, Track]:

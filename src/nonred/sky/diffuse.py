@@ -311,7 +311,8 @@ def read_healpix_fits(
     Galactic, ``C``/``Q`` celestial) unless ``frame`` is given; the unit
     from ``TUNIT1`` (K, mK, Jy/sr, MJy/sr) unless ``unit`` is given.
     Intensities become Rayleigh-Jeans temperatures with
-    :func:`rayleigh_jeans_factor`. A map written by pygdsm
+    :func:`rayleigh_jeans_factor`. A map with UNSEEN (healpy's mask value) or
+    non-finite pixels, or negative ones, is refused. A map written by pygdsm
     (``GlobalSkyModel.write_fits``, Galactic, K) reads as it is.
 
     Parameters
@@ -336,6 +337,11 @@ def read_healpix_fits(
     freqs = _check_freqs(freqs)
     maps, header = hp.read_map(str(path), field=None, nest=False, h=True, dtype=np.float64)
     maps = np.atleast_2d(np.asarray(maps, dtype=float))
+    unseen = np.isclose(maps, hp.UNSEEN, rtol=1e-6, atol=0.0) | ~np.isfinite(maps)
+    if np.any(unseen):
+        raise ValueError(f"{path}: the map has {int(unseen.sum())} UNSEEN (masked or non-finite) pixels")
+    if np.any(maps < 0):
+        raise ValueError(f"{path}: the map has {int(np.sum(maps < 0))} negative pixels (an intensity is non-negative)")
     head = {str(k).upper(): v for k, v in header}
     if maps.shape[0] != freqs.size:
         raise ValueError(f"{path}: {maps.shape[0]} map(s) but {freqs.size} frequencies given")
