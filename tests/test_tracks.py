@@ -14,6 +14,7 @@ from nonred.analyse.signal import read_signal_table
 from nonred.config import ConfigError, check_config, make_scenario, parse_axes
 from nonred.instrument.layout import build_layout
 from nonred.instrument.noise import HERA_T_INT_S, noise_rng, noise_std
+from nonred.names import weighting_kind
 from nonred.settings import NoiseLevel, Smoother, Track, read_settings
 from nonred.sky import read_catalog
 from nonred.study.plan import GROUP_COLUMNS, WINDOW_COLUMNS, study_plan, study_vis_tasks, study_window
@@ -26,7 +27,14 @@ from nonred.study.tracks import (
     snapshot_times_s,
     track_integration_s,
 )
-from nonred.workflow.pipeline import draw_instrument, simulate_snapshot, study_rows, track_rows
+from nonred.workflow.pipeline import (
+    calibrate_vis,
+    draw_instrument,
+    pspec_of,
+    simulate_snapshot,
+    smooth_cal,
+    study_rows,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
@@ -246,28 +254,63 @@ def test_time_smoothing_of_constant_gains_is_the_identity():
 # ------------------------------------------------------------------ the rows
 
 
-def test_track_of_one_snapshot_equals_the_field_scenario(sky):
+def _snapshot_rows(vis, signal, tasks):
+    """The rows of one snapshot by the paper's steps (rules calibrate, smooth, pspec): the reference."""
+    from nonred.analyse.metrics import window_metrics
+
+    rows = []
+    for weighting, smoother, filt in tasks:
+        raw = calibrate_vis(vis, LAYOUT, weighting, tol=1e-10, max_iter=100)
+        cal = raw if smoother == "none" else smooth_cal(raw, SMOOTHERS[smoother])
+        ps = pspec_of(
+            vis,
+            cal,
+            LAYOUT,
+            beam="airy",
+            aperture=6.0,
+            taper=SETTINGS.pspec.taper,
+            cosmology=SETTINGS.pspec.cosmology,
+            delay_filter=SETTINGS.delay_filter(filt),
+        )
+        metrics = SETTINGS.metrics
+        values = window_metrics(ps, signal, lowk_kperp=metrics.lowk_kperp, lowk_kpar=metrics.lowk_kpar)
+        rows.append(
+            {
+                "weighting": weighting,
+                "weighting_kind": weighting_kind(weighting),
+                "smoothing": smoother,
+                "filter": filt,
+                **values,
+                "n_iter_max": int(raw["n_iter"].max()),
+                "converged": int(raw["converged"].all()),
+                "noise_power": float(ps.attrs.get("noise_power", 0.0)),
+                "n_snapshots": 1,
+            }
+        )
+    return rows
+
+
+def test_a_snapshot_is_a_track_of_one(sky):
+    """The study's rows of one snapshot are the paper steps' numbers exactly (with and without noise, a filter)."""
     catalog, signal = sky
+    tasks = TASKS + [["cut3", "dpss30", "dayenu"]]
     for noise, step in ((False, 30.0), (True, HERA_T_INT_S / 60.0)):
         simulate = _snapshots(catalog, ["lst10h"], noise=noise, step_min=step)
         snap = simulate(0)
         if noise:
             assert snap.attrs["noise_integration_s"] == 1070.0  # a step of one integration: the season level
-        single = study_rows(snap, LAYOUT, signal, TASKS, **KW)
-        track = track_rows(simulate, np.array([0.0]), LAYOUT, signal, TASKS, **KW)
-        for a, b in zip(single, track, strict=True):
-            assert b.pop("n_snapshots") == 1
-            assert a == b
+        rows = study_rows(simulate, np.array([0.0]), LAYOUT, signal, tasks, **KW)
+        assert rows == _snapshot_rows(snap, signal, tasks)
 
 
 def test_track_of_identical_snapshots_has_the_single_power_spectrum(sky):
     catalog, signal = sky
     simulate = _snapshots(catalog, ["lst10h"] * 3, noise=False, step_min=30.0)
-    single = study_rows(simulate(0), LAYOUT, signal, TASKS, **KW)
+    single = study_rows(simulate, np.array([0.0]), LAYOUT, signal, TASKS, **KW)
     gains: dict = {}
-    track = track_rows(simulate, np.arange(3) * 1800.0, LAYOUT, signal, TASKS, **KW, gains_out=gains)
+    track = study_rows(simulate, np.arange(3) * 1800.0, LAYOUT, signal, TASKS, **KW, gains_out=gains)
     for a, b in zip(single, track, strict=True):
-        assert b.pop("n_snapshots") == 3
+        assert a.pop("n_snapshots") == 1 and b.pop("n_snapshots") == 3
         assert {k: v for k, v in a.items() if not k.startswith("f_")} == {
             k: v for k, v in b.items() if not k.startswith("f_")
         }
@@ -277,7 +320,7 @@ def test_track_of_identical_snapshots_has_the_single_power_spectrum(sky):
     np.testing.assert_allclose(gains["nocut", "dpss30t"], gains["nocut", "dpss30"], rtol=1e-10)
 
 
-def test_track_rows_and_window(sky):
+def test_study_rows_of_a_track_and_window(sky):
     """A 3-snapshot noisy track: rows per task, the field none, the window's track column filled."""
     import pandas as pd
 
@@ -286,7 +329,7 @@ def test_track_rows_and_window(sky):
     cfg["tracks"]["t3"] = {"start_h": 9.5, "stop_h": 10.9, "step_min": 40.0}
     spec = read_settings(cfg).track("t3")
     simulate = _snapshots(catalog, spec.fields, noise=True, step_min=spec.step_min)
-    rows = track_rows(simulate, spec.times_s, LAYOUT, signal, TASKS, **KW)
+    rows = study_rows(simulate, spec.times_s, LAYOUT, signal, TASKS, **KW)
     assert [r["n_snapshots"] for r in rows] == [3] * len(TASKS)
     assert all(0 <= r["f_clean_1"] <= 1 and r["noise_power"] > 0 for r in rows)
     plan = pd.DataFrame(
@@ -323,10 +366,10 @@ def test_kept_observations_give_the_rows_of_a_second_simulation(sky):
         return simulate(k)
 
     times = np.arange(3) * 1800.0
-    kept = track_rows(counted, times, LAYOUT, signal, TASKS, **KW)
+    kept = study_rows(counted, times, LAYOUT, signal, TASKS, **KW)
     assert calls == [0, 1, 2]
     calls.clear()
-    again = track_rows(counted, times, LAYOUT, signal, TASKS, **KW, cache_bytes=0)
+    again = study_rows(counted, times, LAYOUT, signal, TASKS, **KW, cache_bytes=0)
     assert calls == [0, 1, 2, 0, 1, 2]
     assert kept == again
 

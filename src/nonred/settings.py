@@ -76,11 +76,10 @@ __all__ = [
 RULE_MEM_MB = {
     "diffuse_sky": 2000,
     "simulate": 2000,
-    "study_vis": 3000,
-    "study_track": 3000,
+    "study_rows": 3000,
 }
 #: The rules that hold a diffuse sky and a snapshot's arrays at once.
-SIMULATING_RULES = ("simulate", "study_vis", "study_track")
+SIMULATING_RULES = ("simulate", "study_rows")
 #: A poly beam's ``mainlobe`` and ``stretch`` sigmas must stay below ``1 / POLY_SIGMA_K``: the factors
 #: ``1 + sigma z`` (z standard normal, not truncated) then stay positive unless ``z < -POLY_SIGMA_K``, which
 #: has probability 1e-9 per draw (3e-7 over a 320-antenna core's three draws per antenna).

@@ -133,7 +133,7 @@ def axis_params(wildcards):
         "gains": as_params(SETTINGS.gain_structure(axes["gains"])),
         "diffuse": as_params(SETTINGS.diffuse_sky(axes["diffuse"])),
     }
-    if axes["track"] != "none":  # a time track (rule study_track); a snapshot's params are as before tracks
+    if axes["track"] != "none":  # a time track (rule study_rows); a snapshot's params are as before tracks
         out["track"] = as_params(SETTINGS.track(axes["track"]))
     return out
 

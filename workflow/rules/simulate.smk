@@ -3,7 +3,7 @@
 
 rule simulate:
     wildcard_constraints:
-        axes=SNAPSHOT_AXES_PATTERN,  # a time track has no vis file (rule study_track simulates it in memory)
+        axes=SNAPSHOT_AXES_PATTERN,  # a time track has no vis file (rule study_rows simulates it in memory)
     input:
         code=code_of("simulate.py"),
         layout=R("layout/{array}.nc"),

@@ -2,11 +2,16 @@
 # structure (`snakemake -c2 study`; config section `study`). One job per scenario simulates it in memory,
 # calibrates every weighting, forms the power spectra and measures the window, keeping only the numbers (no vis
 # file: the study's disk is its rows; `snakemake results/vis/<scenario>.nc` writes one scenario's data on request).
-from nonred.names import SNAPSHOT_AXES_PATTERN, TRACK_AXES_PATTERN
 from nonred.study.plan import study_plan, study_vis_tasks
 
 STUDY_PLAN = study_plan(config)
 STUDY_VIS = study_vis_tasks(STUDY_PLAN)
+
+
+def study_runtime_min(wildcards):
+    """A study job's runtime (min): 30 for a snapshot, 10 per snapshot of a track."""
+    track = SETTINGS.track(parse_axes(wildcards.axes, config)["track"])
+    return 30 if track is None else 10 * len(track.fields)
 
 
 def study_params(wildcards):
@@ -37,11 +42,14 @@ STUDY_FIGURES = [
 ]
 
 
-rule study_vis:
-    wildcard_constraints:
-        axes=SNAPSHOT_AXES_PATTERN,  # a track (`_track-{name}`): rule study_track
+# One job per scenario: a single snapshot, or a time track (`_track-{name}`, config `tracks`) whose snapshots are
+# simulated and calibrated in memory in two passes (gains, then power spectra with the smoothed gains); a snapshot
+# is a track of one. Only the rows are written. Memory: one full-core snapshot (~1 GB), the gains, and the
+# snapshots' noise-free data kept for pass 2 (82 MB each, at most 1 GiB: nonred.workflow.pipeline.TRACK_CACHE_BYTES;
+# longer tracks simulate each snapshot again instead).
+rule study_rows:
     input:
-        code=code_of("study_vis.py"),
+        code=code_of("study_rows.py"),
         layout=R("layout/{array}.nc"),
         catalog=R("sky/catalog.nc"),
         diffuse=diffuse_input,
@@ -59,48 +67,12 @@ rule study_vis:
     benchmark:
         R("benchmarks/study/{array}_{beam}_{errors}_s{seed}{axes}.tsv")
     resources:
-        mem_mb=RULE_MEM_MB["study_vis"],
-        runtime=30,
+        mem_mb=RULE_MEM_MB["study_rows"],
+        runtime=lambda wc: study_runtime_min(wc),
     conda:
         "../envs/nonred.yaml"
     script:
-        "../scripts/study_vis.py"
-
-
-# A time track (`_track-{name}`, config `tracks`): its snapshots simulated and calibrated in memory, in two passes
-# (gains, then power spectra with the smoothed gains); only the rows are written. Memory: one full-core snapshot
-# (~1 GB, as study_vis), the gains, and the snapshots' noise-free data kept for pass 2 (82 MB each, at most 1 GiB:
-# nonred.workflow.pipeline.TRACK_CACHE_BYTES; longer tracks simulate each snapshot again instead).
-rule study_track:
-    # the study's longest jobs (minutes each) start first, so that no core idles at the end of `-c2 study`
-    priority: 1
-    wildcard_constraints:
-        axes=TRACK_AXES_PATTERN,
-    input:
-        code=code_of("study_track.py"),
-        layout=R("layout/{array}.nc"),
-        catalog=R("sky/catalog.nc"),
-        diffuse=diffuse_input,
-        beam_file=uvbeam_input,
-        signal=R("signal/eor21.nc"),
-    output:
-        R("study/rows/{array}_{beam}_{errors}_s{seed}{axes}.csv"),
-    params:
-        study=study_params,
-        band=BAND,
-        instrument=instrument_params,
-        axes=axis_params,
-    log:
-        R("logs/study/{array}_{beam}_{errors}_s{seed}{axes}.log"),
-    benchmark:
-        R("benchmarks/study/{array}_{beam}_{errors}_s{seed}{axes}.tsv")
-    resources:
-        mem_mb=RULE_MEM_MB["study_track"],
-        runtime=lambda wc: 10 * len(SETTINGS.track(parse_axes(wc.axes, config)["track"]).fields),
-    conda:
-        "../envs/nonred.yaml"
-    script:
-        "../scripts/study_track.py"
+        "../scripts/study_rows.py"
 
 
 rule study_tables:

@@ -12,7 +12,7 @@ weighting), the gains are smoothed over time and/or frequency
 (:func:`smooth_track_gains`), and the power spectrum of the track is the
 average over its snapshots of their delay power spectra, each formed from
 the snapshot's data calibrated with its smoothed gains
-(:func:`nonred.workflow.pipeline.track_rows`).
+(:func:`nonred.workflow.pipeline.study_rows`, which computes a single snapshot as a track of one).
 
 Noise
 -----

@@ -72,7 +72,7 @@ def scenario_attrs(wildcards: Any, axes: dict[str, Any]) -> dict[str, Any]:
 
 
 def snapshot_simulator(snakemake: Any, log: logging.Logger | None = None) -> tuple[Any, Callable[..., Any]]:
-    """The layout of a simulating rule and its scenario's snapshot simulator (rules simulate, study_vis, study_track).
+    """The layout of a simulating rule and its scenario's snapshot simulator (rules simulate and study_rows).
 
     Reads the rule's inputs ``layout``, ``catalog``, ``diffuse`` (when the
     scenario has a diffuse sky) and ``beam_file`` (beam ``uvbeam``), rebuilds
@@ -131,13 +131,13 @@ def snapshot_simulator(snakemake: Any, log: logging.Logger | None = None) -> tup
 
 
 def study_settings(params: Mapping[str, Any]) -> dict[str, Any]:
-    """The settings of a study job, rebuilt from its ``params.study`` (rules study_vis and study_track).
+    """The settings of a study job, rebuilt from its ``params.study`` (rule study_rows).
 
     Returns
     -------
     dict
-        The keyword arguments of :func:`nonred.workflow.pipeline.study_rows` and
-        :func:`~nonred.workflow.pipeline.track_rows` besides the data, tasks, beam and log:
+        The keyword arguments of :func:`nonred.workflow.pipeline.study_rows` besides the simulator, times,
+        layout, signal, tasks, beam and log:
         ``aperture``, ``calibration``, ``pspec``, ``metrics``, ``smoothers`` and ``filters`` (those the
         tasks name) as :mod:`nonred.settings` objects.
     """

@@ -1,9 +1,9 @@
 """The simulation, calibration and power-spectrum steps of one scenario, as the rules run them.
 
-The ``simulate``, ``calibrate`` and ``pspec`` rules, the study's
-one-job-per-vis-file rule and its one-job-per-track rule call these
-functions, so that a scenario computed in the study (a track's snapshot
-included) is computed exactly as in the paper's run.
+The ``simulate``, ``calibrate`` and ``pspec`` rules and the study's
+one-job-per-scenario rule (``study_rows``: a single snapshot or a time track,
+the snapshot a track of one) call these functions, so that a scenario computed
+in the study (a track's snapshot included) is computed exactly as in the paper's run.
 """
 
 from __future__ import annotations
@@ -41,12 +41,11 @@ __all__ = [
     "pspec_of",
     "read_vis_for",
     "study_rows",
-    "track_rows",
     "noise_free_observed",
     "mean_inverse_gain_power",
 ]
 
-#: track_rows keeps a track's noise-free observations between its two passes up to this many bytes (a full-core
+#: study_rows keeps a track's noise-free observations between its two passes up to this many bytes (a full-core
 #: snapshot of 100 channels is 82 MB: 13 snapshots), rather than simulating each snapshot twice.
 TRACK_CACHE_BYTES = 1 << 30
 
@@ -594,84 +593,6 @@ def _task_row(weighting: str, smoother: str, filt: str, values: Mapping[str, Any
 
 
 def study_rows(
-    vis: xr.Dataset,
-    layout: Layout,
-    signal: xr.Dataset,
-    tasks: list[list[str]] | list[tuple[str, str, str]],
-    *,
-    beam: str,
-    aperture: float,
-    calibration: Calibration,
-    pspec: PowerSpectrum,
-    metrics: WindowMetrics,
-    smoothers: Mapping[str, Smoother],
-    filters: Mapping[str, DelayFilter],
-    log: Any = None,
-) -> list[dict[str, Any]]:
-    """The window metrics of every ``(weighting, smoothing, filter)`` task of one vis file (the study's job).
-
-    Each weighting is calibrated once (:func:`calibrate_vis`), each of its
-    smoothings applied to that solution (:func:`smooth_cal`; ``none``: the
-    raw solution), and each filter to the data calibrated with it
-    (:func:`pspec_of`; ``none``: no filter); the power spectrum is reduced to
-    :func:`nonred.analyse.metrics.window_metrics`. Nothing is written.
-
-    Parameters
-    ----------
-    vis, layout, signal
-        The vis dataset, its layout and the 21 cm signal.
-    tasks : list of [weighting, smoothing, filter]
-        As :func:`nonred.study.plan.study_vis_tasks` lists them.
-    beam, aperture
-        Beam kind and nominal aperture (the power-spectrum normalisation).
-    calibration, pspec, metrics : nonred.settings.Calibration, PowerSpectrum, WindowMetrics
-        lincal's ``tol``/``max_iter``; ``taper``/``cosmology``; ``lowk_kperp``/``lowk_kpar``.
-    smoothers, filters : mapping
-        The smoothers and delay filters the tasks name: name -> :class:`nonred.settings.Smoother`,
-        :class:`nonred.settings.DelayFilter`.
-    log : logging.Logger, optional
-
-    Returns
-    -------
-    list of dict
-        One per task: ``weighting, weighting_kind, smoothing, filter``, the
-        window metrics, ``n_iter_max``, ``converged`` and ``noise_power``.
-    """
-    from nonred.analyse.metrics import window_metrics
-
-    rows: list[dict[str, Any]] = []
-    by_weighting: dict[str, list[tuple[str, str]]] = {}
-    for weighting, smoother, filt in tasks:
-        by_weighting.setdefault(str(weighting), []).append((str(smoother), str(filt)))
-    observed = noise_free_observed(vis, layout)
-    for weighting, posts in by_weighting.items():
-        raw = calibrate_vis(vis, layout, weighting, tol=float(calibration.tol), max_iter=int(calibration.max_iter))
-        smoothed: dict[str, xr.Dataset] = {"none": raw}
-        for smoother, filt in posts:
-            if smoother not in smoothed:
-                smoothed[smoother] = smooth_cal(raw, smoothers[smoother])
-            cal = smoothed[smoother]
-            ps = _task_pspec(
-                vis, cal, layout, filt, beam=beam, aperture=aperture, pspec=pspec, filters=filters, observed=observed
-            )
-            values = window_metrics(ps, signal, lowk_kperp=metrics.lowk_kperp, lowk_kpar=metrics.lowk_kpar)
-            rows.append(
-                _task_row(
-                    weighting,
-                    smoother,
-                    filt,
-                    values,
-                    n_iter_max=int(raw["n_iter"].max()),
-                    converged=int(raw["converged"].all()),
-                    noise_power=float(ps.attrs.get("noise_power", 0.0)),
-                )
-            )
-            if log is not None:
-                log.info("%s %s %s: %s", weighting, smoother, filt, values)
-    return rows
-
-
-def track_rows(
     simulate: Callable[[int], xr.Dataset],
     times_s: np.ndarray,
     layout: Layout,
@@ -689,15 +610,16 @@ def track_rows(
     gains_out: dict[tuple[str, str], np.ndarray] | None = None,
     cache_bytes: int = TRACK_CACHE_BYTES,
 ) -> list[dict[str, Any]]:
-    """The window metrics of every ``(weighting, smoothing, filter)`` task of one time track (the study's job).
+    """The window metrics of every ``(weighting, smoothing, filter)`` task of one study scenario (the study's job).
 
+    A scenario is a series of snapshots: a time track's, or one snapshot (``times_s = [0]``) at a field, which
+    is the same computation with the time smoothing the identity (:func:`nonred.study.tracks.smooth_track_gains`).
     Two passes over the snapshots: (1) each snapshot is simulated
     (``simulate(k)``), calibrated per weighting (:func:`calibrate_vis`, the
     weights computed once) and its gain solutions kept, with its
     noise-free observation (:func:`noise_free_observed`) if the whole
-    track's fit in ``cache_bytes``; the solutions are smoothed over the
-    track (:func:`nonred.study.tracks.smooth_track_gains`: time, then frequency);
-    (2) each snapshot's noise-free observation, kept or simulated again
+    series' fit in ``cache_bytes``; the solutions are smoothed over the
+    series (time, then frequency); (2) each snapshot's noise-free observation, kept or simulated again
     (deterministic: same antennas, gains, sky and noise draws), is
     calibrated with its smoothed gains (:func:`pspec_of`, the filter applied
     there); the power spectra are averaged over the snapshots and reduced by
@@ -711,9 +633,20 @@ def track_rows(
         the snapshot's field with its noise generator); must give the same
         dataset each time it is called with the same ``k``.
     times_s : numpy.ndarray
-        The snapshots' times, s (:func:`nonred.study.tracks.snapshot_times_s`); its length is the number of snapshots.
-    layout, signal, tasks, beam, aperture, calibration, pspec, metrics, smoothers, filters, log
-        As :func:`study_rows`.
+        The snapshots' times, s (:attr:`nonred.settings.Track.times_s`; ``[0]`` for a single snapshot); its
+        length is the number of snapshots.
+    layout, signal
+        The layout and the 21 cm signal.
+    tasks : list of [weighting, smoothing, filter]
+        As :func:`nonred.study.plan.study_vis_tasks` lists them.
+    beam, aperture
+        Beam kind and nominal aperture (the power-spectrum normalisation).
+    calibration, pspec, metrics : nonred.settings.Calibration, PowerSpectrum, WindowMetrics
+        lincal's ``tol``/``max_iter``; ``taper``/``cosmology``; ``lowk_kperp``/``lowk_kpar``.
+    smoothers, filters : mapping
+        The smoothers and delay filters the tasks name: name -> :class:`nonred.settings.Smoother`,
+        :class:`nonred.settings.DelayFilter`.
+    log : logging.Logger, optional
     gains_out : dict, optional
         If given, filled with ``(weighting, smoothing) -> gains`` (n_time, n_freq, n_ant) as applied.
     cache_bytes : int
@@ -724,10 +657,10 @@ def track_rows(
     Returns
     -------
     list of dict
-        One per task, as :func:`study_rows` (``noise_power`` the mean over
-        snapshots of each snapshot's expected calibrated-noise power; the
-        average of ``n`` independent snapshots has ``1 / sqrt(n)`` of a
-        snapshot's noise fluctuation about it), with ``n_snapshots``.
+        One per task, in task order: ``weighting, weighting_kind, smoothing, filter``, the window metrics,
+        ``n_iter_max``, ``converged``, ``noise_power`` (the mean over snapshots of each snapshot's expected
+        calibrated-noise power; the average of ``n`` independent snapshots has ``1 / sqrt(n)`` of a
+        snapshot's noise fluctuation about it) and ``n_snapshots``.
     """
     from nonred.analyse.metrics import window_metrics
     from nonred.calibrate.weighting import solve_weights
@@ -736,7 +669,7 @@ def track_rows(
     times = np.asarray(times_s, dtype=float)
     n_snap = times.size
     if n_snap < 1:
-        raise ValueError("a track needs at least one snapshot")
+        raise ValueError("a study scenario needs at least one snapshot")
     tasks = [(str(w), str(sm), str(fl)) for w, sm, fl in tasks]
     weightings = list(dict.fromkeys(w for w, _, _ in tasks))
     tol, max_iter = float(calibration.tol), int(calibration.max_iter)
