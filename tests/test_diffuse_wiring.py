@@ -26,7 +26,7 @@ from nonred.instrument.antennas import draw_antennas, draw_gains, parse_errors
 from nonred.instrument.layout import build_layout
 from nonred.report.captions import diffuse_captions, study_captions
 from nonred.report.plots.diffuse import fig18_diffuse
-from nonred.settings import read_settings
+from nonred.settings import DiffuseSky, read_settings
 from nonred.simulate.visibilities import simulate_redundant, simulate_scenario, simulate_visibilities
 from nonred.sky import field_sources, read_catalog
 from nonred.sky.diffuse import diffuse_sky, pixel_solid_angle, rayleigh_jeans_factor, with_diffuse
@@ -99,7 +99,7 @@ def test_vis_file_holds_points_then_pixels(gleam):
     freqs = FREQS[::10]
     lmn, flux = gleam
     flux = flux[::10]
-    sky = diffuse_sky({"name": "gsm", "model": "synchrotron", "nside": 4, "seed": 0}, freqs)
+    sky = diffuse_sky(DiffuseSky("gsm", "synchrotron", 4, seed=0), freqs)
     p_lmn, p_flux, kind, attrs = with_diffuse(lmn, flux, sky, freqs=freqs)
     n_up = int(attrs["n_diffuse_pixels"])
     assert 0 < n_up < 12 * 4**2 and attrs["diffuse_nside"] == 4 and attrs["diffuse_model"] == "synchrotron"
@@ -128,9 +128,9 @@ def test_vis_file_holds_points_then_pixels(gleam):
 
 def test_synchrotron_sky_is_seeded_and_carries_its_parameters():
     freqs = FREQS[:3]
-    a = diffuse_sky({"model": "synchrotron", "nside": 4, "seed": 0}, freqs)
-    b = diffuse_sky({"model": "synchrotron", "nside": 4, "seed": 0}, freqs)
-    c = diffuse_sky({"model": "synchrotron", "nside": 4, "seed": 1, "t_mean_k": 300.0}, freqs)
+    a = diffuse_sky(DiffuseSky("gsm", "synchrotron", 4, seed=0), freqs)
+    b = diffuse_sky(DiffuseSky("gsm", "synchrotron", 4, seed=0), freqs)
+    c = diffuse_sky(DiffuseSky("gsm", "synchrotron", 4, seed=1, extra=(("t_mean_k", 300.0),)), freqs)
     np.testing.assert_array_equal(a["temperature_k"].values, b["temperature_k"].values)
     assert not np.allclose(a["temperature_k"].values, c["temperature_k"].values)
     assert a.attrs["nside"] == 4 and a.attrs["model"] == "synchrotron" and a.attrs["param_seed"] == 0
@@ -139,9 +139,9 @@ def test_synchrotron_sky_is_seeded_and_carries_its_parameters():
         assert "units" in a[v].attrs
     assert a["temperature_k"].dims == ("freq", "pixel") and a["ra_deg"].dims == ("pixel",)
     with pytest.raises(ValueError, match="unknown synchrotron parameters"):
-        diffuse_sky({"model": "synchrotron", "nside": 4, "seed": 0, "t_mean": 1.0}, freqs)
+        diffuse_sky(DiffuseSky("gsm", "synchrotron", 4, seed=0, extra=(("t_mean", 1.0),)), freqs)
     with pytest.raises(ValueError, match="model"):
-        diffuse_sky({"model": "haslam"}, freqs)
+        diffuse_sky(DiffuseSky("gsm", "haslam", 4), freqs)
 
 
 def test_a_users_fits_map_through_the_same_path(tmp_path):
@@ -150,7 +150,7 @@ def test_a_users_fits_map_through_the_same_path(tmp_path):
     path = tmp_path / "uniform.fits"
     hp.write_map(str(path), np.full(12 * nside**2, 100.0), coord="G", column_units="K", dtype=np.float64)
     freqs = FREQS[::33]
-    sky = diffuse_sky({"name": "mine", "model": "file", "path": str(path), "freq_hz": 150e6, "beta": -2.5}, freqs)
+    sky = diffuse_sky(DiffuseSky("mine", "file", nside, path=str(path), freq_hz=150e6, beta=-2.5), freqs)
     expect_t = 100.0 * (freqs / 150e6) ** -2.5
     np.testing.assert_allclose(sky["temperature_k"].values, np.repeat(expect_t[:, None], 12 * nside**2, 1), rtol=1e-12)
     expect_s = expect_t * rayleigh_jeans_factor(freqs) * pixel_solid_angle(nside)
@@ -164,12 +164,12 @@ def test_a_users_fits_map_through_the_same_path(tmp_path):
     cube = tmp_path / "cube.fits"
     maps = np.outer(expect_t, np.ones(12 * nside**2))
     hp.write_map(str(cube), list(maps), coord="G", column_units="K", dtype=np.float64)
-    same = diffuse_sky({"model": "file", "path": str(cube)}, freqs)
+    same = diffuse_sky(DiffuseSky("mine", "file", nside, path=str(cube)), freqs)
     np.testing.assert_allclose(same["temperature_k"].values, sky["temperature_k"].values, rtol=1e-12)
     # two columns are interpolated as a power law: exact for a power-law sky
     two = tmp_path / "two.fits"
     hp.write_map(str(two), [maps[0], maps[-1]], coord="G", column_units="K", dtype=np.float64)
-    interp = diffuse_sky({"model": "file", "path": str(two), "freq_hz": [freqs[0], freqs[-1]]}, freqs)
+    interp = diffuse_sky(DiffuseSky("mine", "file", nside, path=str(two), freq_hz=(freqs[0], freqs[-1])), freqs)
     np.testing.assert_allclose(interp["temperature_k"].values, sky["temperature_k"].values, rtol=1e-12)
 
 

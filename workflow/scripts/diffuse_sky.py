@@ -8,7 +8,7 @@ from nonred.workflow.rules import start
 log, config_hash = start(snakemake)
 p = snakemake.params
 freqs = Band.from_params(p.band).freqs
-ds = diffuse_sky(DiffuseSky.from_params(p.sky).spec, freqs)
+ds = diffuse_sky(DiffuseSky.from_params(p.sky), freqs)
 ds.attrs["diffuse"] = snakemake.wildcards.diffuse
 log.info(
     "diffuse %s: model %s, nside %d, %d pixels, mean %.1f K at %.1f MHz",

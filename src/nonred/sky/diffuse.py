@@ -55,6 +55,7 @@ point sources are; only pixels with ``n > 0`` are simulated.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import xarray as xr
@@ -63,6 +64,9 @@ from astropy import units as u
 
 from nonred.sky.constants import FIELD_RA_DEG, HERA_LAT_DEG
 from nonred.sky.geometry import above_horizon, source_lmn
+
+if TYPE_CHECKING:  # nonred.settings reads the diffuse entries with this module: the type only
+    from nonred.settings import DiffuseSky
 
 __all__ = [
     "SYNCHROTRON_DEFAULTS",
@@ -546,23 +550,19 @@ DIFFUSE_KEYS: dict[str, tuple[str, ...]] = {
 }
 
 
-def diffuse_sky(spec: dict, freqs) -> xr.Dataset:
+def diffuse_sky(sky: DiffuseSky, freqs) -> xr.Dataset:
     """The diffuse sky a config ``diffuse`` entry describes, on the simulation's channels.
 
     Parameters
     ----------
-    spec : dict
-        ``{model: synchrotron, nside, seed, lmax (optional), **params}``:
-        :func:`synchrotron_map` with ``rng = nonred.streams.stream_rng(seed,
-        "diffuse")`` and ``params`` overriding :data:`SYNCHROTRON_DEFAULTS`;
-        or ``{model: file, path, frame (optional), unit (optional), freq_hz
-        (optional), beta (optional)}``: a HEALPix FITS map or cube read by
-        :func:`read_healpix_fits`. ``freq_hz`` is the frequency of each map
-        column (Hz; default: the channels themselves, one column each); a
-        single map is extended to the channels as the power law ``(nu /
-        freq_hz)^beta`` (``beta`` default -2.5), several columns are
-        interpolated per pixel linearly in ``log T`` against ``log nu``.
-        A ``name`` key is ignored.
+    sky : nonred.settings.DiffuseSky
+        Model ``synchrotron``: :func:`synchrotron_map` at ``nside`` with ``rng =
+        nonred.streams.stream_rng(seed, "diffuse")`` (seed default 0), ``lmax`` and its ``extra``
+        parameters overriding :data:`SYNCHROTRON_DEFAULTS`; or model ``file``: the HEALPix FITS map or cube
+        at ``path`` read by :func:`read_healpix_fits` (``frame``, ``unit`` overriding its header).
+        ``freq_hz`` is the frequency of each map column (Hz; default: the channels themselves, one column
+        each); a single map is extended to the channels as the power law ``(nu / freq_hz)^beta`` (``beta``
+        default -2.5), several columns are interpolated per pixel linearly in ``log T`` against ``log nu``.
     freqs : array_like, shape (n_freq,)
         Channels, Hz.
 
@@ -576,33 +576,26 @@ def diffuse_sky(spec: dict, freqs) -> xr.Dataset:
     Raises
     ------
     ValueError
-        For an unknown model or key, or a map whose columns do not match ``freq_hz``.
+        For an unknown model or synchrotron parameter, or a map whose columns do not match ``freq_hz``.
     """
     from nonred.streams import stream_rng
 
-    spec = {k: v for k, v in dict(spec).items() if k != "name"}
-    model = spec.get("model")
+    model = sky.model
     if model not in DIFFUSE_KEYS:
         raise ValueError(f"diffuse model must be one of {tuple(DIFFUSE_KEYS)}, got {model!r}")
     freqs = _check_freqs(freqs)
     if model == "synchrotron":
-        params = {k: v for k, v in spec.items() if k not in DIFFUSE_KEYS[model]}
-        nside = _check_nside(spec.get("nside"))
-        seed = int(spec.get("seed", 0))
+        nside = _check_nside(sky.nside)
+        seed = int(sky.seed or 0)
         temperature, used = synchrotron_map(
-            nside, freqs, rng=stream_rng(seed, "diffuse"), lmax=spec.get("lmax"), **params
+            nside, freqs, rng=stream_rng(seed, "diffuse"), lmax=sky.lmax, **dict(sky.extra)
         )
         return diffuse_dataset(
             temperature, freqs, nside=nside, frame="galactic", model=model, params={"seed": seed, **used}
         )
-    unknown = sorted(set(spec) - set(DIFFUSE_KEYS[model]))
-    if unknown:
-        raise ValueError(f"diffuse file: unknown keys {unknown}; allowed {DIFFUSE_KEYS[model]}")
-    map_freqs = freqs if spec.get("freq_hz") is None else np.atleast_1d(np.asarray(spec["freq_hz"], dtype=float))
-    maps, frame, nside = read_healpix_fits(
-        spec["path"], freqs=map_freqs, frame=spec.get("frame"), unit=spec.get("unit")
-    )
-    beta = float(spec.get("beta", -2.5))
+    map_freqs = freqs if sky.freq_hz is None else np.atleast_1d(np.asarray(sky.freq_hz, dtype=float))
+    maps, frame, nside = read_healpix_fits(sky.path, freqs=map_freqs, frame=sky.frame, unit=sky.unit)
+    beta = -2.5 if sky.beta is None else float(sky.beta)
     if map_freqs.size == 1:
         temperature = maps[0][None, :] * (freqs[:, None] / map_freqs[0]) ** beta
     elif map_freqs.shape == freqs.shape and np.allclose(map_freqs, freqs, rtol=1e-12, atol=0):
@@ -614,7 +607,7 @@ def diffuse_sky(spec: dict, freqs) -> xr.Dataset:
         idx = np.clip(np.searchsorted(logf, x) - 1, 0, logf.size - 2)
         w = ((x - logf[idx]) / (logf[idx + 1] - logf[idx]))[:, None]
         temperature = np.exp((1 - w) * logt[idx] + w * logt[idx + 1])
-    params = {"path": str(spec["path"]), "beta": beta, "map_freqs_hz": ",".join(f"{f:.6g}" for f in map_freqs)}
+    params = {"path": str(sky.path), "beta": beta, "map_freqs_hz": ",".join(f"{f:.6g}" for f in map_freqs)}
     return diffuse_dataset(temperature, freqs, nside=nside, frame=frame, model=model, params=params)
 
 
