@@ -31,6 +31,7 @@ import xarray as xr
 
 from nonred.instrument.antennas import AntennaErrors
 from nonred.instrument.beams import BASELINE_BEAMS, BEAM_KINDS, C_LIGHT, AnalyticBeams, power_beam
+from nonred.instrument.gains import apply_gains
 from nonred.instrument.layout import Layout
 from nonred.instrument.noise import add_noise
 from nonred.instrument.noise import noise_std as radiometer_noise_std
@@ -43,7 +44,7 @@ __all__ = [
     "check_sky",
     "simulate_visibilities",
     "simulate_redundant",
-    "apply_gains",
+    "apply_gains",  # nonred.instrument.gains.apply_gains, which the simulator uses
     "simulate_scenario",
 ]
 
@@ -477,37 +478,6 @@ def simulate_redundant(
         f = freqs[c0 : c0 + chunk]
         fringe = np.exp((-2j * np.pi / C_LIGHT) * f[:, None, None] * path[None, :, :])
         out[c0 : c0 + chunk] = np.matmul(fringe, weight[c0 : c0 + chunk, :, None])[..., 0]
-    return out
-
-
-def apply_gains(vis: np.ndarray, gains: np.ndarray, ant1: np.ndarray, ant2: np.ndarray) -> np.ndarray:
-    """Corrupt visibilities with antenna gains, ``V_obs = g_i conj(g_j) V``.
-
-    Parameters
-    ----------
-    vis : ndarray, shape (n_freq, n_bl)
-    gains : ndarray, shape (n_freq, n_ant)
-    ant1, ant2 : ndarray of int, shape (n_bl,)
-
-    Returns
-    -------
-    ndarray, shape (n_freq, n_bl), complex128
-    """
-    vis = np.asarray(vis)
-    gains = np.asarray(gains)
-    ant1 = np.asarray(ant1)
-    ant2 = np.asarray(ant2)
-    if vis.ndim != 2 or gains.ndim != 2 or vis.shape[0] != gains.shape[0]:
-        raise ValueError(
-            f"vis (n_freq, n_bl) and gains (n_freq, n_ant) must share n_freq; got {vis.shape} and {gains.shape}"
-        )
-    if ant1.shape != (vis.shape[1],) or ant2.shape != (vis.shape[1],):
-        raise ValueError(f"ant1 and ant2 must have shape ({vis.shape[1]},), got {ant1.shape} and {ant2.shape}")
-    if ant1.size and (min(ant1.min(), ant2.min()) < 0 or max(ant1.max(), ant2.max()) >= gains.shape[1]):
-        raise ValueError(f"antenna indices must lie in [0, {gains.shape[1]})")
-    out = gains[:, ant1].astype(np.complex128)  # a fresh array, multiplied in place
-    out *= np.conj(gains[:, ant2])
-    out *= vis
     return out
 
 

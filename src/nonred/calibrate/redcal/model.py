@@ -5,10 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from nonred.calibrate.redcal._arrays import baseline_arrays
+from nonred.instrument.gains import apply_gains
 
 
 def model_visibilities(gain, vis, *, ant1, ant2, bl_group, bl_sign=None) -> np.ndarray:
     """Model ``g_i conj(g_j) V_g`` (``conj(V_g)`` for ``bl_sign = -1``) per baseline.
+
+    The gains are applied by :func:`nonred.instrument.gains.apply_gains`, as in the simulator.
 
     Parameters
     ----------
@@ -29,7 +32,7 @@ def model_visibilities(gain, vis, *, ant1, ant2, bl_group, bl_sign=None) -> np.n
         raise ValueError(f"gain and vis have different numbers of channels: {g.shape[0]} and {v.shape[0]}")
     vg = v[:, grp]
     vg = np.where(sgn < 0, np.conj(vg), vg)
-    return g[:, a1] * np.conj(g[:, a2]) * vg
+    return apply_gains(vg, g, a1, a2)
 
 
 def calibrated_visibilities(vis_obs, gain, ant1, ant2) -> np.ndarray:
