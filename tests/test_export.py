@@ -13,6 +13,7 @@ from pyuvdata.telescopes import KNOWN_TELESCOPES
 from pyuvdata.utils.phasing import transform_app_to_icrs
 
 from nonred.calibrate.redcal import calibrate
+from nonred.calibrate.weighting import Weighting
 from nonred.instrument.layout import build_layout, cutoff_group_mask, minimum_cutoff
 from nonred.report import export as ex
 from nonred.simulate.visibilities import simulate_visibilities
@@ -242,7 +243,8 @@ def test_export_satisfies_hera_cal_model(tmp_path, context):
     vis_true = vis_true * (1 + 0.02 * (rng.normal(size=vis_true.shape) + 1j * rng.normal(size=vis_true.shape)))
     vis_obs = gains[:, layout.ant1] * np.conj(gains[:, layout.ant2]) * vis_true
     cutoff = minimum_cutoff(layout)
-    sol = calibrate(vis_obs, layout, cutoff=cutoff, gain0=gains, vis0=vis_red, gain_ref=gains, freqs=freqs)
+    weighting = Weighting.binary(cutoff)
+    sol = calibrate(vis_obs, layout, weighting=weighting, gain0=gains, vis0=vis_red, gain_ref=gains, freqs=freqs)
 
     ex.write_uvh5(ex.vis_to_uvdata(_vis_dataset(layout, vis_obs, freqs), layout.antpos, context), tmp_path / "d.uvh5")
     ex.write_calfits(ex.gain_to_uvcal(gains, freqs, layout.antpos, context), tmp_path / "t.calfits")
@@ -257,7 +259,9 @@ def test_export_satisfies_hera_cal_model(tmp_path, context):
     np.testing.assert_allclose(calibrated, np.conj(vis_true), rtol=1e-12)
 
     # hera_cal's equation, literally: data[i, j] = G_i conj(G_j) M_ij, solved by lincal from the exported G_true.
-    again = calibrate(data, layout, cutoff=cutoff, gain0=g_true, vis0=np.conj(vis_red), gain_ref=g_true, freqs=freqs)
+    again = calibrate(
+        data, layout, weighting=weighting, gain0=g_true, vis0=np.conj(vis_red), gain_ref=g_true, freqs=freqs
+    )
     np.testing.assert_allclose(again["gain"].values, g_sol, rtol=1e-8)
     # Had the gains not been conjugated, the true gains would not calibrate the exported data.
     wrong = data / (np.conj(g_true[:, a1]) * g_true[:, a2])

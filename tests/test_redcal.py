@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from nonred.calibrate import redcal as rc
+from nonred.calibrate.weighting import Weighting
 from nonred.instrument.layout import build_layout, cutoff_group_mask, minimum_cutoff, thermal_gain_error
 
 FREQS = np.linspace(140e6, 160e6, 4)
@@ -346,9 +347,22 @@ def test_calibrate_cutoff_below_minimum_raises(small_layout):
     vo = rc.model_visibilities(gt, vt, **_bl(small_layout))
     minimum = minimum_cutoff(small_layout)
     with pytest.raises(ValueError, match=rf"minimum calibratable cutoff {minimum:.6g} x sep = .* m"):
-        rc.calibrate(vo, small_layout, cutoff=minimum * 0.9, gain0=gt, vis0=vt, gain_ref=gt)
+        rc.calibrate(vo, small_layout, weighting=Weighting.binary(minimum * 0.9), gain0=gt, vis0=vt, gain_ref=gt)
     with pytest.raises(ValueError, match="cutoff must be"):
-        rc.calibrate(vo, small_layout, cutoff="seven", gain0=gt, vis0=vt, gain_ref=gt)
+        Weighting.binary("seven")
+
+
+def test_calibrate_refuses_weights_outside_the_cutoff(small_layout):
+    """The weights of calibrate are the weighting's finished ones: non-zero outside its cutoff is an error."""
+    rng = np.random.default_rng(40)
+    gt, vt = _truth(small_layout, rng)
+    vo = rc.model_visibilities(gt, vt, **_bl(small_layout))
+    cut3 = Weighting.from_name("cut3")
+    outside = int(np.count_nonzero(cut3.baseline_weights(small_layout) == 0))
+    assert outside > 0
+    ones = np.ones(small_layout.n_bl)
+    with pytest.raises(ValueError, match=rf"non-zero on {outside} baseline\(s\) outside the cutoff of weighting 'cut3'"):
+        rc.calibrate(vo, small_layout, weighting=cut3, weights=ones, gain0=gt, vis0=vt, gain_ref=gt)
 
 
 def test_calibrate_fills_excluded_groups(small_layout, monkeypatch):
@@ -357,14 +371,20 @@ def test_calibrate_fills_excluded_groups(small_layout, monkeypatch):
     flipped, _, flip = _flip_some(small_layout, np.zeros((1, small_layout.n_bl)), rng)
     # nonred.instrument.layout's rank test assumes bl_sign = +1; the flipped description
     # is the same array, so take its minimum cutoff from the original.
-    monkeypatch.setattr(rc.calibration, "minimum_cutoff", lambda layout: minimum_cutoff(small_layout))
+    monkeypatch.setattr(rc.plan, "minimum_cutoff", lambda layout: minimum_cutoff(small_layout))
     m = rc.model_visibilities(gt, vt, **_bl(flipped))
     cut = 3.0
     mask = cutoff_group_mask(flipped, cut)
     assert 0 < mask.sum() < mask.size
     # redundant data, perturbed start: everything recovered, including unsolved groups
     ds = rc.calibrate(
-        m, flipped, cutoff=cut, gain0=_perturb(gt, rng, 0.05), vis0=_perturb(vt, rng, 0.05), gain_ref=gt, freqs=FREQS
+        m,
+        flipped,
+        weighting=Weighting.binary(cut),
+        gain0=_perturb(gt, rng, 0.05),
+        vis0=_perturb(vt, rng, 0.05),
+        gain_ref=gt,
+        freqs=FREQS,
     )
     assert np.abs(ds["gain"].values / gt - 1).max() < 1e-9
     assert np.abs(ds["vis_sol"].values / vt - 1).max() < 1e-9
@@ -378,14 +398,14 @@ def test_calibrate_fills_excluded_groups(small_layout, monkeypatch):
     np.testing.assert_array_equal(ds["freq"].values, FREQS)
     # non-redundant data: excluded groups hold the mean calibrated visibility
     vo = _perturb(m, rng, 0.1)
-    ds = rc.calibrate(vo, flipped, cutoff=cut, gain0=gt, vis0=vt, gain_ref=gt)
+    ds = rc.calibrate(vo, flipped, weighting=Weighting.binary(cut), gain0=gt, vis0=vt, gain_ref=gt)
     cal = vo / (ds["gain"].values[:, flipped.ant1] * np.conj(ds["gain"].values[:, flipped.ant2]))
     cal = np.where(flip, np.conj(cal), cal)
     for grp in np.flatnonzero(~mask)[:5]:
         members = flipped.bl_group == grp
         np.testing.assert_allclose(ds["vis_sol"].values[:, grp], cal[:, members].mean(axis=1), rtol=1e-12)
     # with no cutoff every group is solved and attrs say so
-    ds = rc.calibrate(vo, flipped, cutoff="none", gain0=gt, vis0=vt, gain_ref=gt)
+    ds = rc.calibrate(vo, flipped, weighting=Weighting.from_name("nocut"), gain0=gt, vis0=vt, gain_ref=gt)
     assert ds.attrs["cutoff"] == "none" and ds.attrs["n_group_used"] == flipped.n_group
 
 

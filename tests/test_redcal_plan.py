@@ -7,6 +7,7 @@ import pytest
 
 from nonred.calibrate import redcal as rc
 from nonred.calibrate.redcal import plan as plan_mod
+from nonred.calibrate.weighting import Weighting
 from nonred.instrument.layout import cutoff_group_mask
 
 # lincal before the plans, the fused step pass and the streamed Schur assembly
@@ -162,15 +163,22 @@ def test_calibrate_with_a_plan_and_its_cache(small_layout, monkeypatch):
     """calibrate: an explicit plan, the cached one and a fresh build give the same dataset."""
     monkeypatch.setattr(plan_mod, "_CACHE", type(plan_mod._CACHE)())
     vo, gt, vt, w = _problem(small_layout, 4, n_freq=2)
-    kw = dict(cutoff=3.0, gain0=gt, vis0=vt, gain_ref=gt, weights=w)
+    cut3 = Weighting.from_name("cut3")
+    w = w * cut3.baseline_weights(small_layout)  # finished: zero outside the cutoff
+    kw = dict(weighting=cut3, gain0=gt, vis0=vt, gain_ref=gt, weights=w)
     first = rc.calibrate(vo, small_layout, **kw)
     assert len(plan_mod._CACHE) == 1
-    cached = plan_mod.calibration_plan(small_layout, 3.0, w)
+    np.testing.assert_array_equal(first["bl_weight"].values, w)
+    cached = plan_mod.calibration_plan(small_layout, cut3, w)
     assert cached is next(iter(plan_mod._CACHE.values()))
     again = rc.calibrate(vo, small_layout, **kw, plan=cached)
-    fresh = rc.calibrate(vo, small_layout, **kw, plan=rc.calibration_plan(small_layout, 3.0, w, cache=False))
+    fresh = rc.calibrate(vo, small_layout, **kw, plan=rc.calibration_plan(small_layout, cut3, w, cache=False))
     for ds in (again, fresh):
         for name in first.data_vars:
             np.testing.assert_array_equal(ds[name].values, first[name].values)
     with pytest.raises(ValueError, match="another layout or cutoff"):
-        rc.calibrate(vo, small_layout, **dict(kw, cutoff=4.0), plan=cached)
+        rc.calibrate(vo, small_layout, **dict(kw, weighting=Weighting.from_name("cut4")), plan=cached)
+    # the default weights are the weighting's own (ones inside the cutoff): the support of w, so the same plan
+    plain = rc.calibrate(vo, small_layout, weighting=cut3, gain0=gt, vis0=vt, gain_ref=gt)
+    assert len(plan_mod._CACHE) == 1
+    np.testing.assert_array_equal(plain["bl_weight"].values, cut3.baseline_weights(small_layout))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nonred.calibrate.redcal import calibrate
-from nonred.calibrate.weighting import MIN_WEIGHT, gaussian_weights, solve_weights
+from nonred.calibrate.weighting import MIN_WEIGHT, Weighting, gaussian_weights
 from nonred.config import ConfigError
 from nonred.instrument.antennas import draw_antennas, draw_gains
 from nonred.instrument.layout import build_layout, cutoff_group_mask, minimum_cutoff
@@ -33,12 +33,10 @@ def nonredundant():
 
 
 def _solve(ds, cut):
-    cutoff, weights = solve_weights(LAYOUT, cut)
     cal = calibrate(
         ds["vis_obs"].values,
         LAYOUT,
-        cutoff=cutoff,
-        weights=weights,
+        weighting=Weighting.from_name(cut),
         gain0=ds["gain_true"].values,
         vis0=ds["vis_redundant"].values,
         gain_ref=ds["gain_true"].values,
@@ -50,22 +48,45 @@ def _solve(ds, cut):
 
 
 def test_binary_and_uniform_weights():
-    cutoff, w = solve_weights(LAYOUT, "cut3")
-    assert cutoff == 3.0 and np.all(w == 1.0)  # the cutoff is applied by calibrate, once
-    cutoff, w = solve_weights(LAYOUT, "nocut")
-    assert cutoff is None and np.all(w == 1.0)
-    _, w = solve_weights(LAYOUT, "nocut", noise_std=0.5)
-    np.testing.assert_allclose(w, 4.0)  # inverse noise variance
+    mask = cutoff_group_mask(LAYOUT, 3.0)[LAYOUT.bl_group]
+    assert 0 < mask.sum() < mask.size
+    cut3 = Weighting.from_name("cut3")
+    assert (cut3.name, cut3.kind, cut3.scale, cut3.cutoff) == ("cut3", "binary", 3.0, 3.0)
+    np.testing.assert_array_equal(cut3.baseline_weights(LAYOUT), np.where(mask, 1.0, 0.0))  # zero outside the cutoff
+    nocut = Weighting.from_name("nocut")
+    assert (nocut.kind, nocut.scale, nocut.cutoff) == ("uniform", None, None)
+    assert np.all(nocut.baseline_weights(LAYOUT) == 1.0)
+    np.testing.assert_array_equal(nocut.baseline_weights(LAYOUT, noise_std=0.5), 4.0)  # inverse noise variance
+    np.testing.assert_array_equal(cut3.baseline_weights(LAYOUT, noise_std=0.5), np.where(mask, 4.0, 0.0))
+    with pytest.raises(ValueError, match="noise_std"):
+        nocut.baseline_weights(LAYOUT, noise_std=-1.0)
 
 
-def test_calibrate_applies_the_cutoff_once(nonredundant):
+def test_a_weighting_is_read_once_from_its_name_or_a_cutoff():
+    assert Weighting.binary(3) == Weighting.from_name("cut3") == Weighting.binary("cut3")
+    assert Weighting.binary(None) == Weighting.binary("none") == Weighting.from_name("nocut")
+    gauss = Weighting.from_name("gauss2.5")
+    assert (gauss.kind, gauss.scale, gauss.cutoff) == ("gaussian", 2.5, None)
+    computed = Weighting.binary(minimum_cutoff(LAYOUT))  # more digits than a name allows: a label
+    assert computed.kind == "binary" and computed.cutoff == minimum_cutoff(LAYOUT)
+    assert float(computed.name.removeprefix("cut")) == computed.cutoff
+    for bad in ("gauss", "cut-1", "cut3.0"):
+        with pytest.raises(ConfigError):
+            Weighting.from_name(bad)
+    with pytest.raises(ValueError, match="needs a scale"):
+        Weighting("cut", "binary", None)
+    with pytest.raises(ValueError, match="kind"):
+        Weighting("box3", "box", 3.0)
+
+
+def test_calibrate_solves_with_the_finished_weights(nonredundant):
     ds = nonredundant
-    cutoff, weights = solve_weights(LAYOUT, "cut3", noise_std=0.5)
+    cut3 = Weighting.from_name("cut3")
     cal = calibrate(
         ds["vis_obs"].values,
         LAYOUT,
-        cutoff=cutoff,
-        weights=weights,
+        weighting=cut3,
+        weights=cut3.baseline_weights(LAYOUT, noise_std=0.5),
         gain0=ds["gain_true"].values,
         vis0=ds["vis_redundant"].values,
         gain_ref=ds["gain_true"].values,
@@ -74,20 +95,18 @@ def test_calibrate_applies_the_cutoff_once(nonredundant):
     mask = cutoff_group_mask(LAYOUT, 3.0)[LAYOUT.bl_group]
     np.testing.assert_array_equal(cal["bl_weight"].values, np.where(mask, 4.0, 0.0))
     np.testing.assert_array_equal(cal["bl_used"].values, mask)
+    assert cal.attrs["cutoff"] == 3.0
 
 
 def test_gaussian_weights_values():
     w = gaussian_weights(np.array([0.0, 14.6, 29.2]), width_m=14.6)
     np.testing.assert_allclose(w, np.exp([0.0, -0.5, -2.0]), rtol=1e-15)
-    cutoff, w = solve_weights(LAYOUT, "gauss2")
-    assert cutoff is None
+    w = Weighting.from_name("gauss2").baseline_weights(LAYOUT)
     np.testing.assert_allclose(w, np.exp(-0.5 * (LAYOUT.bl_length / (2 * 14.6)) ** 2), rtol=1e-15)
     tiny = gaussian_weights(np.array([0.0, 100.0]), width_m=1.0)
     assert tiny[1] == 0.0 and MIN_WEIGHT > 0  # below MIN_WEIGHT: dropped
     with pytest.raises(ValueError, match="positive"):
         gaussian_weights(np.ones(2), width_m=0.0)
-    with pytest.raises(ConfigError):
-        solve_weights(LAYOUT, "gauss")
 
 
 def test_very_wide_gaussian_equals_nocut(nonredundant):

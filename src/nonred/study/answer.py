@@ -10,9 +10,9 @@ to one row per scenario and metric: the best weighting by the seed mean
 (ties as in :func:`nonred.study.plan.optimum_table`), its clean fraction with
 the seed scatter, the gain over calibrating on every baseline (``nocut``,
 HERA's practice), and the weightings within one standard deviation of the
-best. :func:`answer_markdown` writes it as ``results/study/answer.md``,
-:func:`answer_latex_table` as the manuscript's table
-(``results/paper/answer_table.tex``). :func:`verdict` and
+best. :func:`answer_markdown` writes it as ``results/study/answer.md``
+(:func:`nonred.report.manuscript.answer_latex_table` as the manuscript's
+table, ``results/paper/answer_table.tex``). :func:`verdict` and
 :func:`shift_sentence` put into words what the table says (whether calibrating
 on every baseline does as well as the best weighting; which ablation moves
 the best clean fraction most), so that the manuscript and the README state
@@ -37,14 +37,16 @@ __all__ = [
     "ANSWER_SLICE",
     "METRIC_NAMES",
     "REFERENCE",
-    "answer_latex_table",
     "answer_markdown",
     "answer_table",
     "ablation_shifts",
+    "as_float",
     "nocut_ties",
+    "percent",
     "shift_clause",
     "shift_sentence",
     "verdict",
+    "weighting_ticks",
 ]
 
 #: The study slice the answer is read from.
@@ -214,7 +216,7 @@ def answer_table(
     return out[list(ANSWER_COLUMNS)].reset_index(drop=True).astype({"n_seeds": int})
 
 
-def _pct(value: float, std: float | None = None, *, signed: bool = False) -> str:
+def percent(value: float, std: float | None = None, *, signed: bool = False) -> str:
     """A clean fraction (or a difference of two) in per cent, with its scatter; ``n/a`` for NaN."""
     if not np.isfinite(value):
         return "n/a"
@@ -271,15 +273,15 @@ def answer_markdown(answer: pd.DataFrame, *, metrics: Sequence[str] = ANSWER_MET
             "|---|---|---|---|---|---|---|---|---|",
         ]
         for r in part.to_dict("records"):
-            within = _ticks(r["within_1sd"])
+            within = weighting_ticks(r["within_1sd"])
             cells = [
                 str(r["scenario"]),
                 str(r["changed"]) or "(every axis on)",
                 str(r["best_weighting"]) or "n/a",
-                _pct(float(r["best_mean"]), float(r["best_std"])),
-                _pct(float(r["nocut_mean"]), float(r["nocut_std"])),
-                _pct(float(r["gain_mean"]), float(r["gain_std"]), signed=True),
-                "" if r["scenario"] == FULL_SCENARIO else _pct(float(r["vs_full"]), signed=True),
+                percent(float(r["best_mean"]), float(r["best_std"])),
+                percent(float(r["nocut_mean"]), float(r["nocut_std"])),
+                percent(float(r["gain_mean"]), float(r["gain_std"]), signed=True),
+                "" if r["scenario"] == FULL_SCENARIO else percent(float(r["vs_full"]), signed=True),
                 ", ".join(within),
                 str(r["n_seeds"]),
             ]
@@ -287,7 +289,7 @@ def answer_markdown(answer: pd.DataFrame, *, metrics: Sequence[str] = ANSWER_MET
     return "\n".join(lines) + "\n"
 
 
-def _ticks(names: str) -> list[str]:
+def weighting_ticks(names: str) -> list[str]:
     """Weighting names as short lengths: ``3`` (cutoff), ``g3`` (Gaussian width), ``none``, by effective length."""
     out = []
     for w in sorted(filter(None, str(names).split(";")), key=weighting_order):
@@ -299,7 +301,7 @@ def _ticks(names: str) -> list[str]:
 # --- the answer in words -----------------------------------------------------------------------------------------
 
 
-def _finite(value: object) -> float:
+def as_float(value: object) -> float:
     """``float(value)``, NaN for an empty or non-numeric cell (a csv read with ``keep_default_na=False``)."""
     try:
         return float(value)  # type: ignore[arg-type]
@@ -309,7 +311,7 @@ def _finite(value: object) -> float:
 
 def _points(value: object) -> str:
     """A difference of clean fractions in signed percentage points (``+18.3``), ``n/a`` for NaN."""
-    return _pct(_finite(value), signed=True)
+    return percent(as_float(value), signed=True)
 
 
 def nocut_ties(row: dict[str, Any]) -> bool:
@@ -333,16 +335,16 @@ def verdict(row: dict[str, Any]) -> str:
     it clean`` (with ``± std`` of the paired per-seed difference where there is one).
     """
     if nocut_ties(row):
-        n_seeds = _finite(row.get("n_seeds", 1))
+        n_seeds = as_float(row.get("n_seeds", 1))
         if np.isfinite(n_seeds) and n_seeds > 1:
             return "calibrating on every baseline does as well, within the scatter over seeds"
         return "calibrating on every baseline does as well (a tie)"
-    gain = _finite(row.get("gain_mean"))
+    gain = as_float(row.get("gain_mean"))
     if not np.isfinite(gain):
         return "the gain over calibrating on every baseline is not known"
     if abs(gain) < 0.0005:  # +0.0 points as quoted
         return "calibrating on every baseline does as well to within 0.05 points"
-    return f"calibrating on every baseline keeps {_pct(gain, _finite(row.get('gain_std')))} points less of it clean"
+    return f"calibrating on every baseline keeps {percent(gain, as_float(row.get('gain_std')))} points less of it clean"
 
 
 def ablation_shifts(answer: pd.DataFrame, metric: str) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
@@ -358,11 +360,11 @@ def ablation_shifts(answer: pd.DataFrame, metric: str) -> tuple[dict[str, Any] |
     if answer.empty or "metric" not in answer.columns:
         return None, None
     rows = answer[(answer["metric"] == metric) & (answer["scenario"].astype(str) != FULL_SCENARIO)]
-    rows = [r for r in rows.to_dict("records") if np.isfinite(_finite(r["vs_full"]))]
-    up = [r for r in rows if _finite(r["vs_full"]) > 0]
-    down = [r for r in rows if _finite(r["vs_full"]) < 0]
-    best_up = max(up, key=lambda r: _finite(r["vs_full"])) if up else None
-    best_down = min(down, key=lambda r: _finite(r["vs_full"])) if down else None
+    rows = [r for r in rows.to_dict("records") if np.isfinite(as_float(r["vs_full"]))]
+    up = [r for r in rows if as_float(r["vs_full"]) > 0]
+    down = [r for r in rows if as_float(r["vs_full"]) < 0]
+    best_up = max(up, key=lambda r: as_float(r["vs_full"])) if up else None
+    best_down = min(down, key=lambda r: as_float(r["vs_full"])) if down else None
     return best_up, best_down
 
 
@@ -417,55 +419,3 @@ def shift_sentence(
         return ""
     up, down = ablation_shifts(answer, metric)
     return shift_clause(up, down, code=code, text=text)
-
-
-def answer_latex_table(answer: pd.DataFrame, *, metrics: Sequence[str] = ANSWER_METRICS) -> str:
-    """The answer table as a LaTeX ``tabular`` (booktabs) for the manuscript (``results/paper/answer_table.tex``).
-
-    One block per metric (a spanning heading, then one row per scenario: ``full`` first, then the ablations
-    in config order) with the columns scenario, what it changed, the best weighting (``2.31`` a cutoff,
-    ``g3`` a Gaussian width, ``none`` no cutoff, in separations), its clean fraction (per cent, mean
-    $\\pm$ std over seeds), that of ``nocut``, the gain over ``nocut`` and the change against ``full``
-    (percentage points). The float, its caption and its label are the manuscript's. With no answer (the
-    slice not run) a one-row tabular says so.
-    """
-    from nonred.report.manuscript import _latex_escape
-
-    if not answer.empty:
-        require_columns(answer, ANSWER_COLUMNS, name="answer")
-    head = [
-        "% generated by nonred.study.answer.answer_latex_table from results/study/answer.csv; do not edit",
-        r"\begin{tabular}{@{}l>{\raggedright\arraybackslash}p{0.2\linewidth}lllll@{}}",
-        r"\toprule",
-    ]
-    if answer.empty:
-        return "\n".join(head + [rf"\multicolumn{{7}}{{l}}{{study slice \texttt{{{ANSWER_SLICE}}} not run}} \\",
-                                  r"\bottomrule", r"\end{tabular}"]) + "\n"  # fmt: skip
-    lines = head + [
-        r"scenario & changed & best & clean & no cutoff & gain & vs full \\",
-    ]
-
-    def pct(value: object, std: object = None, *, signed: bool = False) -> str:
-        text = _pct(_finite(value), None if std is None else _finite(std), signed=signed)
-        return text.replace(" ± ", r"\,$\pm$\,").replace("-", "$-$")
-
-    for metric in metrics:
-        part = answer[answer["metric"] == metric]
-        if part.empty:
-            continue
-        name = METRIC_NAMES.get(metric, metric).replace("low-k", "low-$k$")
-        lines += [r"\midrule", rf"\multicolumn{{7}}{{@{{}}l}}{{\emph{{{name}}}}} \\", r"\addlinespace[2pt]"]
-        for r in part.to_dict("records"):
-            best = _ticks(str(r["best_weighting"]))
-            cells = [
-                rf"\texttt{{{_latex_escape(str(r['scenario']))}}}",
-                _latex_escape(str(r["changed"])) or "(every axis on)",
-                best[0] if best else "n/a",
-                pct(r["best_mean"], r["best_std"]),
-                pct(r["nocut_mean"], r["nocut_std"]),
-                pct(r["gain_mean"], r["gain_std"], signed=True),
-                "" if str(r["scenario"]) == FULL_SCENARIO else pct(r["vs_full"], signed=True),
-            ]
-            lines.append(" & ".join(cells) + r" \\")
-    lines += [r"\bottomrule", r"\end{tabular}"]
-    return "\n".join(lines) + "\n"

@@ -17,6 +17,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from nonred.calibrate.redcal import _kernels
 from nonred.calibrate.redcal.linsys import BaselinePlan, factor_normal, solve_normal
 
 #: Largest number of step halvings of the lincal line search.
@@ -85,8 +86,6 @@ class ChunkState:
     @classmethod
     def start(cls, d: np.ndarray, w: np.ndarray, g: np.ndarray, v: np.ndarray, plan: BaselinePlan, tol: float):
         """State at the starting point ``(g, v)`` for data ``d`` and weights ``w`` (n, n_bl)."""
-        from nonred.calibrate.redcal import _kernels
-
         n, n_ant = g.shape
         d = np.ascontiguousarray(d, dtype=np.complex128)
         w = np.ascontiguousarray(w, dtype=float)
@@ -127,8 +126,6 @@ def refresh_factors(st: ChunkState, plan: BaselinePlan, bases: tuple[np.ndarray,
 
     The weights of the normal matrices are ``q_b = w_b |m_b|^2``.
     """
-    from nonred.calibrate.redcal import _kernels
-
     rows = np.flatnonzero(st.refresh)
     if rows.size == 0:
         return
@@ -160,8 +157,6 @@ class Step:
 
 def update_gradient(st: ChunkState, plan: BaselinePlan) -> None:
     """Compute the gradient terms of the rows whose stored ones are not valid (``~grad_ok``)."""
-    from nonred.calibrate.redcal import _kernels
-
     rows = np.flatnonzero(~st.grad_ok)
     if rows.size == 0:
         return
@@ -187,8 +182,6 @@ def direction(st: ChunkState, plan: BaselinePlan, bases: tuple[np.ndarray, np.nd
     The pass that forms ``dV`` also evaluates the full step (``t = 1``) and
     the gradient terms at it (:func:`nonred.calibrate.redcal._kernels.full_step`).
     """
-    from nonred.calibrate.redcal import _kernels
-
     update_gradient(st, plan)
     n = st.chan.size
     alpha = _minimum_norm(solve_normal(st.low_amp, np.ascontiguousarray(st.rhs.real)), bases[0])
@@ -225,8 +218,6 @@ def trial(st: ChunkState, step: Step, plan: BaselinePlan, rows: np.ndarray, t: n
     dchi, chi_new : ndarray, shape (rows.size,)
         The change of ``chi^2`` and the new ``chi^2``.
     """
-    from nonred.calibrate.redcal import _kernels
-
     dchi, chi_new = np.empty(rows.size), np.empty(rows.size)
     t = np.ascontiguousarray(t, dtype=float)
     _kernels.trial(st.d, st.w, st.g, st.v, step.dv, step.eps, rows, t, plan.gstart, plan.a, plan.b, dchi, chi_new)

@@ -40,6 +40,55 @@ import numba
 import numpy as np
 
 _jit = numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy")
+#: The per-baseline pieces shared by the kernels, inlined into them by numba (no call in the loops).
+_inline = numba.njit(cache=True, nogil=True, fastmath=True, error_model="numpy", inline="always")
+
+
+@_inline
+def _abs2(z):  # pragma: no cover - compiled
+    """``|z|^2`` without the square root."""
+    return z.real * z.real + z.imag * z.imag
+
+
+@_inline
+def _model(gi, gj, vg):  # pragma: no cover - compiled
+    """``c = g_i conj(g_j)`` of a baseline and its model ``c V_g``."""
+    c = gi * gj.conjugate()
+    return c, c * vg
+
+
+@_inline
+def _gradient_terms(wk, dk, ck, mk):  # pragma: no cover - compiled
+    """A baseline's ``w r conj(c)`` and ``w |c|^2`` (``r = d - m``), the terms of the group elimination."""
+    return (wk * (dk - mk)) * ck.conjugate(), wk * _abs2(ck)
+
+
+@_inline
+def _scatter_gradient(rhs, r, lo, hi, a, b, u_b, om_b, rh, vc):  # pragma: no cover - compiled
+    """Add ``e = conj(V_g) (w r conj(c) - w |c|^2 rho_g)`` of the group's baselines to ``rhs[r, a]``, ``conj(e)`` to ``rhs[r, b]``."""  # noqa: E501
+    for k in range(lo, hi):
+        e = (u_b[k - lo] - om_b[k - lo] * rh) * vc
+        rhs[r, a[k]] += e
+        rhs[r, b[k]] += e.conjugate()
+
+
+@_inline
+def _visibility_sum(w, g2, eps, r, lo, hi, a, b):  # pragma: no cover - compiled
+    """``sum_g w |c|^2 (eps_a + conj(eps_b))`` over the group's baselines (``g2 = |g|^2`` of row ``r``)."""
+    s = 0.0j
+    for k in range(lo, hi):
+        s += (w[r, k] * (g2[a[k]] * g2[b[k]])) * (eps[r, a[k]] + eps[r, b[k]].conjugate())
+    return s
+
+
+@_inline
+def _step_terms(wk, res, ck, mk, f, dvg):  # pragma: no cover - compiled
+    """A baseline's exact model change ``dm = m f + c (1 + f) dV`` and its terms of ``dchi`` and ``chi_new``.
+
+    Returns ``w |dm|^2``, ``w Re(conj(r) dm)`` and ``w |r - dm|^2``.
+    """
+    dm = mk * f + dvg * (ck * f + ck)
+    return wk * _abs2(dm), wk * (res.real * dm.real + res.imag * dm.imag), wk * _abs2(res - dm)
 
 
 @_jit
@@ -67,10 +116,8 @@ def gradient(d, w, g, v, gstart, a, b, big, rho, rhs):  # pragma: no cover - com
             om = 0.0
             u = 0.0j
             for k in range(lo, hi):
-                ck = g[r, a[k]] * g[r, b[k]].conjugate()
-                wk = w[r, k]
-                uk = (wk * (d[r, k] - ck * vg)) * ck.conjugate()
-                ok = wk * (ck.real * ck.real + ck.imag * ck.imag)
+                ck, mk = _model(g[r, a[k]], g[r, b[k]], vg)
+                uk, ok = _gradient_terms(w[r, k], d[r, k], ck, mk)
                 u_b[k - lo] = uk
                 om_b[k - lo] = ok
                 om += ok
@@ -78,11 +125,7 @@ def gradient(d, w, g, v, gstart, a, b, big, rho, rhs):  # pragma: no cover - com
             rh = u / om if om > 0.0 else 0.0j
             big[r, gg] = om
             rho[r, gg] = rh
-            vc = vg.conjugate()
-            for k in range(lo, hi):
-                e = (u_b[k - lo] - om_b[k - lo] * rh) * vc
-                rhs[r, a[k]] += e
-                rhs[r, b[k]] += e.conjugate()
+            _scatter_gradient(rhs, r, lo, hi, a, b, u_b, om_b, rh, vg.conjugate())
 
 
 @_jit
@@ -92,14 +135,12 @@ def visibility_step(w, g, v, big, rho, eps, gstart, a, b, dv):  # pragma: no cov
     g2 = np.empty(g.shape[1])
     for r in range(n_row):
         for i in range(g.shape[1]):
-            g2[i] = g[r, i].real * g[r, i].real + g[r, i].imag * g[r, i].imag
+            g2[i] = _abs2(g[r, i])
         for gg in range(n_grp):
             if not big[r, gg] > 0.0:
                 dv[r, gg] = 0.0
                 continue
-            s = 0.0j
-            for k in range(gstart[gg], gstart[gg + 1]):
-                s += (w[r, k] * (g2[a[k]] * g2[b[k]])) * (eps[r, a[k]] + eps[r, b[k]].conjugate())
+            s = _visibility_sum(w, g2, eps, r, gstart[gg], gstart[gg + 1], a, b)
             dv[r, gg] = rho[r, gg] - v[r, gg] * (s / big[r, gg])
 
 
@@ -132,15 +173,11 @@ def trial(d, w, g, v, dv, eps, rows, t, gstart, a, b, dchi, chi_new):  # pragma:
                     f = ea * ebc + (ea + ebc)
                 else:
                     f = tt * (ea + ebc) + (tt * tt) * (ea * ebc)
-                ck = g[r, a[k]] * g[r, b[k]].conjugate()
-                mk = ck * vg
-                dm = mk * f + dvg * (ck * f + ck)
-                res = d[r, k] - mk
-                wk = w[r, k]
-                acc_dm += wk * (dm.real * dm.real + dm.imag * dm.imag)
-                acc_cross += wk * (res.real * dm.real + res.imag * dm.imag)
-                rn = res - dm
-                acc_new += wk * (rn.real * rn.real + rn.imag * rn.imag)
+                ck, mk = _model(g[r, a[k]], g[r, b[k]], vg)
+                t_dm, t_cross, t_new = _step_terms(w[r, k], d[r, k] - mk, ck, mk, f, dvg)
+                acc_dm += t_dm
+                acc_cross += t_cross
+                acc_new += t_new
         dchi[k_row] = acc_dm - 2.0 * acc_cross
         chi_new[k_row] = acc_new
 
@@ -154,8 +191,8 @@ def residual_power(d, w, g, v, rows, gstart, a, b, out):  # pragma: no cover - c
         for gg in range(gstart.size - 1):
             vg = v[r, gg]
             for k in range(gstart[gg], gstart[gg + 1]):
-                res = d[r, k] - g[r, a[k]] * g[r, b[k]].conjugate() * vg
-                acc += w[r, k] * (res.real * res.real + res.imag * res.imag)
+                _, mk = _model(g[r, a[k]], g[r, b[k]], vg)
+                acc += w[r, k] * _abs2(d[r, k] - mk)
         out[k_row] = acc
 
 
@@ -166,11 +203,9 @@ def model_weights(w, g, v, rows, gstart, a, b, out):  # pragma: no cover - compi
         r = rows[k_row]
         for gg in range(gstart.size - 1):
             vg = v[r, gg]
-            v2 = vg.real * vg.real + vg.imag * vg.imag
+            v2 = _abs2(vg)
             for k in range(gstart[gg], gstart[gg + 1]):
-                ga, gb = g[r, a[k]], g[r, b[k]]
-                amp2 = (ga.real * ga.real + ga.imag * ga.imag) * (gb.real * gb.real + gb.imag * gb.imag)
-                out[k_row, k] = w[r, k] * (amp2 * v2)
+                out[k_row, k] = w[r, k] * ((_abs2(g[r, a[k]]) * _abs2(g[r, b[k]])) * v2)
 
 
 @_jit
@@ -274,7 +309,7 @@ def full_step(d, w, g, v, big, rho, eps, gstart, a, b, dv, dchi, chi_new, big_ne
     gn = np.empty(n_ant, dtype=np.complex128)
     for r in range(n_row):
         for i in range(n_ant):
-            g2[i] = g[r, i].real * g[r, i].real + g[r, i].imag * g[r, i].imag
+            g2[i] = _abs2(g[r, i])
             gn[i] = g[r, i] * (1.0 + eps[r, i])
         rhs_new[r, :] = 0.0
         acc_dm = 0.0
@@ -284,10 +319,7 @@ def full_step(d, w, g, v, big, rho, eps, gstart, a, b, dv, dchi, chi_new, big_ne
             lo, hi = gstart[gg], gstart[gg + 1]
             vg = v[r, gg]
             if big[r, gg] > 0.0:
-                s = 0.0j
-                for k in range(lo, hi):
-                    s += (w[r, k] * (g2[a[k]] * g2[b[k]])) * (eps[r, a[k]] + eps[r, b[k]].conjugate())
-                dvg = rho[r, gg] - vg * (s / big[r, gg])
+                dvg = rho[r, gg] - vg * (_visibility_sum(w, g2, eps, r, lo, hi, a, b) / big[r, gg])
             else:
                 dvg = 0.0j
             dv[r, gg] = dvg
@@ -298,18 +330,14 @@ def full_step(d, w, g, v, big, rho, eps, gstart, a, b, dv, dchi, chi_new, big_ne
                 ea = eps[r, a[k]]
                 ebc = eps[r, b[k]].conjugate()
                 f = ea * ebc + (ea + ebc)
-                ck = g[r, a[k]] * g[r, b[k]].conjugate()
-                mk = ck * vg
-                dm = mk * f + dvg * (ck * f + ck)
-                res = d[r, k] - mk
-                wk = w[r, k]
-                acc_dm += wk * (dm.real * dm.real + dm.imag * dm.imag)
-                acc_cross += wk * (res.real * dm.real + res.imag * dm.imag)
-                rn = res - dm
-                acc_new += wk * (rn.real * rn.real + rn.imag * rn.imag)
-                cn = gn[a[k]] * gn[b[k]].conjugate()
-                uk = (wk * (d[r, k] - cn * vn)) * cn.conjugate()
-                ok = wk * (cn.real * cn.real + cn.imag * cn.imag)
+                ck, mk = _model(g[r, a[k]], g[r, b[k]], vg)
+                wk, dk = w[r, k], d[r, k]
+                t_dm, t_cross, t_new = _step_terms(wk, dk - mk, ck, mk, f, dvg)
+                acc_dm += t_dm
+                acc_cross += t_cross
+                acc_new += t_new
+                cn, mn = _model(gn[a[k]], gn[b[k]], vn)
+                uk, ok = _gradient_terms(wk, dk, cn, mn)
                 u_b[k - lo] = uk
                 om_b[k - lo] = ok
                 om += ok
@@ -317,10 +345,6 @@ def full_step(d, w, g, v, big, rho, eps, gstart, a, b, dv, dchi, chi_new, big_ne
             rh = u / om if om > 0.0 else 0.0j
             big_new[r, gg] = om
             rho_new[r, gg] = rh
-            vc = vn.conjugate()
-            for k in range(lo, hi):
-                e = (u_b[k - lo] - om_b[k - lo] * rh) * vc
-                rhs_new[r, a[k]] += e
-                rhs_new[r, b[k]] += e.conjugate()
+            _scatter_gradient(rhs_new, r, lo, hi, a, b, u_b, om_b, rh, vn.conjugate())
         dchi[r] = acc_dm - 2.0 * acc_cross
         chi_new[r] = acc_new

@@ -1,7 +1,9 @@
-"""The calibration entry point: lincal with a baseline-length cutoff, degeneracies fixed (Sec. 2.2-3.1).
+"""The calibration entry point: lincal with a baseline weighting, degeneracies fixed (Sec. 2.2-3.1).
 
-:func:`calibrate` is the one place the cutoff mask is applied: the
-weights of :func:`nonred.calibrate.weighting.solve_weights` come without it.
+:func:`calibrate` takes a :class:`nonred.calibrate.weighting.Weighting`, read
+once from its name, and the weighting's finished per-baseline weights
+(:meth:`~nonred.calibrate.weighting.Weighting.baseline_weights`, zero outside
+a binary cutoff): it neither parses a name nor applies a cutoff itself.
 """
 
 from __future__ import annotations
@@ -15,15 +17,15 @@ from nonred.calibrate.redcal.degeneracies import fix_degeneracies
 from nonred.calibrate.redcal.linsys import spsum
 from nonred.calibrate.redcal.model import calibrated_visibilities
 from nonred.calibrate.redcal.plan import CalibrationPlan, calibration_plan, layout_key
-from nonred.instrument.layout import GROUP_TOL, Layout, cutoff_group_mask, degeneracy_rank_ok, minimum_cutoff
-from nonred.names import as_cutoff
+from nonred.calibrate.weighting import Weighting
+from nonred.instrument.layout import Layout
 
 
 def calibrate(
     vis_obs,
     layout: Layout,
     *,
-    cutoff,
+    weighting: Weighting,
     gain0,
     vis0,
     gain_ref,
@@ -35,11 +37,12 @@ def calibrate(
     vis_units: str = "Jy",
     plan: CalibrationPlan | None = None,
 ) -> xr.Dataset:
-    """Redundantly calibrate with a baseline-length cutoff (Orosz et al. 2019, Sec. 3.1).
+    """Redundantly calibrate with a baseline weighting (Orosz et al. 2019, Sec. 3.1).
 
-    1. Baselines whose group is no longer than ``cutoff * sep`` (inclusive)
-       get their weight (default 1), all others weight 0, and
-       :func:`lincal` is run from ``(gain0, vis0)``.
+    1. :func:`lincal` is run from ``(gain0, vis0)`` with the weighting's
+       finished weights: for a binary cutoff, weight 1 (or the inverse noise
+       variance) on the baselines whose group is no longer than
+       ``cutoff * sep`` (inclusive) and 0 on all others.
     2. The degeneracies are fixed to ``gain_ref`` (:func:`fix_degeneracies`).
     3. Every baseline is calibrated with the fixed gains, oriented to its
        group (conjugated for ``bl_sign = -1``) and averaged per group
@@ -48,8 +51,7 @@ def calibrate(
        were not solved (outside the cutoff). Solved groups keep their
        lincal solution.
 
-    The weights of the solve, ``weights`` times the cutoff mask, are
-    returned as ``bl_weight``; the cutoff is applied here and nowhere else.
+    The weights of the solve are returned as ``bl_weight``.
 
     Parameters
     ----------
@@ -57,10 +59,9 @@ def calibrate(
         Observed visibilities (a DataArray's ``freq`` coordinate is used if
         ``freqs`` is not given).
     layout : Layout
-    cutoff : float, str or None
-        Cutoff in multiples of ``layout.sep``; ``None``, ``"none"`` or
-        ``"nocut"`` for no cutoff, ``"cut{X}"`` for X (read by
-        :func:`nonred.names.as_cutoff`). Must not be below
+    weighting : Weighting
+        :meth:`Weighting.from_name` of ``nocut``, ``cut{X}`` or ``gauss{X}``,
+        or :meth:`Weighting.binary` of a cutoff; its cutoff must not be below
         :func:`nonred.instrument.layout.minimum_cutoff`.
     gain0 : array_like, shape (n_freq, n_ant)
         Starting gains (the true gains in the pipeline).
@@ -69,7 +70,9 @@ def calibrate(
     gain_ref : array_like, shape (n_freq, n_ant)
         Gains whose degenerate components are adopted.
     weights : array_like, shape (n_bl,) or (n_freq, n_bl), optional
-        Extra non-negative weights, multiplied by the cutoff mask.
+        The finished non-negative weights of the solve, zero outside the
+        weighting's cutoff (default: ``weighting.baseline_weights(layout)``;
+        the pipeline passes them over the noise variance).
     tol, max_iter, chunk
         Passed to :func:`lincal`.
     freqs : array_like, shape (n_freq,), optional
@@ -77,7 +80,7 @@ def calibrate(
     vis_units : str
         Units of ``vis_obs`` (``vis_sol`` gets them, ``chisq`` their square).
     plan : CalibrationPlan, optional
-        :func:`nonred.calibrate.redcal.calibration_plan` of ``(layout, cutoff,
+        :func:`nonred.calibrate.redcal.calibration_plan` of ``(layout, weighting,
         weights)``: what depends only on the layout, the cutoff and the
         support of the weights, shared by the calls of a track (the result
         is identical without it). By default the plan is taken from the
@@ -95,18 +98,19 @@ def calibrate(
     Raises
     ------
     ValueError
-        If the cutoff is below the minimum calibratable one.
+        If the cutoff is below the minimum calibratable one, or the weights
+        are non-zero outside it.
     """
     if isinstance(vis_obs, xr.DataArray) and freqs is None and "freq" in vis_obs.coords:
         freqs = vis_obs["freq"].values
     v = as_vis(vis_obs, layout.n_bl)
-    cut = as_cutoff(cutoff)
-    w_user = as_weights(weights, v.shape[0], layout.n_bl)
+    cut = weighting.cutoff
+    w_given = weighting.baseline_weights(layout) if weights is None else weights
+    w_solve = np.array(as_weights(w_given, v.shape[0], layout.n_bl))  # a copy: bl_weight is the output's own
     if plan is None:
-        plan = calibration_plan(layout, cut, w_user)
+        plan = calibration_plan(layout, weighting, w_solve)
     elif plan.cutoff != cut or plan.layout_key != layout_key(layout):
         raise ValueError("the plan was built for another layout or cutoff")
-    w_solve = w_user * plan.bl_mask[None, :]
     res = lincal(
         v,
         ant1=layout.ant1,
@@ -142,23 +146,6 @@ def calibrate(
         max_iter=int(max_iter),
     )
     return ds
-
-
-def _check_cutoff(layout: Layout, cut: float | None) -> None:
-    """Refuse a cutoff below the minimum calibratable one.
-
-    One rank test at the cutoff decides (a longer cutoff never adds a
-    degeneracy); the minimum itself is searched only for the message.
-    """
-    if cut is None or degeneracy_rank_ok(layout, cutoff_group_mask(layout, cut)):
-        return
-    minimum = minimum_cutoff(layout)
-    if cut < minimum - GROUP_TOL:
-        raise ValueError(
-            f"cutoff {cut:g} x sep is below the minimum calibratable cutoff "
-            f"{minimum:.6g} x sep = {minimum * layout.sep:.6g} m (more baselines are "
-            "needed to leave only the four degeneracies)"
-        )
 
 
 #: Channels x baselines calibrated at once when averaging the groups (bounds the temporaries).

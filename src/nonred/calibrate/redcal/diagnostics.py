@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.signal import windows
 
 
 def relative_gain_error(gain, gain_true) -> np.ndarray:
@@ -53,8 +54,6 @@ def gain_error_delay_fraction(
     if not np.allclose(df, df[0], rtol=1e-6, atol=0.0) or df[0] == 0:
         raise ValueError("freqs must be evenly spaced")
     if taper is not None:
-        from scipy.signal import windows  # imported here: scipy.signal takes ~0.7 s to import
-
         err = err * windows.get_window(taper, f.size, fftbins=False)[:, None]
     power = np.abs(np.fft.fft(err, axis=0)) ** 2
     delay = np.fft.fftfreq(f.size, d=abs(df[0]))

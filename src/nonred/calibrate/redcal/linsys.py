@@ -36,6 +36,7 @@ import scipy.linalg.blas
 import scipy.linalg.lapack
 import scipy.sparse
 
+from nonred.calibrate.redcal import _kernels
 from nonred.calibrate.redcal._arrays import bincount_rows
 
 
@@ -213,8 +214,6 @@ def factor_normal(q: np.ndarray, plan: BaselinePlan, bases, out_amp: np.ndarray,
     place: ``out[c].T`` (Fortran order) holds the lower Cholesky factor; the
     other triangle is not referenced.
     """
-    from nonred.calibrate.redcal import _kernels
-
     n_row, n = q.shape[0], plan.n_ant
     q = np.ascontiguousarray(q, dtype=float)
     mh_amp, mh_ph = np.empty((2, plan.n_dense, n))  # (B D^-1/2)^T of the dense groups, a row per group

@@ -15,8 +15,8 @@ passed to :func:`nonred.calibrate.redcal.lincal`, :func:`nonred.calibrate.redcal
 - the orthonormal bases of the degenerate directions (an SVD of the
   positions);
 - the check that every antenna is on a weighted baseline;
-- for :func:`calibrate`, the cutoff's group mask, the rank test that the
-  cutoff leaves only the degeneracies, and the group-averaging matrix.
+- for :func:`calibrate`, the rank test that the weighting's cutoff leaves
+  only the degeneracies (:func:`check_cutoff`) and the group-averaging matrix.
 
 The weight *values* may change from call to call (noise weights of each
 time, say): only the set of baselines with non-zero weight is fixed, and
@@ -24,7 +24,7 @@ every call checks that its weights have that support. Results with a plan
 are identical, bit for bit, to those without one (the same arrays are
 built either way). :func:`calibrate` without a plan keeps the last few
 plans it built (:data:`PLAN_CACHE_SIZE`), keyed on the layout's arrays,
-the cutoff and the weights' support, so a caller that loops over a track
+the weighting's cutoff and the weights' support, so a caller that loops over a track
 shares them without changing its code.
 """
 
@@ -39,6 +39,8 @@ import scipy.sparse
 
 from nonred.calibrate.redcal._arrays import as_weights, baseline_arrays, bincount_rows
 from nonred.calibrate.redcal.linsys import BaselinePlan, null_bases
+from nonred.calibrate.weighting import Weighting
+from nonred.instrument.layout import GROUP_TOL, Layout, cutoff_group_mask, degeneracy_rank_ok, minimum_cutoff
 
 #: Plans kept by :func:`calibration_plan` when :func:`calibrate` is called without one.
 PLAN_CACHE_SIZE = 8
@@ -49,7 +51,7 @@ class RedcalPlan:
     """The layout- and weighting-dependent part of redundant calibration, built once.
 
     Build it with :meth:`build` (arrays, as :func:`nonred.calibrate.redcal.lincal`
-    takes them) or :func:`calibration_plan` (a layout and a cutoff, as
+    takes them) or :func:`calibration_plan` (a layout and a weighting, as
     :func:`nonred.calibrate.redcal.calibrate` takes them); treat it as read-only.
 
     Attributes
@@ -203,17 +205,15 @@ def _check_coverage(a: np.ndarray, b: np.ndarray, w: np.ndarray, n_ant: int) -> 
 
 @dataclass(frozen=True, eq=False)
 class CalibrationPlan:
-    """A :class:`RedcalPlan` for :func:`nonred.calibrate.redcal.calibrate`: a layout, a cutoff and a weighting.
+    """A :class:`RedcalPlan` for :func:`nonred.calibrate.redcal.calibrate`: a layout, a weighting and its support.
 
     Attributes
     ----------
     redcal : RedcalPlan
-        For the solve (the cutoff mask times the weights' support).
+        For the solve (the support of the weighting's finished weights).
     cutoff : float or None
-        Cutoff in multiples of ``sep`` (``None``: none), already checked
-        against the minimum calibratable one.
-    bl_mask : ndarray of float, shape (n_bl,)
-        The cutoff mask per baseline (1 inside, 0 outside).
+        The weighting's binary cutoff in multiples of ``sep`` (``None``:
+        none), already checked against the minimum calibratable one.
     to_group : scipy.sparse.csr_matrix, shape (n_group, n_bl), complex
         Sums the baselines of each group (for the group averages).
     group_count : ndarray of int, shape (n_group,)
@@ -224,13 +224,12 @@ class CalibrationPlan:
 
     redcal: RedcalPlan
     cutoff: float | None
-    bl_mask: np.ndarray
     to_group: scipy.sparse.csr_matrix
     group_count: np.ndarray
     layout_key: str
 
 
-def layout_key(layout) -> str:
+def layout_key(layout: Layout) -> str:
     """Digest of what a plan takes from a layout: baselines, groups, signs, positions, ``sep``."""
     h = hashlib.sha1()
     for arr in (layout.ant1, layout.ant2, layout.bl_group, layout.bl_sign, layout.antpos):
@@ -241,20 +240,43 @@ def layout_key(layout) -> str:
     return h.hexdigest()
 
 
+def check_cutoff(layout: Layout, cutoff: float | None) -> None:
+    """Refuse a binary cutoff below the minimum calibratable one.
+
+    One rank test at the cutoff decides (a longer cutoff never adds a
+    degeneracy); the minimum itself is searched only for the message.
+
+    Raises
+    ------
+    ValueError
+        If ``cutoff`` (in multiples of ``layout.sep``; None: none) leaves more than the four degeneracies.
+    """
+    if cutoff is None or degeneracy_rank_ok(layout, cutoff_group_mask(layout, cutoff)):
+        return
+    minimum = minimum_cutoff(layout)
+    if cutoff < minimum - GROUP_TOL:
+        raise ValueError(
+            f"cutoff {cutoff:g} x sep is below the minimum calibratable cutoff "
+            f"{minimum:.6g} x sep = {minimum * layout.sep:.6g} m (more baselines are "
+            "needed to leave only the four degeneracies)"
+        )
+
+
 _CACHE: OrderedDict[tuple, CalibrationPlan] = OrderedDict()
 
 
-def calibration_plan(layout, cutoff, weights=None, *, cache: bool = True) -> CalibrationPlan:
-    """The plan of :func:`nonred.calibrate.redcal.calibrate` for a layout, a cutoff and the support of ``weights``.
+def calibration_plan(layout: Layout, weighting: Weighting, weights=None, *, cache: bool = True) -> CalibrationPlan:
+    """The plan of :func:`nonred.calibrate.redcal.calibrate` for a layout, a weighting and its weights' support.
 
     Parameters
     ----------
     layout : Layout
-    cutoff : float, str or None
-        As for :func:`calibrate` (read by :func:`nonred.names.as_cutoff`).
+    weighting : Weighting
+        Its cutoff is checked against the minimum calibratable one.
     weights : array_like, shape (n_bl,) or (n_freq, n_bl), optional
-        Weights with the support the plan is for (before the cutoff;
-        default: every baseline). Only ``weights > 0`` matters.
+        The finished weights the plan is for (default:
+        ``weighting.baseline_weights(layout)``). Only ``weights > 0``
+        matters; it must be zero outside the weighting's cutoff.
     cache : bool
         Look the plan up in, and store it in, the module's cache of the
         last :data:`PLAN_CACHE_SIZE` plans (keyed on the layout's arrays,
@@ -267,23 +289,26 @@ def calibration_plan(layout, cutoff, weights=None, *, cache: bool = True) -> Cal
     Raises
     ------
     ValueError
-        If the cutoff is below the minimum calibratable one, or on the
-        errors of :meth:`RedcalPlan.build`.
+        If the cutoff is below the minimum calibratable one, the weights are
+        non-zero outside it, or on the errors of :meth:`RedcalPlan.build`.
     """
-    from nonred.calibrate.redcal.calibration import _check_cutoff
-    from nonred.instrument.layout import cutoff_group_mask
-    from nonred.names import as_cutoff
-
-    cut = as_cutoff(cutoff)
-    w = np.ones(layout.n_bl) if weights is None else np.asarray(weights, dtype=float)
+    cut = weighting.cutoff
+    w = weighting.baseline_weights(layout) if weights is None else np.asarray(weights, dtype=float)
     support = np.any(np.atleast_2d(w) > 0, axis=0)
     lkey = layout_key(layout)
     key = (lkey, cut, hashlib.sha1(np.packbits(support).tobytes()).hexdigest())
     if cache and key in _CACHE:
         _CACHE.move_to_end(key)
         return _CACHE[key]
-    _check_cutoff(layout, cut)
-    bl_mask = cutoff_group_mask(layout, cut)[layout.bl_group].astype(float)
+    if support.shape != (layout.n_bl,):
+        raise ValueError(f"weights must have shape (n_bl={layout.n_bl},) or (n_freq, n_bl), got {np.shape(w)}")
+    outside = int(np.count_nonzero(support & (weighting.mask(layout) == 0)))
+    if outside:
+        raise ValueError(
+            f"weights are non-zero on {outside} baseline(s) outside the cutoff of weighting {weighting.name!r}: "
+            "pass the weighting's own weights (Weighting.baseline_weights)"
+        )
+    check_cutoff(layout, cut)
     red = RedcalPlan.build(
         ant1=layout.ant1,
         ant2=layout.ant2,
@@ -291,14 +316,14 @@ def calibration_plan(layout, cutoff, weights=None, *, cache: bool = True) -> Cal
         bl_sign=layout.bl_sign,
         antpos=layout.antpos,
         n_group=layout.n_group,
-        weights=(support * bl_mask)[None, :],
+        weights=support.astype(float)[None, :],
     )
     n_bl = layout.n_bl
     to_group = scipy.sparse.csr_matrix(
         (np.ones(n_bl), (layout.bl_group, np.arange(n_bl))), shape=(layout.n_group, n_bl)
     ).astype(np.complex128)
     count = np.maximum(np.bincount(layout.bl_group, minlength=layout.n_group), 1)
-    plan = CalibrationPlan(red, cut, bl_mask, to_group, count, lkey)
+    plan = CalibrationPlan(red, cut, to_group, count, lkey)
     if cache:
         _CACHE[key] = plan
         while len(_CACHE) > PLAN_CACHE_SIZE:
