@@ -361,7 +361,8 @@ def test_calibrate_refuses_weights_outside_the_cutoff(small_layout):
     outside = int(np.count_nonzero(cut3.baseline_weights(small_layout) == 0))
     assert outside > 0
     ones = np.ones(small_layout.n_bl)
-    with pytest.raises(ValueError, match=rf"non-zero on {outside} baseline\(s\) outside the cutoff of weighting 'cut3'"):
+    message = rf"non-zero on {outside} baseline\(s\) outside the cutoff of weighting 'cut3'"
+    with pytest.raises(ValueError, match=message):
         rc.calibrate(vo, small_layout, weighting=cut3, weights=ones, gain0=gt, vis0=vt, gain_ref=gt)
 
 
