@@ -11,12 +11,11 @@ import pytest
 from matplotlib.figure import Figure
 
 from nonred.report.captions import study_captions
-from nonred.report.manuscript import answer_latex
+from nonred.report.manuscript import answer_latex, answer_latex_table
 from nonred.report.plots.answer import fig19_answer
 from nonred.study.answer import (
     ANSWER_COLUMNS,
     ablation_shifts,
-    answer_latex_table,
     answer_markdown,
     answer_table,
     nocut_ties,

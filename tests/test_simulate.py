@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
+import nonred.calibrate.redcal as rc
+from nonred.instrument import gains
 from nonred.instrument.antennas import (
     DEFAULT_LEVELS,
     ERROR_TYPES,
@@ -189,6 +191,17 @@ def test_apply_gains():
         apply_gains(vis, g[:3], HEX3.ant1, HEX3.ant2)
     with pytest.raises(ValueError, match="ant1 and ant2"):
         apply_gains(vis, g, HEX3.ant1[:-1], HEX3.ant2)
+
+
+def test_one_gain_application():
+    """The simulator and redcal's model apply the gains with the one function, bit for bit."""
+    assert apply_gains is gains.apply_gains
+    rng = np.random.default_rng(9)
+    g = draw_gains(FREQS[:3], HEX3.n_ant, seed=2)
+    v = rng.normal(size=(3, HEX3.n_group)) + 1j * rng.normal(size=(3, HEX3.n_group))
+    oriented = np.where(HEX3.bl_sign < 0, np.conj(v[:, HEX3.bl_group]), v[:, HEX3.bl_group])
+    model = rc.model_visibilities(g, v, ant1=HEX3.ant1, ant2=HEX3.ant2, bl_group=HEX3.bl_group, bl_sign=HEX3.bl_sign)
+    np.testing.assert_array_equal(model, apply_gains(oriented, g, HEX3.ant1, HEX3.ant2))
 
 
 def test_scenario_dataset_contract():

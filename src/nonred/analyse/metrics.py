@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from nonred.calibrate.redcal.diagnostics import gain_error_delay_fraction, relative_gain_error
 from nonred.names import LATER_AXIS_DEFAULTS, weighting_kind, weighting_order
 
 __all__ = [
@@ -375,8 +376,6 @@ def gain_metrics(cal: xr.Dataset, vis: xr.Dataset, *, delay_min: float = 200e-9)
         of the gain error's power above ``delay_min``
         (:func:`nonred.calibrate.redcal.gain_error_delay_fraction`).
     """
-    from nonred.calibrate.redcal import gain_error_delay_fraction, relative_gain_error
-
     gain = cal["gain"].transpose("freq", "ant").values
     truth = vis["gain_true"].transpose("freq", "ant").values
     err = relative_gain_error(gain, truth)

@@ -46,6 +46,8 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from nonred import __version__
+
 __all__ = [
     "spherical_power",
     "run_21cmfast",
@@ -297,8 +299,6 @@ def run_21cmfast(
     if r_mfp > box_len / 3:
         raise ValueError(f"r_mfp ({r_mfp} Mpc) must not exceed a third of box_len ({box_len} Mpc)")
     p21c = _import_py21cmfast()
-    from nonred import __version__  # noqa: PLC0415
-
     template = "const-zeta"
     inputs = p21c.InputParameters.from_template(template, random_seed=int(seed)).evolve_input_structs(
         BOX_LEN=float(box_len),

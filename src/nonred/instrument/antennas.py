@@ -46,6 +46,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nonred.instrument.beams import fwhm_deg
+from nonred.instrument.polybeam import draw_poly_perturbations
 from nonred.names import (
     DEFAULT_LEVELS,
     ERROR_TYPES,
@@ -53,6 +55,7 @@ from nonred.names import (
     FACTOR_PATTERN,
     LEVELS,
     SET_NAME_PATTERN,
+    beam_error_types,
     check_error_sets,
     errors_pattern,
     parse_errors,
@@ -190,10 +193,6 @@ def draw_antennas(
     dpos = np.zeros((int(n_ant), 3))
     dpos[:, :2] = float(sigmas["position"]) * z_pos
 
-    from nonred.instrument.beams import (
-        fwhm_deg,  # here: the beams (scipy.special, astropy) are not needed to parse a config
-    )
-
     fwhm0 = fwhm_deg("airy", ref_freq, aperture=nominal_aperture)
     fwhm = fwhm0 + float(sigmas["beamsize"]) * z_beam
     if np.any(fwhm <= 0):
@@ -270,9 +269,6 @@ def draw_scenario_antennas(
         return draw_antennas(
             n_ant, sigmas=sigmas, seed=seed, nominal_aperture=nominal_aperture, ref_freq=ref_freq
         ), None
-    from nonred.instrument.polybeam import draw_poly_perturbations
-    from nonred.names import beam_error_types
-
     expected = set(beam_error_types(beam))
     if not expected <= set(sigmas) or set(sigmas) - expected - {"outlier"}:
         raise ValueError(

@@ -29,6 +29,7 @@ from functools import cache
 
 import numba
 import numpy as np
+import scipy.optimize
 import scipy.special
 from astropy import constants
 
@@ -75,8 +76,6 @@ def half_power_argument() -> float:
 
     Solved numerically between 0.5 and the first null (3.83).
     """
-    import scipy.optimize  # here, not at the top: importing it costs ~0.35 s in every rule
-
     return float(
         scipy.optimize.brentq(lambda x: _airy_profile(x) - 0.5, 0.5, 3.8, xtol=1.0e-15, rtol=4.0 * np.finfo(float).eps)
     )
@@ -268,8 +267,6 @@ def fwhm_deg(kind: str, freq: float, *, aperture: float = 6.0) -> float:
     # The first null of the Airy pattern bounds the main lobe; below it B is monotonic.
     ka = 2.0 * np.pi * freq * aperture / C_LIGHT
     upper = np.arcsin(min(1.0, 3.8 / ka))
-    import scipy.optimize  # see half_power_argument
-
     theta = scipy.optimize.brentq(excess, 0.0, upper, xtol=1.0e-14)
     return float(np.degrees(2.0 * theta))
 

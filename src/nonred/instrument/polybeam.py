@@ -55,6 +55,7 @@ from functools import cache, cached_property
 from typing import Any
 
 import numpy as np
+import scipy.optimize
 import scipy.special
 from numpy.polynomial import chebyshev
 
@@ -286,8 +287,6 @@ def poly_fwhm_deg(freq: float) -> float:
     float
         ``2 theta_h`` in degrees.
     """
-    import scipy.optimize
-
     s = float(_checked_scale(np.asarray(freq, dtype=float)))
 
     def excess(theta: float | np.ndarray) -> float | np.ndarray:

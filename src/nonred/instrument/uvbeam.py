@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 import scipy.ndimage
+import scipy.special
 
 from nonred.instrument.polybeam import direction_angles
 
@@ -337,8 +338,6 @@ class UVBeamBeams:
 
 @cache
 def _legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
-    import scipy.special
-
     return scipy.special.roots_legendre(n)
 
 

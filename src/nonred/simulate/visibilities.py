@@ -35,6 +35,7 @@ from nonred.instrument.gains import apply_gains
 from nonred.instrument.layout import Layout
 from nonred.instrument.noise import add_noise
 from nonred.instrument.noise import noise_std as radiometer_noise_std
+from nonred.instrument.polybeam import PolyBeams
 
 __all__ = [
     "DEFAULT_CHUNK",
@@ -452,8 +453,6 @@ def simulate_redundant(
     if method not in ("auto", "recurrence", "direct"):
         raise ValueError(f"unknown method {method!r}; expected 'auto', 'recurrence' or 'direct'")
     if beam == "poly":
-        from nonred.instrument.polybeam import PolyBeams
-
         bm = PolyBeams.nominal(1).voltage(lmn[:, 0], lmn[:, 1], freqs)[:, 0, :] ** 2  # (n_freq, n_src)
     elif beam == "uvbeam":
         bm = uv_beam.nominal(1).voltage(lmn[:, 0], lmn[:, 1], freqs)[:, 0, :] ** 2
@@ -593,8 +592,6 @@ def simulate_scenario(
         raise ValueError(f"source_kind must be {lmn.shape[0]} values, each 0 (point) or 1 (pixel)")
     antpos_true = layout.antpos + antennas.dpos
     if beam == "poly":
-        from nonred.instrument.polybeam import PolyBeams
-
         poly_beams = PolyBeams.nominal(layout.n_ant) if poly_beams is None else poly_beams
         if poly_beams.n_ant != layout.n_ant:
             raise ValueError(f"poly_beams describe {poly_beams.n_ant} antennas but the layout has {layout.n_ant}")

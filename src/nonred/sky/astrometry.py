@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+from astropy import units as u
+from astropy.coordinates import AltAz, EarthLocation, SkyCoord
+from astropy.time import Time
+from astropy.utils import iers
 
 from nonred.sky.constants import FIELD_RA_DEG, HERA_HEIGHT_M, HERA_LAT_DEG, HERA_LON_DEG
 from nonred.sky.geometry import check_latitude, check_radec
@@ -36,10 +40,6 @@ def lst_time(
     astropy.time.Time
         The time, accurate to well below a microsecond of sidereal time.
     """
-    from astropy import units as u
-    from astropy.time import Time
-    from astropy.utils import iers
-
     if kind not in ("mean", "apparent"):
         raise ValueError(f"kind must be 'mean' or 'apparent', got {kind!r}")
     sidereal_day = _SIDEREAL_DAY * u.day
@@ -84,10 +84,6 @@ def source_lmn_astropy(
     the observer longitude and height and the search start / sidereal-time
     kind of :func:`lst_time`.
     """
-    from astropy import units as u
-    from astropy.coordinates import AltAz, EarthLocation, SkyCoord
-    from astropy.utils import iers
-
     ra, dec = check_radec(ra_deg, dec_deg)
     check_latitude(lat_deg)
     t = lst_time(ra0_deg, lon_deg=lon_deg, start=start, kind=kind)

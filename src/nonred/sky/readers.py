@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import xarray as xr
+from astropy.coordinates import Angle
+from astropy.table import Table
 from scipy.spatial import cKDTree
 
 from nonred.sky.catalog import catalog_dataset, describe_selection
@@ -118,8 +120,6 @@ def read_columns(path: Path, fmt: str) -> dict[str, np.ndarray]:
         raise ValueError(f"catalogue file {path} is empty (0 bytes); {_EXPECTED}")
     if fmt == "csv":
         return _read_csv_columns(path)
-    from astropy.table import Table
-
     try:
         table = Table.read(path, format=fmt)
     except Exception as exc:  # any parser or I/O error of astropy
@@ -195,8 +195,6 @@ def _as_degrees(values: np.ndarray, column: str, path: Path, *, is_ra: bool) -> 
         return np.asarray(values, dtype=float)
     except (TypeError, ValueError):
         pass
-    from astropy.coordinates import Angle
-
     try:
         return Angle(np.asarray(values, dtype=str), unit="hourangle" if is_ra else "deg").deg
     except Exception as exc:

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
+from astropy import units as u
+from astropy.coordinates import Angle, SkyCoord
 
 from nonred.sky.catalog import catalog_dataset, describe_selection
 from nonred.sky.constants import GLEAM_N_ABOVE_15JY
@@ -41,9 +43,6 @@ def gleam_mask(
     The footprint is approximated as ``Dec < dec_max`` and Galactic
     ``|b| > b_min`` (the Galactic latitude from astropy.coordinates).
     """
-    from astropy import units as u
-    from astropy.coordinates import SkyCoord
-
     ra_deg = np.asarray(ra_deg, float)
     dec_deg = np.asarray(dec_deg, float)
     b = SkyCoord(ra=ra_deg * u.deg, dec=dec_deg * u.deg, frame="icrs").galactic.b.deg
@@ -52,9 +51,6 @@ def gleam_mask(
 
 def _synthetic_name(ra: float, dec: float) -> str:
     """Return an IAU-style name, ``SYN Jhhmmss+ddmmss``, that cannot be mistaken for a real source."""
-    from astropy import units as u
-    from astropy.coordinates import Angle
-
     hms = Angle(ra, u.deg).to_string(unit=u.hourangle, sep="", precision=0, pad=True)
     dms = Angle(dec, u.deg).to_string(unit=u.deg, sep="", precision=0, pad=True, alwayssign=True)
     return f"SYN J{hms}{dms}"
