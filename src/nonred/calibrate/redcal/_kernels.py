@@ -30,6 +30,12 @@ Across CPUs the results differ in the last bits anyway, through OpenBLAS's
 per-CPU kernels, so dropping reassociation would not buy bit-identical
 results there.
 
+The per-baseline pieces that several kernels share (``c = g_a conj(g_b)`` with
+the model ``c V_g``, the terms of the group elimination, the exact change of
+the model under a step, the visibility-step sum, the scatter of the gradient
+to the antennas) are written once, as small functions that numba inlines into
+each kernel (``inline="always"``: no call in the loops, the same speed).
+
 The kernels are compiled by numba on first use and cached on disk
 (``cache=True``, one build per CPU model), so later processes only load them.
 """
@@ -51,6 +57,15 @@ def _abs2(z):  # pragma: no cover - compiled
 
 
 @_inline
+def _largest_group(gstart):  # pragma: no cover - compiled
+    """The most baselines in one group (the size of the per-group scratch arrays)."""
+    size = 0
+    for gg in range(gstart.size - 1):
+        size = max(size, gstart[gg + 1] - gstart[gg])
+    return size
+
+
+@_inline
 def _model(gi, gj, vg):  # pragma: no cover - compiled
     """``c = g_i conj(g_j)`` of a baseline and its model ``c V_g``."""
     c = gi * gj.conjugate()
@@ -65,7 +80,11 @@ def _gradient_terms(wk, dk, ck, mk):  # pragma: no cover - compiled
 
 @_inline
 def _scatter_gradient(rhs, r, lo, hi, a, b, u_b, om_b, rh, vc):  # pragma: no cover - compiled
-    """Add ``e = conj(V_g) (w r conj(c) - w |c|^2 rho_g)`` of the group's baselines to ``rhs[r, a]``, ``conj(e)`` to ``rhs[r, b]``."""  # noqa: E501
+    """Scatter the group's gradient terms to its antennas.
+
+    For each baseline ``e = conj(V_g) (w r conj(c) - w |c|^2 rho_g)`` (``vc = conj(V_g)``, ``rh = rho_g``)
+    is added to ``rhs[r, a]`` and ``conj(e)`` to ``rhs[r, b]``.
+    """
     for k in range(lo, hi):
         e = (u_b[k - lo] - om_b[k - lo] * rh) * vc
         rhs[r, a[k]] += e
@@ -103,9 +122,7 @@ def gradient(d, w, g, v, gstart, a, b, big, rho, rhs):  # pragma: no cover - com
     ``rhs`` (amplitude part real, phase part imaginary).
     """
     n_row, n_grp = big.shape
-    size = 0
-    for gg in range(n_grp):
-        size = max(size, gstart[gg + 1] - gstart[gg])
+    size = _largest_group(gstart)
     u_b = np.empty(size, dtype=np.complex128)  # w r conj(c) of the group's baselines
     om_b = np.empty(size)  # w |c|^2
     for r in range(n_row):
@@ -296,13 +313,11 @@ def full_step(d, w, g, v, big, rho, eps, gstart, a, b, dv, dchi, chi_new, big_ne
     baselines of a group one after the other while they are in the cache,
     so one iteration reads the data and weights once instead of three
     times; the formulas and their order of operations are those of the
-    three separate kernels.
+    three separate kernels (the same inlined pieces).
     """
     n_row, n_grp = big.shape
     n_ant = g.shape[1]
-    size = 0
-    for gg in range(n_grp):
-        size = max(size, gstart[gg + 1] - gstart[gg])
+    size = _largest_group(gstart)
     u_b = np.empty(size, dtype=np.complex128)
     om_b = np.empty(size)
     g2 = np.empty(n_ant)
