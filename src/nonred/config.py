@@ -7,7 +7,11 @@ time. How file names spell scenarios (``{errors}``, ``{cut}``, the
 it defines are re-exported here, and this module adds what needs the
 config: the defaults of the axes (the paper's field comes from
 ``sky.ra0_deg``), :class:`Scenario` and the lists of scenarios to run
-(``docs/scenarios.md`` explains the names to users).
+(``docs/scenarios.md`` explains the names to users). The axes beyond the
+paper are those of the registry :data:`nonred.axes.AXES`: their defaults,
+the names each must be defined under, and the keys and expansion of
+``sweeps`` are read from it; the figures are those of
+:data:`nonred.figures.FIGURES`.
 """
 
 from __future__ import annotations
@@ -19,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from nonred.axes import AXES, AXIS, column_axes, sweep_axes
+from nonred.figures import figure_keys
 from nonred.names import (
     AXES_PATTERN,
     CAL_AXES,
@@ -60,6 +66,7 @@ __all__ = [
     "default_field",
     "axes_suffix",
     "parse_axes",
+    "check_axis_value",
     "AXES_PATTERN",
     "CAL_AXES_PATTERN",
     "PSPEC_AXES_PATTERN",
@@ -89,23 +96,23 @@ BEAMS = ("airy", "gaussian", "poly", "uvbeam")
 UVBEAM_FILE_KEY = "beam.uvbeam_file"
 #: Regular expression of the ``{cut}`` wildcard (the weighting).
 CUT_PATTERN = WEIGHTING_PATTERN
-#: The paper's values of the new axes: no noise, smooth gains.
-NO_NOISE = "none"
-SMOOTH_GAINS = "smooth"
+#: The paper's values of the new axes (their defaults in :data:`nonred.axes.AXES`): no noise, smooth gains.
+NO_NOISE = AXIS["noise"].default
+SMOOTH_GAINS = AXIS["gains"].default
 #: The paper's post-processing: gain solutions unsmoothed, no delay filter.
-NO_SMOOTHING = "none"
-NO_FILTER = "none"
+NO_SMOOTHING = AXIS["smoothing"].default
+NO_FILTER = AXIS["filter"].default
 #: The paper's sky: point sources only, no diffuse emission (the ``{diffuse}`` axis).
-NO_DIFFUSE = "none"
+NO_DIFFUSE = AXIS["diffuse"].default
 #: A single snapshot, not a time track (the ``{track}`` axis); and the field of a track (it has none: its
 #: snapshots take their LSTs from config ``tracks``).
-NO_TRACK = "none"
+NO_TRACK = AXIS["track"].default
 NO_FIELD = "none"
 #: Models a config ``diffuse`` entry may name.
 DIFFUSE_MODELS = ("synchrotron", "file")
 #: Figures beyond the paper drawn on the point sources plus the diffuse sky
 #: (``figure_scenarios`` keys; target ``diffuse``, not part of ``paper_scenarios``).
-DIFFUSE_FIGURES = ("fig06d", "fig11d")
+DIFFUSE_FIGURES = figure_keys("diffuse")
 
 
 def deep_merge(base: Mapping[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
@@ -127,16 +134,15 @@ def default_field(config: Mapping[str, Any]) -> str:
     return format_field(float(config["sky"]["ra0_deg"]))
 
 
-def axes_suffix(
-    *,
-    noise: str,
-    field: str,
-    gains: str,
-    config: Mapping[str, Any],
-    diffuse: str = NO_DIFFUSE,
-    track: str = NO_TRACK,
-) -> str:
-    """The ``{axes}`` part of a file name: each axis not at the paper's default (:func:`nonred.names.format_axes`).
+def axes_suffix(*, config: Mapping[str, Any], **values: str) -> str:
+    """The ``{axes}`` part of a file name: each vis axis not at the paper's default (:func:`nonred.names.format_axes`).
+
+    Parameters
+    ----------
+    config : mapping
+    **values : str
+        Value of each vis axis of :data:`nonred.axes.AXES` (``noise``, ``field``, ``track``, ``gains``,
+        ``diffuse``); a missing one takes the paper's.
 
     A track (``track`` not ``none``) has no field: ``field`` must then be ``none`` (or the paper's, which is
     not written); a snapshot needs a field.
@@ -144,18 +150,19 @@ def axes_suffix(
     Raises
     ------
     ConfigError
-        For a field and a track both, or a field ``none`` without a track.
+        For a field and a track both, a field ``none`` without a track, or a key that is no vis axis.
     """
-    if track != NO_TRACK and field in (NO_FIELD, default_field(config)):
-        field = default_field(config)
+    values = dict(values)
+    field = values.get("field", default_field(config))
+    if values.get("track", NO_TRACK) != NO_TRACK and field in (NO_FIELD, default_field(config)):
+        values["field"] = default_field(config)
     elif field == NO_FIELD:
         raise ConfigError("field 'none' is a track's: a single snapshot needs a field lst<H>h")
-    values = {"noise": noise, "field": field, "track": track, "gains": gains, "diffuse": diffuse}
     return format_axes(values, defaults=_axis_defaults(config))
 
 
 def parse_axes(axes: str, config: Mapping[str, Any]) -> dict[str, str]:
-    """Inverse of :func:`axes_suffix`: ``{"noise", "field", "track", "gains", "diffuse"}`` with defaults filled in.
+    """Inverse of :func:`axes_suffix`: every vis axis (``noise``, ``field``, ``track``, ...) with defaults filled in.
 
     A track's ``field`` is ``none``; a snapshot's ``track`` is ``none``.
     """
@@ -165,29 +172,65 @@ def parse_axes(axes: str, config: Mapping[str, Any]) -> dict[str, str]:
     return values
 
 
-def post_suffix(*, smoothing: str = NO_SMOOTHING, filter: str = NO_FILTER) -> tuple[str, str]:
+def post_suffix(**values: str) -> tuple[str, str]:
     """The parts of cal and pspec names after ``_{cut}``: ``({calaxes}, {psaxes})``.
 
-    ``{calaxes}`` is ``_smooth-{name}`` for smoothed gain solutions and
-    ``{psaxes}`` is ``_filt-{name}`` for delay-filtered power spectra; each
+    ``values`` are the cal and pspec axes (``smoothing``, ``filter``); ``{calaxes}`` is ``_smooth-{name}``
+    for smoothed gain solutions and ``{psaxes}`` is ``_filt-{name}`` for delay-filtered power spectra; each
     is empty at the paper's value (``none``).
     """
-    return format_axes({"smoothing": smoothing}, axes=CAL_AXES), format_axes({"filter": filter}, axes=PSPEC_AXES)
+    cal = {a.key for a in CAL_AXES}
+    return (
+        format_axes({k: v for k, v in values.items() if k in cal}, axes=CAL_AXES),
+        format_axes({k: v for k, v in values.items() if k not in cal}, axes=PSPEC_AXES),
+    )
 
 
 def parse_post(calaxes: str, psaxes: str = "") -> dict[str, str]:
-    """Inverse of :func:`post_suffix`: ``{"smoothing", "filter"}`` with the defaults filled in."""
+    """Inverse of :func:`post_suffix`: the cal and pspec axes (``smoothing``, ``filter``), defaults filled in."""
     return {**_parse_axes(calaxes, axes=CAL_AXES), **_parse_axes(psaxes, axes=PSPEC_AXES)}
 
 
 def _axis_defaults(config: Mapping[str, Any]) -> dict[str, str]:
-    return {
-        "noise": NO_NOISE,
-        "field": default_field(config),
-        "track": NO_TRACK,
-        "gains": SMOOTH_GAINS,
-        "diffuse": NO_DIFFUSE,
-    }
+    """The paper's value of every axis: its default in the registry, the field's from ``sky.ra0_deg``."""
+    return {a.key: default_field(config) if a.default is None else a.default for a in AXES}
+
+
+def check_axis_value(config: Mapping[str, Any], key: str, value: str, *, where: str) -> str:
+    """Stop unless ``value`` is the paper's value of axis ``key`` or a name defined in its config section.
+
+    Parameters
+    ----------
+    config : mapping
+    key : str
+        An axis of :data:`nonred.axes.AXES`.
+    value : str
+    where : str
+        The config key the value was read from, for the message (``sweeps``, ``study.slices.noise.noise``).
+
+    Returns
+    -------
+    str
+        ``value``, unchanged.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``where``, the value and the section it is not defined under (the field: not ``lst<H>h``).
+    """
+    axis = AXIS[key]
+    if axis.section is None:  # the field spells itself: lst<H>h
+        try:
+            parse_field(value)
+        except ConfigError as err:
+            raise ConfigError(f"{where}: {err}") from err
+        return value
+    defined: Any = config
+    for part in axis.section.split("."):
+        defined = defined.get(part) if isinstance(defined, Mapping) else None
+    if value != axis.default and value not in (defined or {}):
+        raise ConfigError(f"{where}: {key} {value!r} is neither {axis.default!r} nor defined under {axis.section!r}")
+    return value
 
 
 def errors_kwargs(config: Mapping[str, Any], beam: str | None = None) -> dict[str, Any]:
@@ -258,23 +301,20 @@ class Scenario:
     track: str = NO_TRACK
 
     def as_dict(self) -> dict[str, Any]:
-        """The scenario's axes as a plain dict (``weighting`` is the name, as ``cut``; ``weighting_kind`` its kind)."""
-        return {
-            "array": self.array,
-            "beam": self.beam,
-            "errors": self.errors,
-            "seed": self.seed,
-            "cut": self.cut,
-            "noise": self.noise,
-            "field": self.field,
-            "gains": self.gains,
-            "weighting": self.cut,
-            "weighting_kind": weighting_kind(self.cut),
-            "smoothing": self.smoothing,
-            "filter": self.filter,
-            "diffuse": self.diffuse,
-            "track": self.track,
-        }
+        """The scenario's axes as a plain dict (``weighting`` is the name, as ``cut``; ``weighting_kind`` its kind).
+
+        In the order of the tables' columns: the paper's wildcards, the first axes, the weighting, the later axes.
+        """
+        out: dict[str, Any] = {k: getattr(self, k) for k in ("array", "beam", "errors", "seed", "cut")}
+        first = [a.key for a in column_axes() if a.generation == 0]
+        out.update({k: getattr(self, k) for k in first})
+        out.update(weighting=self.cut, weighting_kind=weighting_kind(self.cut))
+        out.update({a.key: getattr(self, a.key) for a in column_axes() if a.key not in first})
+        return out
+
+    def axis_values(self, stage: str) -> dict[str, str]:
+        """The values of the axes of one stage's names (``vis``, ``cal`` or ``pspec``)."""
+        return {a.key: getattr(self, a.key) for a in AXES if a.stage == stage}
 
     @property
     def vis_stem(self) -> str:
@@ -284,12 +324,12 @@ class Scenario:
     @property
     def cal_stem(self) -> str:
         """``{vis_stem}_{cut}{calaxes}``, the stem of the cal file (``_smooth-{name}`` if smoothed)."""
-        return f"{self.vis_stem}_{self.cut}{post_suffix(smoothing=self.smoothing)[0]}"
+        return f"{self.vis_stem}_{self.cut}{post_suffix(**self.axis_values('cal'))[0]}"
 
     @property
     def stem(self) -> str:
         """``{vis_stem}_{cut}{calaxes}{psaxes}``, the stem of the pspec file (the paper's: ``{vis_stem}_{cut}``)."""
-        return f"{self.cal_stem}{post_suffix(filter=self.filter)[1]}"
+        return f"{self.cal_stem}{post_suffix(**self.axis_values('pspec'))[1]}"
 
 
 def make_scenario(
@@ -299,27 +339,28 @@ def make_scenario(
     errors: str,
     seed: int,
     cut: str,
-    *,
-    noise: str = NO_NOISE,
-    field: str | None = None,
-    gains: str = SMOOTH_GAINS,
-    smoothing: str = NO_SMOOTHING,
-    filter: str = NO_FILTER,
-    diffuse: str = NO_DIFFUSE,
-    track: str = NO_TRACK,
+    **axes: str,
 ) -> Scenario:
     """A :class:`Scenario` with its file-name suffix worked out from the config's defaults.
 
-    ``track`` (a key of config ``tracks``) makes it a time track, whose ``field`` is ``none``; giving a
-    field other than the paper's with a track raises :class:`ConfigError` (a scenario has one or the other).
+    ``axes`` are values of axes of :data:`nonred.axes.AXES` (``noise=``, ``field=``, ``smoothing=``, ...);
+    the others take the paper's. ``track`` (a key of config ``tracks``) makes it a time track, whose
+    ``field`` is ``none``; giving a field other than the paper's with a track raises :class:`ConfigError`
+    (a scenario has one or the other).
     """
-    if track != NO_TRACK:
-        if field not in (None, NO_FIELD):
-            raise ConfigError(f"a scenario has a field or a track, never both: got field {field!r} and track {track!r}")
-        field = NO_FIELD
-    field = default_field(config) if field is None else field
-    axes = axes_suffix(noise=noise, field=field, gains=gains, config=config, diffuse=diffuse, track=track)
-    return Scenario(array, beam, errors, int(seed), cut, noise, field, gains, axes, smoothing, filter, diffuse, track)
+    unknown = sorted(set(axes) - set(AXIS))
+    if unknown:
+        raise ConfigError(f"unknown scenario axes {unknown}; expected some of {sorted(AXIS)}")
+    values = {**_axis_defaults(config), **{k: str(v) for k, v in axes.items() if v is not None}}
+    if values["track"] != NO_TRACK:
+        if axes.get("field") not in (None, NO_FIELD):
+            raise ConfigError(
+                f"a scenario has a field or a track, never both: got field {axes['field']!r} and track "
+                f"{values['track']!r}"
+            )
+        values["field"] = NO_FIELD
+    vis = {a.key: values[a.key] for a in AXES if a.stage == "vis"}
+    return Scenario(array, beam, errors, int(seed), cut, axes=axes_suffix(config=config, **vis), **values)
 
 
 def _cuts(config: Mapping[str, Any]) -> list[str]:
@@ -464,37 +505,27 @@ def _check_diffuse(config: Mapping[str, Any]) -> None:
 
 
 def sweep_scenarios(config: Mapping[str, Any]) -> list[Scenario]:
-    """Scenarios of the ``sweeps`` block: each entry's cartesian product, for every seed."""
+    """Scenarios of the ``sweeps`` block: each entry's cartesian product, for every seed.
+
+    An entry lists ``arrays``, ``beams``, ``errors``, ``cuts``, optionally ``seeds`` (default: config
+    ``seeds``) and the values of any axis of :func:`nonred.axes.sweep_axes` under its option (``noise``,
+    ``fields``, ...; an axis left out takes the paper's value).
+    """
+    defaults = _axis_defaults(config)
+    axes = sweep_axes()
     out: list[Scenario] = []
     for entry in config.get("sweeps", []) or []:
+        lists = [entry.get(a.option, [defaults[a.key]]) for a in axes]
         seeds = entry.get("seeds", config["seeds"])
-        noises = entry.get("noise", [NO_NOISE])
-        fields = entry.get("fields", [default_field(config)])
-        gains = entry.get("gains", [SMOOTH_GAINS])
-        smoothings = entry.get("smoothing", [NO_SMOOTHING])
-        filters = entry.get("filters", [NO_FILTER])
-        diffuses = entry.get("diffuse", [NO_DIFFUSE])
-        for a, b, e, c, s, n, f, g, sm, fl, d in itertools.product(
-            entry["arrays"],
-            entry["beams"],
-            entry["errors"],
-            entry["cuts"],
-            seeds,
-            noises,
-            fields,
-            gains,
-            smoothings,
-            filters,
-            diffuses,
+        for a, b, e, c, s, *values in itertools.product(
+            entry["arrays"], entry["beams"], entry["errors"], entry["cuts"], seeds, *lists
         ):
-            out.append(
-                make_scenario(config, a, b, e, int(s), c, noise=n, field=f, gains=g, smoothing=sm, filter=fl, diffuse=d)
-            )
+            out.append(make_scenario(config, a, b, e, int(s), c, **{ax.key: v for ax, v in zip(axes, values)}))
     return out
 
 
 #: Figures beyond the paper whose scenarios are not part of window.csv (they are built by target ``poly``).
-EXTRA_FIGURES = ("fig02p", "fig07p")
+EXTRA_FIGURES = figure_keys("poly")
 
 
 def paper_scenarios(config: Mapping[str, Any]) -> list[Scenario]:

@@ -25,38 +25,24 @@ everywhere. Three grammars live here:
     the types are Table 1's for the Airy and Gaussian beams,
     ``position`` plus :data:`POLY_ERROR_TYPES` for the poly beam and
     ``position`` plus :data:`UVBEAM_ERROR_TYPES` for a beam from a file.
-``{axes}``, the axes beyond the paper in a vis file's stem
-    an ordered tuple of :class:`Axis` (:data:`VIS_AXES`): each writes
-    ``_{marker}{value}`` into the name, and only when its value differs
-    from the default (``_noise-{name}``, ``_lst{H}h`` or ``_track-{name}``,
-    ``_gains-{name}``, ``_diffuse-{name}``). A scenario is one snapshot at a
-    field *or* a track of snapshots over an LST range (a key of config
-    ``tracks``), never both (:data:`EXCLUSIVE_AXES`); a track's stem names
-    no vis file (the study computes it in memory), so the simulation's
-    names are :data:`SNAPSHOT_AXES_PATTERN` and the tracks'
-    :data:`TRACK_AXES_PATTERN`.
-    :func:`axes_pattern`, :func:`format_axes` and :func:`parse_axes` work
-    on any such tuple.
+``{axes}``, ``{calaxes}``, ``{psaxes}``: the axes beyond the paper
+    declared once, in :data:`nonred.axes.AXES`; :data:`VIS_AXES`,
+    :data:`CAL_AXES` and :data:`PSPEC_AXES` are its axes of each stage, in
+    the order they are written. Each writes ``_{marker}{value}`` into the
+    name, and only when its value differs from the default
+    (``_noise-{name}``, ``_lst{H}h`` or ``_track-{name}``, ``_gains-{name}``,
+    ``_diffuse-{name}``; ``_smooth-{name}``; ``_filt-{name}``). A scenario is
+    one snapshot at a field *or* a track of snapshots over an LST range (a
+    key of config ``tracks``), never both (:data:`EXCLUSIVE_AXES`); a track's
+    stem names no vis file (the study computes it in memory), so the
+    simulation's names are :data:`SNAPSHOT_AXES_PATTERN` and the tracks'
+    :data:`TRACK_AXES_PATTERN`. :func:`axes_pattern`, :func:`format_axes`
+    and :func:`parse_axes` work on any tuple of axes.
 
 How to add an axis
 ------------------
-A new part of a file name is a new :class:`Axis` in the tuple of the
-names it belongs to, in the position where it is written:
-
-1. Define it here, e.g.
-   ``Axis("diffuse", marker="diffuse-", pattern=TOKEN_PATTERN, default="none")``,
-   and insert it into :data:`VIS_AXES` (the vis stem, after the seed); an
-   axis of the calibrated names (``_smooth-{name}`` after the ``{cut}``)
-   goes into a new tuple, e.g. ``CAL_AXES = (Axis("smoothing", ...),)``,
-   with its own wildcard (``calaxes=axes_pattern(CAL_AXES)`` in the
-   Snakefile's ``wildcard_constraints``).
-2. :func:`axes_pattern`, :func:`format_axes` and :func:`parse_axes` need
-   no change: they read the tuple. ``tests/test_names.py`` checks the
-   round trip of every tuple listed in its ``AXIS_TUPLES``: add yours.
-3. Outside this module: the axis's default and values in
-   :mod:`nonred.config` (``Scenario``, ``make_scenario``, the config
-   checks), its effect in the stage that uses it, and its column in
-   ``metrics.METRIC_COLUMNS`` / the study's tables.
+A new part of a file name is a new entry of :data:`nonred.axes.AXES` (its
+docstring lists the steps); this module reads it and needs no change.
 
 A new kind of weighting is a new entry of :data:`WEIGHTING_KINDS` (prefix
 -> kind) and, if it needs one, of the rank in ``_KIND_RANK``; a new error
@@ -72,10 +58,11 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+
+from nonred.axes import EXCLUSIVE_AXES, FIELD_PATTERN, TOKEN_PATTERN, Axis, later_axes, stage_axes
 
 __all__ = [
     "ConfigError",
@@ -142,10 +129,6 @@ class ConfigError(ValueError):
 #: at most six digits before and six after the point, so that every such
 #: name is exactly what :func:`format_decimal` writes for its value.
 DECIMAL_PATTERN = r"(?:[1-9][0-9]{0,5}(?:\.[0-9]{0,5}[1-9])?|0\.[0-9]{0,5}[1-9])"
-
-#: A free name in a file name (a config key): lowercase letters and digits,
-#: starting with a letter (no ``-`` or ``_``, which separate parts).
-TOKEN_PATTERN = r"[a-z][a-z0-9]*"
 
 
 def format_decimal(value: float) -> str:
@@ -680,9 +663,6 @@ def _level(table: Mapping[str, Mapping[str, float | str]], typ: str, level: str)
 # {axes}: the axes beyond the paper
 # --------------------------------------------------------------------------
 
-#: A field: ``lst{H}h``, the LST of the zenith in hours (H a decimal, 0 <= H < 24).
-FIELD_PATTERN = r"lst(?:0|[1-9][0-9]?)(?:\.[0-9]{0,5}[1-9])?h"
-
 
 def format_field(ra0_deg: float) -> str:
     """The field name of a zenith RA: ``lst{H}h`` with H = RA / 15 deg (150 deg -> ``lst10h``).
@@ -705,82 +685,49 @@ def parse_field(field: str) -> float:
     return 15.0 * float(text[3:-1])
 
 
-@dataclass(frozen=True)
-class Axis:
-    """One optional part of a file name: ``_{marker}{value}``, written only when the value is not the default.
-
-    Attributes
-    ----------
-    key : str
-        The axis's name (a config key, a table column, a :class:`nonred.config.Scenario` field).
-    marker : str
-        What precedes the value (``"noise-"``; empty when the value
-        pattern identifies itself, as ``lst{H}h`` does).
-    pattern : str
-        Regular expression of a value (no capturing groups).
-    default : str or None
-        The value left out of names; None when it comes from the config
-        (the field), and :func:`format_axes` / :func:`parse_axes` then take
-        it from their ``defaults``.
-    """
-
-    key: str
-    marker: str
-    pattern: str
-    default: str | None = None
-
-    def piece(self) -> str:
-        """The regular expression of this axis's part of a name, optional, with a named group for the value."""
-        return rf"(?:_{re.escape(self.marker)}(?P<{self.key}>{self.pattern}))?"
-
-
 #: The axes of a vis file's stem, in the order they are written (after ``_s{seed}``).
-VIS_AXES: tuple[Axis, ...] = (
-    Axis("noise", "noise-", TOKEN_PATTERN, "none"),
-    Axis("field", "", FIELD_PATTERN, None),
-    Axis("track", "track-", TOKEN_PATTERN, "none"),
-    Axis("gains", "gains-", TOKEN_PATTERN, "smooth"),
-    Axis("diffuse", "diffuse-", TOKEN_PATTERN, "none"),
-)
+VIS_AXES: tuple[Axis, ...] = stage_axes("vis")
+#: The axes of a cal file's name after ``_{cut}``: how the gain solutions
+#: were post-processed (``_smooth-{name}``, a smoother of config ``smoothing``).
+CAL_AXES: tuple[Axis, ...] = stage_axes("cal")
+#: The axes of a pspec file's name after the cal axes: what was done to the
+#: calibrated data before the delay transform (``_filt-{name}``, a filter of
+#: config ``filters``).
+PSPEC_AXES: tuple[Axis, ...] = stage_axes("pspec")
+
+
+def _optional(a: Axis) -> str:
+    """An axis's part of a name as an optional group."""
+    return rf"(?:_{re.escape(a.marker)}{a.pattern})?"
+
+
+def _piece(a: Axis) -> str:
+    """An axis's part of a name, optional, with a named group for the value."""
+    return rf"(?:_{re.escape(a.marker)}(?P<{a.key}>{a.pattern}))?"
 
 
 def axes_pattern(axes: Sequence[Axis] = VIS_AXES) -> str:
     """Regular expression of the ``{axes}`` wildcard of ``axes`` (unanchored, no named groups)."""
-    return "".join(rf"(?:_{re.escape(a.marker)}{a.pattern})?" for a in axes)
+    return "".join(_optional(a) for a in axes)
 
 
 #: Regular expression of the ``{axes}`` wildcard: the non-default axes of a vis stem.
 AXES_PATTERN = axes_pattern(VIS_AXES)
 
-#: Pairs of axes of which a name may set at most one: a scenario is a snapshot at a field or a track.
-EXCLUSIVE_AXES: tuple[tuple[str, str], ...] = (("field", "track"),)
-
+_TRACK, _FIELD = "track", "field"
 #: The ``{axes}`` of a snapshot (a vis file: no ``_track-``) and of a track (``_track-{name}`` required).
-SNAPSHOT_AXES_PATTERN = axes_pattern(tuple(a for a in VIS_AXES if a.key != "track"))
+SNAPSHOT_AXES_PATTERN = axes_pattern(tuple(a for a in VIS_AXES if a.key != _TRACK))
 TRACK_AXES_PATTERN = "".join(
-    rf"_{re.escape(a.marker)}{a.pattern}" if a.key == "track" else rf"(?:_{re.escape(a.marker)}{a.pattern})?"
-    for a in VIS_AXES
-    if a.key != "field"
+    rf"_{re.escape(a.marker)}{a.pattern}" if a.key == _TRACK else _optional(a) for a in VIS_AXES if a.key != _FIELD
 )
 
-#: The axes of a cal file's name after ``_{cut}``: how the gain solutions
-#: were post-processed (``_smooth-{name}``, a smoother of config ``smoothing``).
-CAL_AXES: tuple[Axis, ...] = (Axis("smoothing", "smooth-", TOKEN_PATTERN, "none"),)
-
-#: The axes of a pspec file's name after the cal axes: what was done to the
-#: calibrated data before the delay transform (``_filt-{name}``, a filter of
-#: config ``filters``).
-PSPEC_AXES: tuple[Axis, ...] = (Axis("filter", "filt-", TOKEN_PATTERN, "none"),)
-
 #: The axes added after the first tables were written, with their paper values (the axes' defaults): a row
-#: or a table that lacks one, written before the axis existed, takes it (metrics and study tables).
-LATER_AXIS_DEFAULTS = {
-    a.key: a.default for a in (*CAL_AXES, *PSPEC_AXES, *VIS_AXES) if a.key in ("smoothing", "filter", "diffuse")
-}
+#: or a table that lacks one, written before the axis existed, takes it (metrics and study tables). The
+#: study-only axes (a track) are left out: the paper's metrics table has none.
+LATER_AXIS_DEFAULTS = {a.key: a.default for a in later_axes() if a.in_sweeps}
 
-#: The study's axes a row or a table may lack, with their paper values: :data:`LATER_AXIS_DEFAULTS` and
-#: ``track`` (a single snapshot), which only the study has (the paper's metrics table has no tracks).
-STUDY_AXIS_DEFAULTS = {**LATER_AXIS_DEFAULTS, "track": "none"}
+#: The study's axes a row or a table may lack, with their paper values: every axis added after the first tables.
+STUDY_AXIS_DEFAULTS = {a.key: a.default for a in later_axes()}
 
 #: Regular expressions of the ``{calaxes}`` and ``{psaxes}`` wildcards.
 CAL_AXES_PATTERN = axes_pattern(CAL_AXES)
@@ -842,7 +789,7 @@ def parse_axes(
         If ``text`` does not read as the axes in their order.
     """
     dflt = _defaults(axes, defaults)
-    match = re.fullmatch("".join(a.piece() for a in axes), text)
+    match = re.fullmatch("".join(_piece(a) for a in axes), text)
     if match is None:
         form = "".join(f"[_{a.marker}<{a.key}>]" for a in axes)
         raise ConfigError(f"scenario axes {text!r} do not read as {form}")

@@ -84,20 +84,16 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from nonred.axes import AXES, AXIS, column_axes
 from nonred.config import (
     BEAMS,
-    NO_DIFFUSE,
     NO_FIELD,
-    NO_FILTER,
-    NO_NOISE,
-    NO_SMOOTHING,
     NO_TRACK,
-    SMOOTH_GAINS,
     ConfigError,
+    check_axis_value,
     check_errors_name,
     default_field,
     make_scenario,
-    parse_field,
     parse_weighting,
 )
 from nonred.names import (
@@ -135,15 +131,36 @@ __all__ = [
     "weighting_order",
 ]
 
+#: The axes of the paper's first tables (generation 0: noise, field, gains) and those added later, as columns.
+_FIRST = tuple(a.key for a in column_axes() if a.generation == 0)
+_LATER = tuple(a.key for a in column_axes() if a.generation > 0)
+#: The study's own point columns, with the generation of the axes they came after: the errors from the start,
+#: the beam with the beams slice (after the diffuse sky, before the tracks).
+_STUDY_POINTS = {"errors": (0, -1), "beam": (3, 1)}
 #: Columns of :func:`study_plan`.
 PLAN_COLUMNS = (
-    "slice", "array", "beam", "errors", "seed", "noise", "field", "gains", "weighting", "vis_stem", "stem",
-    "smoothing", "filter", "diffuse", "track", "scenario",
-)  # fmt: skip
-#: The columns that name one point of a slice (the seeds and weightings vary within it).
+    "slice",
+    "array",
+    "beam",
+    "errors",
+    "seed",
+    *_FIRST,
+    "weighting",
+    "vis_stem",
+    "stem",
+    *_LATER,
+    "scenario",
+)
+#: The columns that name one point of a slice (the seeds and weightings vary within it): the errors, the beam
+#: and every axis, in the order they were added.
 GROUP_COLUMNS = (
-    "slice", "errors", "noise", "field", "gains", "smoothing", "filter", "diffuse", "beam", "track", "scenario",
-)  # fmt: skip
+    "slice",
+    *sorted(
+        [*_STUDY_POINTS, *(a.key for a in AXES)],
+        key=lambda c: _STUDY_POINTS.get(c) or (AXIS[c].generation, 0),
+    ),
+    "scenario",
+)
 #: Columns of :func:`optimum_table`.
 OPTIMUM_COLUMNS = GROUP_COLUMNS + (
     "metric",
@@ -157,20 +174,20 @@ OPTIMUM_COLUMNS = GROUP_COLUMNS + (
 )
 #: The leading columns of results/study/window.csv (one row per scenario and slice).
 WINDOW_COLUMNS = (
-    "slice", "array", "beam", "errors", "seed", "weighting", "noise", "field", "gains",
-    "n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1", "smoothing", "filter", "diffuse", "track", "scenario",
+    "slice", "array", "beam", "errors", "seed", "weighting", *_FIRST,
+    "n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1", *_LATER, "scenario",
 )  # fmt: skip
 #: The clean fractions of window.csv the study ranks weightings by.
 METRICS = ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1")
-#: Keys a slice may give: the axes it varies and the lists it overrides.
-SLICE_AXES = (
-    "errors", "noise", "fields", "gains", "smoothing", "filters", "weightings", "seeds", "diffuse", "beams",
-    "tracks",
-)  # fmt: skip
+#: The registry's axes by the key of their list in a slice (``fields``, ``tracks``, ``filters``, ...).
+_OPTION = {a.option: a for a in AXES}
+#: The axes that name a scenario: what an ablation may change, in the order a slice nests them (the errors,
+#: the beams, then every axis of :data:`nonred.axes.AXES`).
+SCENARIO_AXES = ("beams", "errors", *_OPTION)
 #: The slice keys that are not scenario axes: the lists every scenario of a slice shares.
 _SLICE_LISTS = ("seeds", "weightings")
-#: The axes that name a scenario (:data:`SLICE_AXES` but the seeds and weightings): what an ablation may change.
-SCENARIO_AXES = tuple(a for a in SLICE_AXES if a not in _SLICE_LISTS)
+#: Keys a slice may give: the axes it varies and the lists it overrides.
+SLICE_AXES = SCENARIO_AXES + _SLICE_LISTS
 #: Keys of an ablation slice (``scenario``: the axes with everything on; ``ablations``: name -> the axes it changes).
 ABLATION_KEYS = ("scenario", "ablations") + _SLICE_LISTS
 #: The ``scenario`` of a cross-product slice's rows and of an ablation slice's scenario with every axis on.
@@ -179,6 +196,8 @@ FULL_SCENARIO = "full"
 TIE_TOLERANCE = 1e-12
 
 _STUDY_KEYS = ("array", "beam", "seeds", "weightings", "slices")
+#: The axes applied after the gain solve (cal and pspec): a study job computes each of them per weighting.
+_POST = tuple(a.key for a in AXES if a.stage != "vis")
 #: Optional keys of the study section: ``select``, the slices to run (default: every slice defined).
 _STUDY_OPTIONAL = ("select",)
 _SLICE_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
@@ -289,24 +308,8 @@ def _check_axis(
         elif axis == "beams":
             if v not in BEAMS:
                 raise ConfigError(f"{key}: beam {v!r} is not one of {BEAMS}")
-        elif axis == "noise":
-            if v != NO_NOISE and v not in ((config.get("noise") or {}).get("levels") or {}):
-                raise ConfigError(f"{key}: noise {v!r} is neither {NO_NOISE!r} nor defined under 'noise.levels'")
-        elif axis == "fields":
-            try:
-                parse_field(v)
-            except ConfigError as err:
-                raise ConfigError(f"{key}: {err}") from err
-        elif axis == "gains" and v != SMOOTH_GAINS and v not in (config.get("gain_structures") or {}):
-            raise ConfigError(f"{key}: gains {v!r} is neither {SMOOTH_GAINS!r} nor defined under 'gain_structures'")
-        elif axis == "smoothing" and v != NO_SMOOTHING and v not in (config.get("smoothing") or {}):
-            raise ConfigError(f"{key}: smoothing {v!r} is neither {NO_SMOOTHING!r} nor defined under 'smoothing'")
-        elif axis == "filters" and v != NO_FILTER and v not in (config.get("filters") or {}):
-            raise ConfigError(f"{key}: filter {v!r} is neither {NO_FILTER!r} nor defined under 'filters'")
-        elif axis == "diffuse" and v != NO_DIFFUSE and v not in (config.get("diffuse") or {}):
-            raise ConfigError(f"{key}: diffuse {v!r} is neither {NO_DIFFUSE!r} nor defined under 'diffuse'")
-        elif axis == "tracks" and v != NO_TRACK and v not in (config.get("tracks") or {}):
-            raise ConfigError(f"{key}: track {v!r} is neither {NO_TRACK!r} nor defined under 'tracks'")
+        else:
+            check_axis_value(config, _OPTION[axis].key, v, where=key)
     return values
 
 
@@ -344,17 +347,8 @@ def _selected_slices(study: Mapping[str, Any]) -> dict[str, Any]:
 
 def _axis_defaults(config: Mapping[str, Any], beam: str) -> dict[str, list[str]]:
     """The paper's value of every scenario axis (:data:`SCENARIO_AXES`): what a slice leaves out."""
-    return {
-        "errors": ["fiducial"],
-        "noise": [NO_NOISE],
-        "fields": [default_field(config)],
-        "gains": [SMOOTH_GAINS],
-        "smoothing": [NO_SMOOTHING],
-        "filters": [NO_FILTER],
-        "diffuse": [NO_DIFFUSE],
-        "tracks": [NO_TRACK],
-        "beams": [beam],
-    }
+    axes = {o: [default_field(config) if a.default is None else a.default] for o, a in _OPTION.items()}
+    return {"beams": [beam], "errors": ["fiducial"], **axes}
 
 
 def _resolve_axes(
@@ -362,9 +356,8 @@ def _resolve_axes(
 ) -> dict[str, list[str]]:
     """Every scenario axis of a slice's spec, checked: ``keys`` names the config key of each axis for errors."""
     defaults = _axis_defaults(config, beam)
-    order = ["beams"] + [a for a in SCENARIO_AXES if a != "beams"]  # the beams first: the errors depend on them
     axes: dict[str, list[str]] = {}
-    for axis in order:
+    for axis in SCENARIO_AXES:  # the beams first: the errors depend on them
         values = _list(spec[axis], keys[axis]) if axis in spec else defaults[axis]
         axes[axis] = _check_axis(config, axis, values, keys[axis], beams=axes.get("beams", [beam]))
     if "fields" in spec and axes["tracks"] != [NO_TRACK]:
@@ -387,58 +380,19 @@ def _expand(
 ) -> list[dict[str, Any]]:
     """The plan rows of one scenario of a slice: the cross product of its axes, seeds and weightings."""
     rows: list[dict[str, Any]] = []
-    for s_beam, errors, noise, field, track, gains, smoothing, filt, diffuse, seed, weighting in itertools.product(
-        axes["beams"],
-        axes["errors"],
-        axes["noise"],
-        axes["fields"],
-        axes["tracks"],
-        axes["gains"],
-        axes["smoothing"],
-        axes["filters"],
-        axes["diffuse"],
-        seeds,
-        weightings,
+    lists = [axes[o] for o in _OPTION]
+    for s_beam, errors, *values, seed, weighting in itertools.product(
+        axes["beams"], axes["errors"], *lists, seeds, weightings
     ):
         if not _applies(config, errors, s_beam):
             continue  # e.g. mainlobe-fiducial with airy: a slice crossing beams keeps the names of each beam
-        if track != NO_TRACK:
-            field = NO_FIELD  # a track has no field: its snapshots take their LSTs from config tracks
-        sc = make_scenario(
-            config,
-            array,
-            s_beam,
-            errors,
-            seed,
-            weighting,
-            noise=noise,
-            field=field,
-            gains=gains,
-            smoothing=smoothing,
-            filter=filt,
-            diffuse=diffuse,
-            track=track,
-        )
-        rows.append(
-            {
-                "slice": name,
-                "array": array,
-                "beam": s_beam,
-                "errors": errors,
-                "seed": seed,
-                "noise": noise,
-                "field": field,
-                "gains": gains,
-                "weighting": weighting,
-                "vis_stem": sc.vis_stem,
-                "stem": sc.stem,
-                "smoothing": smoothing,
-                "filter": filt,
-                "diffuse": diffuse,
-                "track": track,
-                "scenario": scenario,
-            }
-        )
+        point = {a.key: v for a, v in zip(_OPTION.values(), values)}
+        if point["track"] != NO_TRACK:
+            point["field"] = NO_FIELD  # a track has no field: its snapshots take their LSTs from config tracks
+        sc = make_scenario(config, array, s_beam, errors, seed, weighting, **point)
+        row = {"slice": name, "array": array, "beam": s_beam, "errors": errors, "seed": seed, **point}
+        row.update(weighting=weighting, vis_stem=sc.vis_stem, stem=sc.stem, scenario=scenario)
+        rows.append({c: row[c] for c in PLAN_COLUMNS})
     return rows
 
 
@@ -652,8 +606,9 @@ def study_window(plan: pd.DataFrame, rows: Mapping[str, pd.DataFrame]) -> pd.Dat
             computed[col] = computed[col].fillna(default)
     if "scenario" not in plan.columns:  # a plan written before ablation slices existed
         plan = plan.assign(scenario=FULL_SCENARIO)
-    keys = plan[["slice", "vis_stem", "weighting", "smoothing", "filter", "stem", "scenario"]]
-    window = keys.merge(computed, on=["vis_stem", "weighting", "smoothing", "filter"], how="left", validate="m:1")
+    on = ["vis_stem", "weighting", *_POST]
+    keys = plan[["slice", *on, "stem", "scenario"]]
+    window = keys.merge(computed, on=on, how="left", validate="m:1")
     missing = window["f_clean_1"].isna() & window["n_window"].isna()
     if missing.any():
         raise ValueError(
@@ -858,7 +813,7 @@ def optimum_markdown(optimum: pd.DataFrame) -> str:
     point_cols = [c for c in GROUP_COLUMNS if c != "slice"]
     for name, group in optimum.groupby("slice", sort=False):
         # the paper's four point columns always, the others (smoothing, filter, diffuse, beam) where they vary
-        shown = [c for c in point_cols if c in ("errors", "noise", "field", "gains") or group[c].nunique() > 1]
+        shown = [c for c in point_cols if c in ("errors", *_FIRST) or group[c].nunique() > 1]
         header = "| " + " | ".join(shown) + " | metric | best | mean ± std | seeds | within 1 sd | length range |"
         rule = "|" + "|".join(["---"] * (header.count("|") - 1)) + "|"
         lines += ["", f"## slice {name}", "", header, rule]
