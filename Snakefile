@@ -5,8 +5,8 @@ from pathlib import Path
 
 from snakemake.utils import min_version, validate
 
-from nonred.names import errors_pattern
-from nonred.config import AXES_PATTERN, CAL_AXES_PATTERN, CUT_PATTERN, PSPEC_AXES_PATTERN, check_config, check_cutoffs
+from nonred.names import AXIS_WILDCARDS, errors_pattern
+from nonred.config import CUT_PATTERN, check_config, check_cutoffs
 
 min_version("9.0")
 
@@ -32,11 +32,9 @@ wildcard_constraints:
     beam="airy|gaussian|poly|uvbeam",
     errors=errors_pattern(config.get("error_sets") or None),
     seed="[0-9]+",
-    axes=AXES_PATTERN,
     cut=CUT_PATTERN,
-    calaxes=CAL_AXES_PATTERN,
-    psaxes=PSPEC_AXES_PATTERN,
-    smoothing="[a-z][a-z0-9]*",
+    # {axes}, {calaxes}, {psaxes} and the wildcards named after an axis, from the registry nonred.axes.AXES
+    **AXIS_WILDCARDS,
 
 
 include: "workflow/rules/common.smk"

@@ -193,7 +193,8 @@ AXES: tuple[Axis, ...] = (
         section="tracks",
         option="tracks",
         label="time track",
-        description="Time tracks (none: a single snapshot at the field; or keys of tracks), instead of fields.",
+        description="Time tracks (none: a single snapshot at the field; or keys of tracks), instead of fields: "
+        "a slice sets fields or tracks, not both.",
         meaning="a time track of snapshots over an LST range, in place of the field (study only: no vis, cal or "
         "pspec file; paper: `none`, a single snapshot, never written)",
         generation=4,
@@ -330,9 +331,9 @@ def _cell(text: str) -> str:
 
 
 def docs_table() -> list[str]:
-    """The axis table of ``docs/scenarios.md``: one row per stage's part and per axis."""
+    """The axis table of ``docs/scenarios.md``: one row per stage's part and per axis (blank lines around it)."""
     wildcard = {"vis": "{axes}", "cal": "{calaxes}", "pspec": "{psaxes}"}
-    lines = ["| part | spelling | values | meaning |", "|---|---|---|---|"]
+    lines = ["", "| part | axis | values | meaning |", "|---|---|---|---|"]
     exclusive = {k for pair in EXCLUSIVE_AXES for k in pair}
     for stage in STAGES:
         parts, i, axes = [], 0, stage_axes(stage)
@@ -345,13 +346,13 @@ def docs_table() -> list[str]:
                 parts.append(f"[{a.spelling}]")
                 i += 1
         lines.append(
-            f"| `{wildcard[stage]}` | `{_cell(''.join(parts))}` | | the {stage} name's axes that differ from the "
-            "paper, in this order |"
+            f"| `{wildcard[stage]}` | the axes of the {stage} name | `{_cell(''.join(parts))}` | those that differ "
+            "from the paper's values, in this order |"
         )
         for a in axes:
             values = f"a key of `{a.section}`" if a.section else f"`{a.form}`"
             lines.append(f"| `{_cell(a.spelling)}` | {a.label} | {values} | {_cell(a.meaning)} |")
-    return lines
+    return [*lines, ""]
 
 
 #: Marker lines of the generated blocks (``{name}`` is the block's name).

@@ -62,7 +62,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from nonred.axes import EXCLUSIVE_AXES, FIELD_PATTERN, TOKEN_PATTERN, Axis, later_axes, stage_axes
+from nonred.axes import AXES, EXCLUSIVE_AXES, FIELD_PATTERN, TOKEN_PATTERN, Axis, later_axes, stage_axes
 
 __all__ = [
     "ConfigError",
@@ -114,6 +114,8 @@ __all__ = [
     "SNAPSHOT_AXES_PATTERN",
     "TRACK_AXES_PATTERN",
     "PSPEC_AXES_PATTERN",
+    "STAGE_WILDCARDS",
+    "AXIS_WILDCARDS",
     "axes_pattern",
     "format_axes",
     "parse_axes",
@@ -732,6 +734,16 @@ STUDY_AXIS_DEFAULTS = {a.key: a.default for a in later_axes()}
 #: Regular expressions of the ``{calaxes}`` and ``{psaxes}`` wildcards.
 CAL_AXES_PATTERN = axes_pattern(CAL_AXES)
 PSPEC_AXES_PATTERN = axes_pattern(PSPEC_AXES)
+
+#: The wildcard of each stage's axes in the rules' file names (``{axes}``, ``{calaxes}``, ``{psaxes}``).
+STAGE_WILDCARDS = {"vis": "axes", "cal": "calaxes", "pspec": "psaxes"}
+
+#: The Snakefile's wildcard constraints of the axes: each stage's part of a name, and the value of a wildcard
+#: named after an axis (``{smoothing}`` of rule smooth, ``{diffuse}`` of rule diffuse_sky).
+AXIS_WILDCARDS: dict[str, str] = {
+    **{wildcard: axes_pattern(stage_axes(stage)) for stage, wildcard in STAGE_WILDCARDS.items()},
+    **{a.key: a.pattern for a in AXES},
+}
 
 
 def _defaults(axes: Sequence[Axis], defaults: Mapping[str, str] | None) -> dict[str, str]:
