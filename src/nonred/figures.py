@@ -31,7 +31,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Figure", "FIGURES", "FIGURE", "KINDS", "SCENARIO_KINDS", "TARGETS", "figure_keys", "figure_names"]
+__all__ = [
+    "Figure",
+    "FIGURES",
+    "FIGURE",
+    "BY_KEY",
+    "KINDS",
+    "SCENARIO_KINDS",
+    "TARGETS",
+    "figure_keys",
+    "figure_names",
+    "named",
+]
 
 #: The targets that build figures: ``all`` (the paper's, the default target), ``poly`` (the poly beam's
 #: Figs. 2 and 7), ``diffuse`` (Figs. 6 and 11 with the diffuse sky) and ``study`` (the weighting study).
@@ -133,6 +144,14 @@ FIGURES: tuple[Figure, ...] = (
 
 #: Figure name (``fig06_fiducial``) -> figure.
 FIGURE: dict[str, Figure] = {f.name: f for f in FIGURES}
+
+#: Figure id (``fig06``) -> figure.
+BY_KEY: dict[str, Figure] = {f.key: f for f in FIGURES}
+
+
+def named(texts: dict[str, str]) -> dict[str, str]:
+    """``texts`` keyed by figure id, keyed by figure name instead (``fig06`` -> ``fig06_fiducial``)."""
+    return {BY_KEY[key].name: text for key, text in texts.items()}
 
 
 def figure_keys(*targets: str) -> tuple[str, ...]:

@@ -63,6 +63,9 @@ def signal_inputs(wildcards):
     return code_of("eor_signal.py") + extra
 
 
+from nonred.figures import FIGURE, FIGURES, SCENARIO_KINDS, figure_names
+
+
 def _files(kind, scenarios):
     """The files of one kind of the scenarios, in order, each once (the cuts of one scenario share a vis file)."""
     if kind == "vis":
@@ -72,34 +75,30 @@ def _files(kind, scenarios):
 
 
 SIGNAL = [R("signal/eor21.nc")]
-#: Inputs of the paper's figure rules: figure -> kind -> files, every list
-#: named in nonred.config.figure_scenarios (no list positions).
-FIGURE_INPUTS = {
-    "fig01_layout": {"layout": [R("layout/hera.nc")]},
-    "fig02_redundancy_scatter": {"vis": _files("vis", FIGS["fig02"])},
-    "fig03_gain_errors_arrays": {"vis": _files("vis", FIGS["fig03"]), "cal": _files("cal", FIGS["fig03"])},
-    "fig04_beams": {"pspec": _files("pspec", FIGS["fig04"]), "signal": SIGNAL},
-    "fig05_signal": {"pspec": _files("pspec", FIGS["fig05"]), "signal": SIGNAL},
-    "fig06_fiducial": {"pspec": _files("pspec", FIGS["fig06"]), "signal": SIGNAL},
-    "fig07_error_grid": {"pspec": _files("pspec", FIGS["fig07"]), "signal": SIGNAL},
-    "fig08_array_sizes": {"pspec": _files("pspec", FIGS["fig08"]), "signal": SIGNAL},
-    "fig09_redundancy": {"layout": [R("layout/hera.nc")]},
-    "fig10_gain_errors_cutoffs": {"vis": _files("vis", FIGS["fig10"]), "cal": _files("cal", FIGS["fig10"])},
-    "fig11_cutoffs": {"pspec": _files("pspec", FIGS["fig11"]), "signal": SIGNAL},
-    "fig12_cutoff_comparison": {"pspec": _files("pspec", FIGS["fig12"]), "signal": SIGNAL},
-    # beyond the paper: Figs. 6 and 11 on GLEAM plus the diffuse sky (target `diffuse`, not `all`)
-    "fig06d_fiducial_diffuse": {"pspec": _files("pspec", FIGS["fig06d"]), "signal": SIGNAL},
-    "fig11d_cutoffs_diffuse": {"pspec": _files("pspec", FIGS["fig11d"]), "signal": SIGNAL},
-    # beyond the paper: the poly beam's perturbations (target `poly`, not in `all`)
-    "fig02p_redundancy_scatter_poly": {"vis": _files("vis", FIGS["fig02p"])},
-    "fig07p_error_grid_poly": {"pspec": _files("pspec", FIGS["fig07p"]), "signal": SIGNAL},
+#: The files of the input kinds that are not a figure's scenarios' (nonred.figures.KINDS).
+_FIXED_INPUTS = {
+    "layout": [R("layout/hera.nc")],
+    "signal": SIGNAL,
+    "window": [R("study/window.csv")],
+    "optimum": [R("study/optimum.csv")],
 }
-#: Figures of FIGURE_INPUTS that the default target leaves out: the diffuse sky's (target `diffuse`) and the
-#: poly beam's (target `poly`).
-DIFFUSE_FIGURE_NAMES = [n for n in FIGURE_INPUTS if n.split("_")[0] in DIFFUSE_FIGURES]
-POLY_FIGURES = ["fig02p_redundancy_scatter_poly", "fig07p_error_grid_poly"]
-#: The figures of the default target (the paper's).
-PAPER_FIGURES = [n for n in FIGURE_INPUTS if n not in DIFFUSE_FIGURE_NAMES and n not in POLY_FIGURES]
+
+
+def figure_inputs(fig):
+    """The inputs of figure ``fig``'s rule (a nonred.figures.Figure): kind -> files, in its order of kinds.
+
+    The vis, cal and pspec files are those of the figure's scenarios (``figure_scenarios(config)[fig.key]``).
+    """
+    return {k: _files(k, FIGS[fig.key]) if k in SCENARIO_KINDS else _FIXED_INPUTS[k] for k in fig.inputs}
+
+
+#: Inputs of the figure rules of figures.smk (every target but the study's): figure -> kind -> files.
+FIGURE_INPUTS = {fig.name: figure_inputs(fig) for fig in FIGURES if fig.target != "study"}
+#: The figures of each target (nonred.figures): the default target's (the paper's), the diffuse sky's
+#: (target `diffuse`) and the poly beam's (target `poly`).
+PAPER_FIGURES = figure_names("all")
+DIFFUSE_FIGURE_NAMES = figure_names("diffuse")
+POLY_FIGURES = figure_names("poly")
 
 
 def _gain_scenarios():

@@ -1,4 +1,5 @@
-# Figures 1-12 of the paper, one rule each, all drawn by workflow/scripts/figure.py.
+# The figures of the registry nonred.figures.FIGURES but the study's (study.smk): the paper's Figs. 1-12 (target
+# all) and those beyond it of targets poly and diffuse, one rule each, all drawn by workflow/scripts/figure.py.
 
 
 for _name, _inputs in FIGURE_INPUTS.items():
@@ -12,7 +13,7 @@ for _name, _inputs in FIGURE_INPUTS.items():
         output:
             pdf=R(f"figures/{_name}.pdf"),
             png=report(R(f"figures/{_name}.png"), caption=f"../../{RESULTS}/report/captions/{_name}.rst",
-                       category="Figures of the paper"),
+                       category=FIGURE[_name].category),
         params:
             figure=_name,
             cutoffs=config["tables"]["cutoffs"],

@@ -25,15 +25,8 @@ STUDY_PARAMS = dict(
     poly_outlier=config.get("poly_outlier"),
     axes=axis_params,
 )
-STUDY_FIGURES = [
-    "fig13_weighting_curves",
-    "fig14_optimum_vs_level",
-    "fig15_optimum_fields_gains",
-    "fig16_practice",  # HERA's practice: smoothed solutions, the delay filter (slices practice, filter)
-    "fig17_beams",  # HERA's fitted beam and its per-antenna perturbations (slice beams)
-    "fig18_diffuse",  # the diffuse Galactic sky (slice diffuse)
-    "fig19_answer",  # the answer for HERA: every axis on, each off in turn (ablation slice hera)
-]
+#: The study's figures (target study of the registry nonred.figures), drawn from its window and optimum tables.
+STUDY_FIGURES = figure_names("study")
 
 
 rule study_vis:
@@ -130,20 +123,19 @@ for _name in STUDY_FIGURES:
             _name
         input:
             code=code_of("figure.py"),
-            window=R("study/window.csv"),
-            optimum=R("study/optimum.csv"),
+            **figure_inputs(FIGURE[_name]),
         output:
             pdf=R(f"figures/{_name}.pdf"),
             png=report(
                 R(f"figures/{_name}.png"),
                 caption=f"../../{RESULTS}/report/captions/{_name}.rst",
-                category="Beyond the paper: the study",
+                category=FIGURE[_name].category,
             ),
         params:
             figure=_name,
             cutoffs=config["tables"]["cutoffs"],
             sep=config["arrays"][config["study"]["array"]]["sep"],
-            input_kinds=["window", "optimum"],
+            input_kinds=list(FIGURE[_name].inputs),
         log:
             R(f"logs/figures/{_name}.log"),
         benchmark:

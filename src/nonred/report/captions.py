@@ -17,51 +17,53 @@ from dataclasses import dataclass
 import pandas as pd
 
 from nonred.analyse.metrics import paper_field_rows
+from nonred.figures import FIGURES, named
 from nonred.names import weighting_kind, weighting_order
 
 __all__ = ["ReportTables", "PAPER_TEXT", "figure_captions", "table_caption", "captions_from_files", "study_captions"]
 __all__ += ["diffuse_captions"]
 
-#: What the paper shows in each figure (our words; figure numbers as in the paper).
+#: What the paper shows in each figure, by figure id (our words; figure numbers as in the paper).
 PAPER_TEXT: dict[str, str] = {
-    "fig01_layout": "Fig. 1 of the paper: the 320-dish HERA core, a hexagon split into three sectors that are "
+    "fig01": "Fig. 1 of the paper: the 320-dish HERA core, a hexagon split into three sectors that are "
     "shifted against each other so that more baselines are distinct while the array stays redundantly "
     "calibratable.",
-    "fig02_redundancy_scatter": "Fig. 2: the scatter of the nominally redundant 14.6 m visibilities about the "
+    "fig02": "Fig. 2: the scatter of the nominally redundant 14.6 m visibilities about the "
     "error-free one, per error type (columns) and level; the paper chose the levels so that low, fiducial and high "
     "give about 1 %, 10 % and 100 %.",
-    "fig03_gain_errors_arrays": "Fig. 3: the relative gain error of the north-west antenna for cores with half, one "
+    "fig03": "Fig. 3: the relative gain error of the north-west antenna for cores with half, one "
     "and two times HERA's spacing, fiducial errors, no cutoff; the larger the array, the finer the spectral "
     "structure.",
-    "fig04_beams": "Fig. 4: power spectra of perfectly calibrated, error-free data with a Gaussian and an Airy "
+    "fig04": "Fig. 4: power spectra of perfectly calibrated, error-free data with a Gaussian and an Airy "
     "beam of the same FWHM; the Gaussian beam removes the far-off sources and with them the wedge.",
-    "fig05_signal": "Fig. 5: the 21cmFAST power spectrum at z = 8.5 on the cylindrical grid, the yardstick of the "
+    "fig05": "Fig. 5: the 21cmFAST power spectrum at z = 8.5 on the cylindrical grid, the yardstick of the "
     "cyan (1x) and orange (0.1x) contours of the later figures.",
-    "fig06_fiducial": "Fig. 6: no errors, fiducial errors with every baseline calibrated, and their difference; "
+    "fig06": "Fig. 6: no errors, fiducial errors with every baseline calibrated, and their difference; "
     "power moves from the wedge into the window and the low-k corner is lost.",
-    "fig07_error_grid": "Fig. 7: one error type at a time (columns) at low, fiducial and high levels (rows); low "
+    "fig07": "Fig. 7: one error type at a time (columns) at low, fiducial and high levels (rows); low "
     "errors change little, high errors contaminate most of the window.",
-    "fig08_array_sizes": "Fig. 8: fiducial errors, no cutoff, for the half-, normal- and double-spaced cores; "
+    "fig08": "Fig. 8: fiducial errors, no cutoff, for the half-, normal- and double-spaced cores; "
     "longer baselines carry more leakage into the window.",
-    "fig09_redundancy": "Fig. 9: every unique baseline of the HERA core, with the 3x to 15x cutoffs drawn as circles.",
-    "fig10_gain_errors_cutoffs": "Fig. 10: the north-west antenna's gain error for each cutoff; tighter cutoffs "
-    "give smoother errors.",
-    "fig11_cutoffs": "Fig. 11: fiducial errors calibrated with the 3x to 15x cutoffs and without; 3x and 6x "
+    "fig09": "Fig. 9: every unique baseline of the HERA core, with the 3x to 15x cutoffs drawn as circles.",
+    "fig10": "Fig. 10: the north-west antenna's gain error for each cutoff; tighter cutoffs give smoother errors.",
+    "fig11": "Fig. 11: fiducial errors calibrated with the 3x to 15x cutoffs and without; 3x and 6x "
     "recover most of the window, looser cutoffs progressively less.",
-    "fig12_cutoff_comparison": "Fig. 12: no errors, fiducial errors without a cutoff and with the 6x cutoff, and "
+    "fig12": "Fig. 12: no errors, fiducial errors without a cutoff and with the 6x cutoff, and "
     "the differences; the cutoff keeps the window clean by confining the calibration error to the wedge, not by "
     "removing it.",
     # beyond the paper (issue 18): Figs. 2 and 7 for HERA's fitted beam and its per-antenna perturbations
-    "fig02p_redundancy_scatter_poly": "Beyond the paper: Fig. 2 for HERA's fitted voltage beam (Fagnoni et al. 2019, "
+    "fig02p": "Beyond the paper: Fig. 2 for HERA's fitted voltage beam (Fagnoni et al. 2019, "
     "hera_sim's PolyBeam), each antenna perturbed as in Choudhuri, Bull & Garsden (2021): main-lobe width, stretch, "
     "rotation of the stretched axes and sidelobe ripple, one type per panel at low, fiducial and high levels "
     "(config poly_errors). A rotation turns only a stretched beam, so rotation alone leaves the array redundant "
     "and its panel empty: a null test.",
-    "fig07p_error_grid_poly": "Beyond the paper: Fig. 7 for the poly beam's perturbations, one type per column and "
+    "fig07p": "Beyond the paper: Fig. 7 for the poly beam's perturbations, one type per column and "
     "level per row, every baseline calibrated (no cutoff); the rotation column equals the no-error spectrum.",
 }
 
 _FIG_NUMBER = re.compile(r"fig(\d\d)_")
+#: Figures that show no sky (the layout, the redundancy and the 21 cm signal): their captions name none.
+_NO_SKY = ("fig01", "fig05", "fig09")
 
 
 @dataclass(frozen=True)
@@ -216,20 +218,20 @@ def _run_poly_grid(t: ReportTables) -> str:
 
 
 _RUN: dict[str, Callable[[ReportTables], str]] = {
-    "fig01_layout": _run_fig01,
-    "fig02_redundancy_scatter": _run_fig02,
-    "fig03_gain_errors_arrays": _run_fig03,
-    "fig04_beams": _run_fig04,
-    "fig05_signal": _run_fig05,
-    "fig06_fiducial": _run_fig06,
-    "fig07_error_grid": _run_fig07,
-    "fig08_array_sizes": _run_fig08,
-    "fig09_redundancy": _run_fig09,
-    "fig10_gain_errors_cutoffs": _run_fig10,
-    "fig11_cutoffs": _run_fig11,
-    "fig12_cutoff_comparison": _run_fig12,
-    "fig02p_redundancy_scatter_poly": _run_poly_grid,
-    "fig07p_error_grid_poly": _run_poly_grid,
+    "fig01": _run_fig01,
+    "fig02": _run_fig02,
+    "fig03": _run_fig03,
+    "fig04": _run_fig04,
+    "fig05": _run_fig05,
+    "fig06": _run_fig06,
+    "fig07": _run_fig07,
+    "fig08": _run_fig08,
+    "fig09": _run_fig09,
+    "fig10": _run_fig10,
+    "fig11": _run_fig11,
+    "fig12": _run_fig12,
+    "fig02p": _run_poly_grid,
+    "fig07p": _run_poly_grid,
 }
 
 
@@ -246,7 +248,7 @@ def _claims_for(name: str, claims: pd.DataFrame) -> str:
 
 
 def figure_captions(tables: ReportTables) -> dict[str, str]:
-    """One reStructuredText caption per figure of the paper.
+    """One reStructuredText caption per figure of rule ``captions``: the paper's and the poly beam's.
 
     Parameters
     ----------
@@ -259,11 +261,13 @@ def figure_captions(tables: ReportTables) -> dict[str, str]:
         Figure name (as in ``results/figures``) -> caption text.
     """
     out = {}
-    for name, paper in PAPER_TEXT.items():
-        parts = [paper, _RUN[name](tables), _claims_for(name, tables.claims)]
-        if tables.sky and name not in ("fig01_layout", "fig09_redundancy", "fig05_signal"):
+    for fig in FIGURES:
+        if fig.captions != "captions":
+            continue
+        parts = [PAPER_TEXT[fig.key], _RUN[fig.key](tables), _claims_for(fig.name, tables.claims)]
+        if tables.sky and fig.key not in _NO_SKY:
             parts.append(f"Sky: {tables.sky}.")
-        out[name] = "\n\n".join(p for p in parts if p) + "\n"
+        out[fig.name] = "\n\n".join(p for p in parts if p) + "\n"
     return out
 
 
@@ -336,8 +340,8 @@ def study_captions(optimum: pd.DataFrame, *, answer: pd.DataFrame | None = None)
     """
     lowk, whole = "f_clean_lowk_1", "f_clean_1"
     n_seeds = int(answer["n_seeds"].max()) if answer is not None and not answer.empty else 0
-    return {
-        "fig19_answer": (
+    captions = {
+        "fig19": (
             "Beyond the paper: the study's answer for HERA. One scenario with every realism axis on (HERA's fitted "
             "poly beam with its fiducial per-antenna perturbations and position errors, GLEAM plus the diffuse "
             "Galactic sky, a 300 ns cable reflection that redcal tracks, a season of thermal noise, the gains "
@@ -351,7 +355,7 @@ def study_captions(optimum: pd.DataFrame, *, answer: pd.DataFrame | None = None)
             + _answer_lines(answer, whole)
             + ".\n"
         ),
-        "fig13_weighting_curves": (
+        "fig13": (
             "Beyond the paper (its Sec. 3.2 leaves the choice of cutoff open). Clean fractions of the EoR window "
             "against the weighting's effective baseline length (binary cutoff X, or Gaussian width X, in antenna "
             "separations), one curve per error level; bands are the scatter over seeds.\n\n"
@@ -359,7 +363,7 @@ def study_captions(optimum: pd.DataFrame, *, answer: pd.DataFrame | None = None)
             + _best_lines(optimum, "levels", lowk, lambda r: str(r["errors"]))
             + ".\n"
         ),
-        "fig14_optimum_vs_level": (
+        "fig14": (
             "The best weighting's effective length against the error level (fiducial set scaled by F), for the whole "
             "window and the low-k corner; with thermal noise the short weightings pay for their noisier gains "
             "(the gains come from the noisy data, the spectrum from the noise-free data calibrated with them).\n\n"
@@ -369,7 +373,7 @@ def study_captions(optimum: pd.DataFrame, *, answer: pd.DataFrame | None = None)
             + _best_lines(optimum, "levels", whole, lambda r: str(r["errors"]))
             + ".\n"
         ),
-        "fig18_diffuse": (
+        "fig18": (
             "Beyond the paper (its Sec. 5: the sky model lacks diffuse Galactic emission): the weighting study on the "
             "GLEAM point sources alone (solid) and with a statistical Galactic synchrotron sky added (dashed; 237 K "
             "at 150 MHz, spectral index -2.5, angular spectrum of Santos, Cooray & Knox 2005), without antenna errors "
@@ -383,7 +387,7 @@ def study_captions(optimum: pd.DataFrame, *, answer: pd.DataFrame | None = None)
             + _best_lines(optimum, "diffuse", whole, lambda r: f"{r['errors']} errors, diffuse {r['diffuse']}")
             + ".\n"
         ),
-        "fig15_optimum_fields_gains": (
+        "fig15": (
             "How the answer depends on the field (LST of the zenith) and on spectral structure in the gains.\n\n"
             "This run, low-k corner, by field: "
             + _best_lines(optimum, "fields", lowk, lambda r: str(r["field"]))
@@ -391,7 +395,7 @@ def study_captions(optimum: pd.DataFrame, *, answer: pd.DataFrame | None = None)
             + _best_lines(optimum, "gains", lowk, lambda r: f"{r['errors']} errors, {r['gains']} gains")
             + ".\n"
         ),
-        "fig16_practice": (
+        "fig16": (
             "Beyond the paper (its Sec. 5 names low-pass filtering of the solutions as future work): every weighting's "
             "gain solution smoothed over frequency as HERA's pipeline does (hera_cal smooth_cal, DPSS least squares "
             "after removing one delay per antenna; dpss10 keeps delays below 100 ns, dpss30 below 33 ns), for the "
@@ -409,7 +413,7 @@ def study_captions(optimum: pd.DataFrame, *, answer: pd.DataFrame | None = None)
             + _best_lines(optimum, "filter", lowk, lambda r: f"smoothing {r['smoothing']}, filter {r['filter']}")
             + ".\n"
         ),
-        "fig17_beams": (
+        "fig17": (
             "Beyond the paper (its Sec. 5 asks for realistic beams): the Airy beam with fiducial errors against "
             "HERA's fitted poly beam (Fagnoni et al. 2019) with per-antenna perturbations as in Choudhuri, Bull & "
             "Garsden (2021): each perturbation alone at its fiducial level (antennas in place), all four with "
@@ -423,6 +427,7 @@ def study_captions(optimum: pd.DataFrame, *, answer: pd.DataFrame | None = None)
             + ".\n"
         ),
     }
+    return named(captions)
 
 
 def diffuse_captions(window: pd.DataFrame, *, seed: int) -> dict[str, str]:
@@ -461,13 +466,14 @@ def diffuse_captions(window: pd.DataFrame, *, seed: int) -> dict[str, str]:
         f"Beyond the paper: its Fig. {{n}} with the diffuse Galactic sky '{sky}' added to the GLEAM point sources "
         "(a statistical synchrotron map, each HEALPix pixel above the horizon simulated as a source at its centre). "
     )
-    return {
-        "fig06d_fiducial_diffuse": intro.format(n=6)
+    captions = {
+        "fig06d": intro.format(n=6)
         + "No errors, fiducial errors with every baseline, and their difference.\n\n"
         + f"This run, clean: no errors {pair('none', 'nocut')}; fiducial errors {pair('fiducial', 'nocut')}.\n",
-        "fig11d_cutoffs_diffuse": intro.format(n=11)
+        "fig11d": intro.format(n=11)
         + "Fiducial errors calibrated with each cutoff and without.\n\n"
         + "This run, clean: "
         + "; ".join(f"{c} {pair('fiducial', c)}" for c in [*cuts, "nocut"])
         + ".\n",
     }
+    return named(captions)

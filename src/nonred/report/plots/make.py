@@ -1,11 +1,12 @@
-"""Build any figure of the paper from the pipeline's files.
+"""Build any figure of the registry :data:`nonred.figures.FIGURES` from the pipeline's files.
 
 :func:`make_figure` reads the files a figure rule lists (grouped by kind:
-``layout``, ``vis``, ``cal``, ``pspec``, ``signal``), keys them by the
-scenario attributes each file carries (``array``, ``beam``, ``errors``,
-``cut``) and calls the figure's drawing function. It returns the figure
-and a caption that says what the figure shows, including the origin of
-the sky model (synthetic or a real catalogue).
+``layout``, ``vis``, ``cal``, ``pspec``, ``signal``; the study's ``window``
+and ``optimum``), keys them by the scenario attributes each file carries
+(``array``, ``beam``, ``errors``, ``cut``) and calls the figure's builder,
+the entry of its id in :data:`_BUILDERS`. It returns the figure and a
+caption that says what the figure shows, including the origin of the sky
+model (synthetic or a real catalogue).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import pandas as pd
 import xarray as xr
 from matplotlib.figure import Figure
 
+from nonred.figures import FIGURES as REGISTRY
 from nonred.instrument.layout import layout_from_dataset
 from nonred.io import read_dataset
 
@@ -202,25 +204,25 @@ def _fig12(inp, **_) -> tuple[Figure, str]:
 def _fig13(inp, *, sep, **_) -> tuple[Figure, str]:
     from nonred.report.plots.study import fig13_weighting_curves
 
-    return fig13_weighting_curves(inp["window"][0], sep=sep), "fig13_weighting_curves"
+    return fig13_weighting_curves(inp["window"][0], sep=sep), ""
 
 
 def _fig14(inp, **_) -> tuple[Figure, str]:
     from nonred.report.plots.study import fig14_optimum_vs_level
 
-    return fig14_optimum_vs_level(inp["optimum"][0], inp["window"][0]), "fig14_optimum_vs_level"
+    return fig14_optimum_vs_level(inp["optimum"][0], inp["window"][0]), ""
 
 
 def _fig15(inp, **_) -> tuple[Figure, str]:
     from nonred.report.plots.study import fig15_optimum_fields_gains
 
-    return fig15_optimum_fields_gains(inp["optimum"][0], inp["window"][0]), "fig15_optimum_fields_gains"
+    return fig15_optimum_fields_gains(inp["optimum"][0], inp["window"][0]), ""
 
 
 def _fig16(inp, **_) -> tuple[Figure, str]:
     from nonred.report.plots.practice import fig16_practice
 
-    return fig16_practice(inp["window"][0]), "fig16_practice"
+    return fig16_practice(inp["window"][0]), ""
 
 
 def _fig06d(inp, **_) -> tuple[Figure, str]:
@@ -236,53 +238,52 @@ def _fig11d(inp, **_) -> tuple[Figure, str]:
 def _fig18(inp, **_) -> tuple[Figure, str]:
     from nonred.report.plots.diffuse import fig18_diffuse
 
-    return fig18_diffuse(inp["window"][0]), "fig18_diffuse"
+    return fig18_diffuse(inp["window"][0]), ""
 
 
 def _fig19(inp, **_) -> tuple[Figure, str]:
     from nonred.report.plots.answer import fig19_answer
 
-    return fig19_answer(inp["window"][0]), "fig19_answer"
+    return fig19_answer(inp["window"][0]), ""
 
 
 def _fig17(inp, **_) -> tuple[Figure, str]:
     from nonred.report.plots.study import fig17_beams
 
-    return fig17_beams(inp["window"][0]), "fig17_beams"
+    return fig17_beams(inp["window"][0]), ""
 
 
-#: Figure name (as in ``results/figures/{name}.pdf``) -> builder: the paper's
-#: figures 1-12 and the study's 13-15 (inputs ``window`` and ``optimum``,
-#: the study's CSV tables). A builder takes the loaded inputs by kind and
-#: the keywords of :func:`make_figure`, and returns the figure and a caption.
-FIGURES: dict[str, Callable[..., tuple[Figure, str]]] = {
-    "fig01_layout": _fig01,
-    "fig02_redundancy_scatter": _fig02,
-    "fig03_gain_errors_arrays": _fig03,
-    "fig04_beams": _fig04,
-    "fig05_signal": _fig05,
-    "fig06_fiducial": _fig06,
-    "fig07_error_grid": _fig07,
-    "fig08_array_sizes": _fig08,
-    "fig09_redundancy": _fig09,
-    "fig10_gain_errors_cutoffs": _fig10,
-    "fig11_cutoffs": _fig11,
-    "fig12_cutoff_comparison": _fig12,
-    "fig13_weighting_curves": _fig13,
-    "fig14_optimum_vs_level": _fig14,
-    "fig15_optimum_fields_gains": _fig15,
-    "fig16_practice": _fig16,
-    "fig17_beams": _fig17,
-    # beyond the paper: the diffuse Galactic sky (target `diffuse`; fig18 in target `study`)
-    "fig06d_fiducial_diffuse": _fig06d,
-    "fig11d_cutoffs_diffuse": _fig11d,
-    "fig18_diffuse": _fig18,
-    # beyond the paper: the study's answer for HERA, every axis on and each off in turn (slice hera; target `study`)
-    "fig19_answer": _fig19,
-    # beyond the paper: Figs. 2 and 7 for the poly beam's perturbations (target `poly`)
-    "fig02p_redundancy_scatter_poly": _fig02p,
-    "fig07p_error_grid_poly": _fig07p,
+#: Figure id -> builder, for every figure of the registry (:data:`nonred.figures.FIGURES`). A builder
+#: takes the loaded inputs by kind and the keywords of :func:`make_figure`, and returns the figure and a
+#: caption (empty: the figure's name).
+_BUILDERS: dict[str, Callable[..., tuple[Figure, str]]] = {
+    "fig01": _fig01,
+    "fig02": _fig02,
+    "fig03": _fig03,
+    "fig04": _fig04,
+    "fig05": _fig05,
+    "fig06": _fig06,
+    "fig07": _fig07,
+    "fig08": _fig08,
+    "fig09": _fig09,
+    "fig10": _fig10,
+    "fig11": _fig11,
+    "fig12": _fig12,
+    "fig06d": _fig06d,
+    "fig11d": _fig11d,
+    "fig02p": _fig02p,
+    "fig07p": _fig07p,
+    "fig13": _fig13,
+    "fig14": _fig14,
+    "fig15": _fig15,
+    "fig16": _fig16,
+    "fig17": _fig17,
+    "fig18": _fig18,
+    "fig19": _fig19,
 }
+
+#: Figure name (as in ``results/figures/{name}.pdf``) -> builder, in registry order.
+FIGURES: dict[str, Callable[..., tuple[Figure, str]]] = {f.name: _BUILDERS[f.key] for f in REGISTRY}
 
 
 def make_figure(
@@ -297,7 +298,7 @@ def make_figure(
     Parameters
     ----------
     name : str
-        A key of :data:`FIGURES`.
+        A figure of the registry (a key of :data:`FIGURES`).
     inputs : mapping
         Kind (``layout``, ``vis``, ``cal``, ``pspec``, ``signal``; for the
         study, ``window`` and ``optimum``) -> file paths.
@@ -315,6 +316,7 @@ def make_figure(
         raise ValueError(f"unknown figure {name!r}; known: {', '.join(FIGURES)}")
     loaded = {kind: _load(kind, paths) for kind, paths in inputs.items()}
     fig, caption = FIGURES[name](loaded, cutoffs=[float(c) for c in cutoffs], sep=sep)
+    caption = caption or name
     origins = _sky_origins(loaded)
     _label_sky(fig, origins)
     if origins:
