@@ -12,10 +12,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from nonred import names
+from nonred.axes import STAGES, stage_axes
 from nonred.names import (
     AXES_PATTERN,
     FIELD_PATTERN,
-    VIS_AXES,
     WEIGHTING_PATTERN,
     ConfigError,
     as_cutoff,
@@ -31,8 +31,8 @@ from nonred.names import (
 )
 
 ROOT = Path(__file__).resolve().parents[1]
-#: Every tuple of axes the module defines (add a new one here).
-AXIS_TUPLES = {"vis": VIS_AXES, "cal": names.CAL_AXES, "pspec": names.PSPEC_AXES}
+#: The axes of each stage's names (from the registry nonred.axes.AXES).
+AXIS_TUPLES = {stage: stage_axes(stage) for stage in STAGES}
 #: Defaults that no axis carries itself (the field comes from the config).
 AXIS_DEFAULTS = {"field": "lst10h"}
 
