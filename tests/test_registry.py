@@ -80,8 +80,11 @@ def test_every_section_is_in_the_config_and_the_schema():
 
 
 def test_stage_order_follows_the_registry():
-    assert [a.key for a in names.VIS_AXES] == ["noise", "field", "track", "gains", "diffuse"]
-    assert [a.key for a in names.CAL_AXES] == ["smoothing"] and [a.key for a in names.PSPEC_AXES] == ["filter"]
+    # the paper's file names: these parts in this order (a new axis may follow them)
+    assert [a.key for a in names.VIS_AXES][:5] == ["noise", "field", "track", "gains", "diffuse"]
+    assert [a.key for a in names.CAL_AXES][:1] == ["smoothing"] and [a.key for a in names.PSPEC_AXES][:1] == ["filter"]
+    for stage in STAGES:
+        assert [a.key for a in stage_axes(stage)] == [a.key for a in AXES if a.stage == stage]
     assert names.AXIS_WILDCARDS["axes"] == names.AXES_PATTERN
     assert names.AXIS_WILDCARDS["calaxes"] == names.CAL_AXES_PATTERN
     assert names.AXIS_WILDCARDS["psaxes"] == names.PSPEC_AXES_PATTERN
@@ -90,9 +93,11 @@ def test_stage_order_follows_the_registry():
 
 
 def test_later_axes_are_the_tables_optional_columns():
-    assert list(names.LATER_AXIS_DEFAULTS) == ["smoothing", "filter", "diffuse"]
-    assert names.STUDY_AXIS_DEFAULTS == {**names.LATER_AXIS_DEFAULTS, "track": "none"}
+    # the columns the first tables lack, in the order the metrics table sorts by (a new axis follows them)
+    assert list(names.LATER_AXIS_DEFAULTS)[:3] == ["smoothing", "filter", "diffuse"]
+    assert list(names.STUDY_AXIS_DEFAULTS)[:4] == ["smoothing", "filter", "diffuse", "track"]
     assert [a.key for a in later_axes()] == list(names.STUDY_AXIS_DEFAULTS)
+    assert set(names.STUDY_AXIS_DEFAULTS) - set(names.LATER_AXIS_DEFAULTS) == {a.key for a in AXES if not a.in_sweeps}
 
 
 def test_scenario_has_a_field_per_axis_with_its_default():
@@ -148,10 +153,12 @@ def test_study_keys_and_columns_hold_every_axis():
         assert {a.key for a in AXES} <= set(columns)
     # columns in the order the axes were added: a table written before an axis is a prefix of one after
     order = [c for c in plan.WINDOW_COLUMNS if c in AXIS]
-    assert order == ["noise", "field", "gains", "smoothing", "filter", "diffuse", "track"]
-    assert plan.GROUP_COLUMNS == (
-        "slice", "errors", "noise", "field", "gains", "smoothing", "filter", "diffuse", "beam", "track", "scenario",
+    assert order == [a.key for a in registry.column_axes()]
+    assert order[:7] == ["noise", "field", "gains", "smoothing", "filter", "diffuse", "track"]
+    assert plan.GROUP_COLUMNS[:10] == (
+        "slice", "errors", "noise", "field", "gains", "smoothing", "filter", "diffuse", "beam", "track",
     )  # fmt: skip
+    assert plan.GROUP_COLUMNS[-1] == "scenario"
 
 
 def test_study_slice_of_every_axis_plans_its_values():

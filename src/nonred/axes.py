@@ -38,12 +38,19 @@ How to add an axis
 1. Add an :class:`Axis` to :data:`AXES`, in the position where the study
    nests it (its file-name position follows: the order of :data:`AXES`
    within its stage), with the next ``generation``.
-2. Run ``python -m nonred.axes`` (schema blocks and docs table).
-3. Add a field with the default to :class:`nonred.config.Scenario`
-   (``tests/test_registry.py`` says so if it is missing).
-4. Write its physics where the stage uses it (``axis_params`` in
-   ``workflow/rules/common.smk`` passes its config entry to the rules), and
-   its tests.
+2. Run ``python -m nonred.axes``: the axis's keys of ``sweeps``, study
+   slices and ablation scenarios in ``config/schema.yaml``, and its rows in
+   the table of ``docs/scenarios.md``.
+3. Add its field, with the default, to :class:`nonred.config.Scenario`
+   (``tests/test_registry.py`` fails until it is there).
+4. Define the names it takes: its config section (``section``) in
+   ``config/config.yaml`` and in the schema's properties.
+5. Write its physics in the stage that uses it, which reads the value from
+   the rule's params (``axis_params`` in ``workflow/rules/common.smk`` for a
+   vis axis, ``post_params`` for a cal or pspec one), and its tests.
+
+The names, the wildcards, the scenarios, the sweeps, the study's plan,
+checks and columns need no change.
 
 This module is a leaf: it imports nothing from the package, so that
 :mod:`nonred.names` and :mod:`nonred.config` can build on it.

@@ -277,13 +277,16 @@ def frequencies(config: Mapping[str, Any]) -> np.ndarray:
 class Scenario:
     """One calibrated simulation: the wildcards of a cal/pspec file.
 
-    ``axes`` is the file-name suffix of the axes beyond the paper
-    (:func:`axes_suffix`; empty for the paper's scenarios); ``noise``,
-    ``field``, ``gains`` and ``diffuse`` are their values with the defaults
-    filled in (``diffuse``: a key of config ``diffuse``, or ``none`` for the
-    paper's point sources only); ``track`` is a key of config ``tracks`` (a
-    time track of snapshots, whose ``field`` is then ``none``) or ``none``
-    (a single snapshot at ``field``).
+    ``axes`` is the file-name suffix of the vis axes beyond the paper
+    (:func:`axes_suffix`; empty for the paper's scenarios). The other fields
+    after ``cut`` are the axes of :data:`nonred.axes.AXES`, one each, with the
+    paper's value as default (``tests/test_registry.py`` fails if one is
+    missing), in the order of the tables' columns, so that scenarios sort as
+    before an axis was added: ``noise``, ``field`` (the paper's ``lst10h``;
+    ``none`` for a track), ``gains``, then ``smoothing``, ``filter``,
+    ``diffuse`` (a key of config ``diffuse``, or ``none`` for the paper's point
+    sources only) and ``track`` (a key of config ``tracks``: a time track of
+    snapshots; or ``none``, a single snapshot at ``field``).
     """
 
     array: str
