@@ -80,7 +80,8 @@ rule captions:
         claims=R("claims.csv"),
         vis=_files("vis", FIGS["fig05"]),  # the error-free HERA core (airy, no cutoff)
     output:
-        figures=[R(f"report/captions/{name}.rst") for name in PAPER_FIGURES + POLY_FIGURES],
+        # the figures whose captions this rule writes (nonred.figures: the paper's and the poly beam's)
+        figures=[R(f"report/captions/{fig.name}.rst") for fig in FIGURES if fig.captions == "captions"],
         claims=R("report/captions/claims.rst"),
     params:
         seed=config["figure_seed"],
