@@ -67,6 +67,7 @@ __all__ = [
     "axes_suffix",
     "parse_axes",
     "check_axis_value",
+    "axis_entry",
     "AXES_PATTERN",
     "CAL_AXES_PATTERN",
     "PSPEC_AXES_PATTERN",
@@ -231,6 +232,30 @@ def check_axis_value(config: Mapping[str, Any], key: str, value: str, *, where: 
     if value != axis.default and value not in (defined or {}):
         raise ConfigError(f"{where}: {key} {value!r} is neither {axis.default!r} nor defined under {axis.section!r}")
     return value
+
+
+def axis_entry(config: Mapping[str, Any], key: str, value: str) -> dict[str, Any] | None:
+    """The config entry that axis ``key``'s value names, with its name (a rule's params); None at the paper's value.
+
+    ``{"name": value, **entry}`` for the entry ``value`` of the axis's config section (``gain_structures``,
+    ``diffuse``, ``noise.levels``: an entry that is not a mapping is given as ``value``).
+
+    Raises
+    ------
+    ConfigError
+        If the axis has no config section (the field) or ``value`` is not defined under it.
+    """
+    axis = AXIS[key]
+    if axis.section is None:
+        raise ConfigError(f"axis {key!r} names no config entry: its values spell themselves")
+    if value == axis.default:
+        return None
+    check_axis_value(config, key, value, where=key)
+    entry: Any = config
+    for part in axis.section.split("."):
+        entry = entry[part]
+    entry = entry[value]
+    return {"name": value, **entry} if isinstance(entry, Mapping) else {"name": value, "value": entry}
 
 
 def errors_kwargs(config: Mapping[str, Any], beam: str | None = None) -> dict[str, Any]:
