@@ -55,10 +55,11 @@ def snakemake(workdir: Path, *args: str) -> float:
     return time.perf_counter() - t0
 
 
-def rule_seconds(tsv: Path) -> float:
-    """Wall time (column ``s``) of a Snakemake benchmark file."""
+def rule_seconds(tsv: Path, column: str = "s") -> float:
+    """Wall time (column ``s``) or another column (``cpu_time``) of a Snakemake benchmark file."""
     with tsv.open() as f:
-        return float(next(csv.DictReader(f, delimiter="\t"))["s"])
+        value = next(csv.DictReader(f, delimiter="\t"))[column]
+    return float(value) if value not in ("", "NA") else 0.0
 
 
 def bench_calibrate(root: Path, repeat: int) -> None:
@@ -88,6 +89,8 @@ def bench_dag(root: Path) -> None:
     for tsv in (work / "results" / "benchmarks").rglob("*.tsv"):
         sums[tsv.parent.name if tsv.parent.name != "benchmarks" else tsv.stem].append(rule_seconds(tsv))
     jobs = sum(len(v) for v in sums.values())
+    cpu = sum(rule_seconds(tsv, "cpu_time") for tsv in (work / "results" / "benchmarks").rglob("*.tsv"))
+    print(f"  job wall sum {sum(sum(v) for v in sums.values()):.0f} s, job CPU sum {cpu:.0f} s")
     print(
         f"paper DAG from scratch (snakemake -c2): {wall / 60:.0f} min {wall % 60:02.0f} s wall, {jobs} jobs "
         f"(load at start {load:.1f}); target < 2.5 min: {'met' if wall < 150 else 'MISSED'}"
@@ -100,10 +103,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="runs of each calibrate job")
     parser.add_argument("--dag", action="store_true", help="also time the paper DAG from scratch")
+    parser.add_argument("--dag-only", action="store_true", help="time the paper DAG only (not the calibrate rule)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="nonred-bench-") as tmp:
-        bench_calibrate(Path(tmp), args.repeat)
-        if args.dag:
+        if not args.dag_only:
+            bench_calibrate(Path(tmp), args.repeat)
+        if args.dag or args.dag_only:
             bench_dag(Path(tmp))
 
 
