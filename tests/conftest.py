@@ -16,6 +16,8 @@ that asks for them; treat them as read-only.
 
 from __future__ import annotations
 
+import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -27,6 +29,39 @@ from nonred.instrument.layout import Layout, build_layout
 ROOT = Path(__file__).resolve().parents[1]
 #: HERA's antenna separation, m.
 SEP = 14.6
+#: What a Snakemake run needs of the repository (copied by :func:`copy_workflow`).
+WORKFLOW_ITEMS = ("Snakefile", "workflow", "config", "src", "resources")
+
+
+def copy_workflow(dest: Path) -> Path:
+    """Copy :data:`WORKFLOW_ITEMS` of the repository into ``dest`` (created) and return ``dest``.
+
+    Caches (``__pycache__``) and install metadata (``*.egg-info``) are left out, so the copy sees no
+    results, takes no lock in the repository and runs its rules from scratch.
+    """
+    dest.mkdir(parents=True, exist_ok=True)
+    for item in WORKFLOW_ITEMS:
+        src = ROOT / item
+        if src.is_dir():
+            shutil.copytree(src, dest / item, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+        elif src.exists():
+            shutil.copy2(src, dest / item)
+    return dest
+
+
+@pytest.fixture(scope="session")
+def workflow_copy(tmp_path_factory) -> Callable[[str], Path]:
+    """A factory of Snakemake work directories: ``workflow_copy("dag")`` is a fresh copy of the workflow.
+
+    Each call copies the repository's Snakefile, ``workflow/``, ``config/``, ``src/`` and ``resources/``
+    (:func:`copy_workflow`) into a new temporary directory whose name starts with the given name; the
+    integration tests run Snakemake there.
+    """
+
+    def make(name: str) -> Path:
+        return copy_workflow(tmp_path_factory.mktemp(name))
+
+    return make
 
 
 @pytest.fixture(scope="session")

@@ -3,20 +3,18 @@
 from __future__ import annotations
 
 import csv
-import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import pandas as pd
 import pytest
 import yaml
+from conftest import ROOT, copy_workflow
 
 from nonred.config import deep_merge
 from nonred.io import write_csv
 from nonred.report.claims import CLAIM_COLUMNS, claims_markdown, claims_table, evaluate_claims
 
-ROOT = Path(__file__).resolve().parents[1]
 CONFIG = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
 PAPER_CUTS = ["cut3", "cut6", "cut9", "cut12", "cut15", "nocut"]
 
@@ -232,9 +230,7 @@ def test_markdown_summary():
 @pytest.mark.parametrize("holds", [True, False])
 def test_claims_rule_on_constructed_inputs(tmp_path, holds):
     """Run the `claims` rule of the real Snakefile on constructed input tables."""
-    for item in ("Snakefile", "workflow", "config", "src", "resources"):
-        src = ROOT / item
-        (shutil.copytree if src.is_dir() else shutil.copy)(src, tmp_path / item)
+    copy_workflow(tmp_path)
     overlay = deep_merge(yaml.safe_load((ROOT / "config" / "ci.yaml").read_text()), {})
     (tmp_path / "overlay.yaml").write_text(yaml.safe_dump(overlay))
     tables = {

@@ -13,11 +13,10 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from conftest import ROOT
 
 from nonred.report import docs
 from nonred.study.answer import answer_table
-
-ROOT = Path(__file__).resolve().parents[1]
 
 CLAIMS = [
     {"claim": "table2_exact", "holds": "true", "config_sha256": "c" * 64},

@@ -228,9 +228,24 @@ def test_draws_reproducible_and_distributed():
 
 
 def test_levels_are_valid_draw_arguments():
+    """Each level of PERTURBATION_LEVELS draws, and the draws are the level times the stream's normals."""
+    n_ant = 5
     for level in ("low", "fiducial", "high"):
         kw = {k: v[level] for k, v in PERTURBATION_LEVELS.items()}
-        draw_poly_perturbations(3, outlier=None, rng=np.random.default_rng(0), **kw)
+        b = draw_poly_perturbations(n_ant, outlier=None, rng=np.random.default_rng(0), **kw)
+        # the same stream in draw order: main-lobe scale, x stretch, y stretch, rotation, sidelobe coefficients
+        rng = np.random.default_rng(0)
+        z_main, z_x, z_y = (rng.standard_normal(n_ant) for _ in range(3))
+        rotation = kw["rotation"]
+        rot = 360.0 * rng.random(n_ant) if rotation == "uniform" else rotation * rng.standard_normal(n_ant)
+        np.testing.assert_allclose(b.mainlobe_scale, 1.0 + kw["mainlobe"] * z_main, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(b.xstretch, 1.0 + kw["stretch"] * z_x, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(b.ystretch, 1.0 + kw["stretch"] * z_y, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(b.rotation_deg, rot, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(b.perturb_coeffs, rng.standard_normal((n_ant, b.perturb_coeffs.shape[1])))
+        assert b.perturb_scale == kw["sidelobe"]
+    # the high rotation level is uniform over the circle
+    assert PERTURBATION_LEVELS["rotation"]["high"] == "uniform"
 
 
 def test_dataset_round_trip():

@@ -5,7 +5,6 @@ from __future__ import annotations
 import importlib.metadata
 import json
 import re
-import shutil
 import subprocess
 import sys
 import tomllib
@@ -16,13 +15,13 @@ import pandas as pd
 import pytest
 import xarray as xr
 import yaml
+from conftest import ROOT
 from packaging.requirements import Requirement
 from packaging.utils import canonicalize_name
 
 from nonred import __version__
 from nonred.io import KEY_PACKAGES, provenance_path, read_dataset, write_csv, write_dataset
 
-ROOT = Path(__file__).resolve().parents[1]
 PROFILES = ROOT / "workflow" / "profiles"
 LOCK = ROOT / "requirements.lock"
 #: Targets dry-run with each profile (add "study" once it exists).
@@ -34,16 +33,9 @@ LOCK_EXTRAS = ("test", "uvdata", "slurm")
 
 
 @pytest.fixture(scope="module")
-def workdir(tmp_path_factory) -> Path:
+def workdir(workflow_copy) -> Path:
     """A copy of the workflow, so that the dry runs see no results and take no lock in the repository."""
-    work = tmp_path_factory.mktemp("profiles")
-    for item in ("Snakefile", "workflow", "config", "src", "resources"):
-        src = ROOT / item
-        if src.is_dir():
-            shutil.copytree(src, work / item, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-        elif src.exists():
-            shutil.copy2(src, work / item)
-    return work
+    return workflow_copy("profiles")
 
 
 def _dry_run(workdir: Path, profile: str, target: str) -> str:

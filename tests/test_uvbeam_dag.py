@@ -8,7 +8,6 @@ config is read, before anything is written.
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -19,10 +18,11 @@ import yaml
 
 pytest.importorskip("pyuvdata")
 
+from conftest import ROOT  # noqa: E402
+
 from nonred.config import frequencies  # noqa: E402
 from nonred.io import read_dataset  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.integration
 
 OVERLAY = {
@@ -42,19 +42,10 @@ def _snakemake(workdir: Path, overlay: str, *targets: str) -> subprocess.Complet
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    import sys as _sys
-
-    _sys.path.insert(0, str(ROOT / "tests"))
+def run(workflow_copy):
     from test_uvbeamwire import write_poly_uvbeam
 
-    work = tmp_path_factory.mktemp("uvdag")
-    for item in ("Snakefile", "workflow", "config", "src", "resources"):
-        src = ROOT / item
-        if src.is_dir():
-            shutil.copytree(src, work / item, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-        elif src.exists():
-            shutil.copy2(src, work / item)
+    work = workflow_copy("uvdag")
     from nonred.config import deep_merge
 
     cfg = deep_merge(

@@ -3,19 +3,18 @@
 from __future__ import annotations
 
 import hashlib
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pandas as pd
 import pytest
+from conftest import ROOT
 
 from nonred.config import paper_scenarios
 from nonred.io import read_dataset
 from nonred.study.plan import study_plan
 
-ROOT = Path(__file__).resolve().parents[1]
 STUDY_FIGURE_NAMES = (
     "fig13_weighting_curves",
     "fig14_optimum_vs_level",
@@ -48,14 +47,8 @@ def _snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.Comp
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    work = tmp_path_factory.mktemp("dag")
-    for item in ("Snakefile", "workflow", "config", "src", "resources"):
-        src = ROOT / item
-        if src.is_dir():
-            shutil.copytree(src, work / item, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-        elif src.exists():
-            shutil.copy2(src, work / item)
+def run(workflow_copy):
+    work = workflow_copy("dag")
     _snakemake(work)
     _snakemake(work, "--", "study")
     return work
