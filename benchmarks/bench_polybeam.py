@@ -18,6 +18,7 @@ import argparse
 import time
 
 import numpy as np
+from _record import add_record_options, write_record
 
 from nonred.instrument.beams import voltage_beam
 from nonred.instrument.polybeam import PERTURBATION_LEVELS, PolyBeams, draw_poly_perturbations
@@ -50,7 +51,9 @@ def main() -> None:
     parser.add_argument("--n-src", type=int, nargs="+", default=[66, 10_000])
     parser.add_argument("--block", type=int, default=1000)
     parser.add_argument("--repeat", type=int, default=3)
+    add_record_options(parser)
     args = parser.parse_args()
+    figures = []
     rng = np.random.default_rng(0)
     freqs = np.linspace(100e6, 200e6, args.n_freq)
     a = 6.0 * (1.0 + 0.02 * rng.standard_normal((2, args.n_ant)))
@@ -72,6 +75,13 @@ def main() -> None:
                 f"{args.n_ant} ant x {args.n_freq} freq x {n_src} src, {k:>14}: {t:8.3f} s "
                 f"({t / times['airy']:.2f} x airy)"
             )
+            figures.append((f"{n_src} sources, {k}", t, "s"))
+    write_record(
+        "bench_polybeam",
+        f"voltage beams of {args.n_ant} antennas x {args.n_freq} channels: per-antenna Airy against poly beams",
+        figures,
+        args,
+    )
 
 
 if __name__ == "__main__":

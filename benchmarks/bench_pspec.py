@@ -5,22 +5,28 @@ the HERA core's baseline lengths; prints the wall time and the peak memory
 (traced numpy/Python allocations during the call, and the process's peak
 resident set size).
 
-Run: ``.venv/bin/python benchmarks/bench_pspec.py``
+Run: ``PYTHONPATH=src .venv/bin/python benchmarks/bench_pspec.py`` (writes
+``benchmarks/results/bench_pspec.json`` unless ``--no-record``).
 """
 
 from __future__ import annotations
 
+import argparse
 import resource
 import time
 import tracemalloc
 
 import numpy as np
+from _record import add_record_options, write_record
 
 from nonred.analyse.pspec import cylindrical_power
 from nonred.instrument.layout import build_layout
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_record_options(parser)
+    args = parser.parse_args()
     layout = build_layout(11, 14.6)
     freqs = np.linspace(140e6, 160e6, 100)
     rng = np.random.default_rng(0)
@@ -40,6 +46,12 @@ def main() -> None:
     print(f"cylindrical_power wall time: {wall:.2f} s")
     print(f"peak traced allocation during the call: {peak / 1e6:.0f} MB (input not included)")
     print(f"peak resident set size of the process: {rss:.0f} MB (input included)")
+    write_record(
+        "bench_pspec",
+        "cylindrical_power on the HERA core: 100 channels x 51,040 baselines of random visibilities",
+        [("cylindrical_power", wall, "s"), ("peak traced allocation", peak / 1e6, "MB"), ("peak RSS", rss, "MB")],
+        args,
+    )
 
 
 if __name__ == "__main__":

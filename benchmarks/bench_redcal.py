@@ -47,6 +47,7 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import scipy.linalg.lapack  # noqa: E402
+from _record import add_record_options, write_record  # noqa: E402
 
 from nonred.calibrate.redcal import (  # noqa: E402
     RedcalPlan,
@@ -195,14 +196,15 @@ def floor_estimate(layout, w, n_iter, n_factor, rates) -> tuple[float, str]:
     return total, text
 
 
-def time_lincal(layout, data, cutoff, label, rates, target, repeat=3):
+def time_lincal(layout, data, cutoff, label, rates, target, repeat=3, figures=None):
     """Time lincal ``repeat`` times on the same problem; judge the target on the fastest run.
 
     The spread of the runs shows how busy the machine is (the first run of
     the process also loads the compiled kernels). Each timed call builds its
     own :class:`nonred.calibrate.redcal.RedcalPlan`; the time of building one, and the
     fastest call with one plan shared by the ``repeat`` calls (as a time
-    track does), are printed after the floor.
+    track does), are printed after the floor. With ``figures`` (a list), the
+    best wall time, its CPU time and the ratio to the floor are appended to it.
     """
     w = None if cutoff is None else cutoff_group_mask(layout, cutoff)[layout.bl_group].astype(float)
     bl = dict(ant1=layout.ant1, ant2=layout.ant2, bl_group=layout.bl_group, bl_sign=layout.bl_sign)
@@ -237,6 +239,12 @@ def time_lincal(layout, data, cutoff, label, rates, target, repeat=3):
         f"       {'':>8s}  RedcalPlan built in {t_plan:.3f} s; with it shared, best of {repeat} "
         f"{min(shared):.2f} s ({', '.join(f'{x:.2f}' for x in shared)}; load {os.getloadavg()[0]:4.1f})"
     )
+    if figures is not None:
+        figures += [
+            (f"lincal {label} ({n_bl} baselines), best wall", dt, "s"),
+            (f"lincal {label}, CPU of the best", min(cpus), "s"),
+            (f"lincal {label}, best wall / floor", dt / floor, ""),
+        ]
     return res
 
 
@@ -294,7 +302,9 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3, help="timed runs of each lincal case (best counts)")
     parser.add_argument("--save-solution", type=Path, help="save the full core's lincal solution (.npz)")
     parser.add_argument("--compare-solution", type=Path, help="compare the full core's solution with a saved one")
+    add_record_options(parser)
     args = parser.parse_args()
+    figures: list = []
 
     hera = build_layout(11, 14.6)
     t0 = time.perf_counter()
@@ -307,7 +317,7 @@ def main() -> None:
         f"machine (1 core): dgemm {rates['gemm'] / 1e9:.1f} Gflop/s, dpotrf(320) {rates['chol'] / 1e9:.1f} Gflop/s, "
         f"copy {rates['bw'] / 1e9:.1f} GB/s; load average {os.getloadavg()[0]:.1f}"
     )
-    full = time_lincal(hera, data, None, "full", rates, 4.0, args.repeat)
+    full = time_lincal(hera, data, None, "full", rates, 4.0, args.repeat, figures)
     if args.save_solution:
         np.savez(
             args.save_solution,
@@ -315,9 +325,15 @@ def main() -> None:
         )
     if args.compare_solution:
         compare_solution(full, args.compare_solution, hera, data)
-    time_lincal(hera, data, 6.0, "6x", rates, 1.5, args.repeat)
+    time_lincal(hera, data, 6.0, "6x", rates, 1.5, args.repeat, figures)
     mincut = minimum_cutoff(hera)
-    time_lincal(hera, data, mincut, f"{mincut:.3g}x", rates, 1.0, args.repeat)
+    time_lincal(hera, data, mincut, "minimum", rates, 1.0, args.repeat, figures)
+    write_record(
+        "bench_redcal",
+        "lincal to 1e-10 from the true start on the HERA core (320 antennas, 100 channels), one BLAS thread",
+        figures,
+        args,
+    )
     if args.timing_only:
         return
 

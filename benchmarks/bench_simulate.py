@@ -37,6 +37,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _record import add_record_options, write_record
 
 from nonred.instrument.antennas import (
     DEFAULT_LEVELS,
@@ -223,6 +224,7 @@ def diffuse_benchmark(args: argparse.Namespace) -> None:
     threads = {k: os.environ.get(k, "unset") for k in ("OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")}
     print(f"layout: {layout.n_ant} antennas, {layout.n_bl} baselines; {freqs.size} channels; threads {threads}")
     here = Path(__file__).resolve()
+    figures = []
     with tempfile.TemporaryDirectory() as tmp:
         worker = Path(tmp) / "matvis_worker.py"
         worker.write_text(MATVIS_WORKER)
@@ -249,6 +251,12 @@ def diffuse_benchmark(args: argparse.Namespace) -> None:
                     + (f"; ours/floor {r['wall'] / floor:.2f}" if "wall" in r else "")
                     + f"  [load {os.getloadavg()[0]:.2f}]"
                 )
+                if "wall" in r:
+                    figures += [
+                        (f"nside {nside}, ours {prec}", r["wall"], "s"),
+                        (f"nside {nside}, ours {prec} / floor", r["wall"] / floor, ""),
+                        (f"nside {nside}, ours {prec}, peak memory", r["peak_mb"], "MB"),
+                    ]
             if "wall" in res["double"] and "wall" in res["single"]:
                 vd = np.load(path.replace(".npz", "_double.npy"))
                 vs = np.load(path.replace(".npz", "_single.npy"))
@@ -271,6 +279,14 @@ def diffuse_benchmark(args: argparse.Namespace) -> None:
                     + (f"; matvis/ours {r['wall'] / ours:.1f}" if "wall" in r and ours else "")
                     + f"  [load {os.getloadavg()[0]:.2f}]"
                 )
+                if "wall" in r:
+                    figures.append((f"nside {nside}, matvis {name}", r["wall"], "s"))
+    write_record(
+        "bench_simulate_diffuse",
+        "the diffuse sky on the HERA core (100 channels, per-antenna Airy beams): ours, the floor, matvis",
+        figures,
+        args,
+    )
 
 
 def main() -> None:
@@ -285,6 +301,7 @@ def main() -> None:
     parser.add_argument("--matvis-precision", nargs="+", default=["single", "double"])
     parser.add_argument("--timeout", type=float, default=1800.0, help="per case, s")
     parser.add_argument("--ours-worker", nargs=2, metavar=("NPZ", "PRECISION"), help=argparse.SUPPRESS)
+    add_record_options(parser)
     args = parser.parse_args()
     if args.ours_worker:
         _ours_worker(args.ours_worker[0], args.ours_worker[1], args.repeat)
@@ -331,6 +348,17 @@ def main() -> None:
         f"simulate_scenario (poly, fiducial, per-antenna beams): first {poly_times[0]:.3f} s, "
         f"best of {args.repeat} {min(poly_times):.3f} s; poly/airy {min(poly_times) / min(times):.2f} "
         f"[load {os.getloadavg()[0]:.2f}]"
+    )
+    write_record(
+        "bench_simulate",
+        "one HERA-core scenario (320 antennas, 100 channels, the GLEAM sources up): Airy and poly beams",
+        [
+            ("simulate_scenario airy, best", min(times), "s"),
+            ("simulate_scenario poly, best", min(poly_times), "s"),
+            ("poly / airy", min(poly_times) / min(times), ""),
+            ("peak RSS", peak_mb, "MB"),
+        ],
+        args,
     )
 
     group = 0

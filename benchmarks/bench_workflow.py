@@ -15,7 +15,7 @@ and there
    issue are 8 s (nocut) and 4 s (cut6);
 2. with ``--dag``, times the whole paper DAG (``snakemake -c2``, the target
    of ``make all``) from scratch in a second clone and prints the wall time
-   (target 2.5 min), the job count and the per-rule sums of the benchmark
+   (target 100 s), the job count and the per-rule sums of the benchmark
    files.
 
 The pipeline runs with the ``snakemake`` next to the running Python (the
@@ -34,6 +34,8 @@ import tempfile
 import time
 from collections import defaultdict
 from pathlib import Path
+
+from _record import add_record_options, write_record
 
 REPO = Path(__file__).resolve().parents[1]
 SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
@@ -62,10 +64,11 @@ def rule_seconds(tsv: Path, column: str = "s") -> float:
     return float(value) if value not in ("", "NA") else 0.0
 
 
-def bench_calibrate(root: Path, repeat: int) -> None:
+def bench_calibrate(root: Path, repeat: int) -> list[tuple[str, float, str]]:
     work = clone(root / "calibrate")
     t = snakemake(work, "results/layout/hera.nc", f"results/vis/{STEM}.nc", "-c2", "-q")
     print(f"inputs built in {t:.0f} s (layout, sky, {STEM})")
+    figures = []
     for cut, target in TARGETS.items():
         out = f"results/cal/{STEM}_{cut}.nc"
         times = []
@@ -79,9 +82,11 @@ def bench_calibrate(root: Path, repeat: int) -> None:
             f"({', '.join(f'{x:.2f}' for x in times)}; load {load:.1f}); "
             f"target < {target:g} s: {'met' if best < target else 'MISSED'}"
         )
+        figures.append((f"calibrate rule, {cut}, best of {repeat}", best, "s"))
+    return figures
 
 
-def bench_dag(root: Path) -> None:
+def bench_dag(root: Path) -> list[tuple[str, float, str]]:
     work = clone(root / "dag")
     load = os.getloadavg()[0]
     wall = snakemake(work, "-c2", "-q")
@@ -90,13 +95,22 @@ def bench_dag(root: Path) -> None:
         sums[tsv.parent.name if tsv.parent.name != "benchmarks" else tsv.stem].append(rule_seconds(tsv))
     jobs = sum(len(v) for v in sums.values())
     cpu = sum(rule_seconds(tsv, "cpu_time") for tsv in (work / "results" / "benchmarks").rglob("*.tsv"))
-    print(f"  job wall sum {sum(sum(v) for v in sums.values()):.0f} s, job CPU sum {cpu:.0f} s")
+    job_wall = sum(sum(v) for v in sums.values())
+    minutes, seconds = divmod(round(wall), 60)
     print(
-        f"paper DAG from scratch (snakemake -c2): {wall / 60:.0f} min {wall % 60:02.0f} s wall, {jobs} jobs "
-        f"(load at start {load:.1f}); target < 2.5 min: {'met' if wall < 150 else 'MISSED'}"
+        f"paper DAG from scratch (snakemake -c2): {minutes} min {seconds:02d} s wall ({wall:.1f} s), {jobs} jobs "
+        f"(load at start {load:.1f}, at the end {os.getloadavg()[0]:.1f}); target < 100 s: "
+        f"{'met' if wall < 100 else 'MISSED'}"
     )
+    print(f"  job wall sum {job_wall:.0f} s, job CPU sum {cpu:.0f} s")
     parts = sorted(((sum(v), k, len(v)) for k, v in sums.items()), reverse=True)
     print("  job seconds by kind: " + ", ".join(f"{k} {s:.0f} s ({n})" for s, k, n in parts))
+    return [
+        ("paper DAG from scratch, wall", wall, "s"),
+        ("jobs", jobs, ""),
+        ("job wall sum", job_wall, "s"),
+        ("job CPU sum", cpu, "s"),
+    ]
 
 
 def main() -> None:
@@ -104,12 +118,16 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3, help="runs of each calibrate job")
     parser.add_argument("--dag", action="store_true", help="also time the paper DAG from scratch")
     parser.add_argument("--dag-only", action="store_true", help="time the paper DAG only (not the calibrate rule)")
+    add_record_options(parser)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="nonred-bench-") as tmp:
         if not args.dag_only:
-            bench_calibrate(Path(tmp), args.repeat)
+            figures = bench_calibrate(Path(tmp), args.repeat)
+            what = "the calibrate rule alone (Snakemake's rule benchmark file: start-up, reading, solving, writing)"
+            write_record("bench_workflow_calibrate", what, figures, args)
         if args.dag or args.dag_only:
-            bench_dag(Path(tmp))
+            figures = bench_dag(Path(tmp))
+            write_record("bench_workflow_dag", "the paper DAG (make all) from scratch, snakemake -c2", figures, args)
 
 
 if __name__ == "__main__":

@@ -92,6 +92,85 @@ def test_results_page_puts_named_runs_side_by_side(tmp_path):
     assert "| hera | airy | fiducial | 1 | nocut | 0.825 / 0.198 | 0.842 / 0.208 |" in text
 
 
+def test_default_root_is_the_repository():
+    """``python -m nonred.report.docs`` without ``--root`` writes this checkout's pages (not under src/)."""
+    assert docs.ROOT == ROOT
+
+
+# --- generated blocks: the study's cost and the benchmarks' figures --------------------------------------------------
+
+
+def _study_cost() -> list[dict[str, str]]:
+    return docs.read_study_cost((ROOT / "docs" / "study_cost.csv").read_text())
+
+
+def test_readme_study_time_is_the_rendering_of_study_cost_csv():
+    readme = (ROOT / "README.md").read_text()
+    block = docs.study_cost_markdown(_study_cost())
+    assert docs.block_of(readme, begin=docs.STUDY_COST_BEGIN, end=docs.STUDY_COST_END) == block
+    assert "h " in block or " min" in block  # a time, not a placeholder
+
+
+def test_results_page_cost_table_is_the_rendering_of_study_cost_csv():
+    """docs/results.md and the README's time come from the same numbers (docs/study_cost.csv)."""
+    section = "\n".join(docs.study_cost_section(_study_cost()))
+    assert section.rstrip() in (ROOT / "docs" / "results.md").read_text()
+
+
+def test_study_cost_sentence_adds_up():
+    rows = [
+        {"slice": "a", "jobs": "2", "rows": "4", "cpu_min": "50.0", "wall_sum_min": "60.0", "missing": "0"},
+        {"slice": "b", "jobs": "3", "rows": "9", "cpu_min": "70.0", "wall_sum_min": "94.0", "missing": "0"},
+    ]
+    text = docs.study_cost_markdown(rows)
+    # (60 + 94) / 2 = 77 min on two cores; the costliest slice by wall time is b
+    assert "about 1 h 17 min on 2 cores" in text and "154.0 min (120.0 CPU-minutes)" in text
+    assert "94.0 min of it the `b` slice" in text
+    assert docs.read_study_cost(docs.study_cost_csv(rows)) == rows
+
+
+def test_study_cost_rows_need_the_study(tmp_path):
+    assert docs.study_cost_rows(tmp_path) == f"{docs.NOT_RUN} (`make study`)"
+
+
+def test_performance_page_is_the_rendering_of_the_benchmark_results():
+    records = docs.read_benchmark_results(ROOT / "benchmarks" / "results")
+    page = (ROOT / "docs" / "performance.md").read_text()
+    block = docs.performance_markdown(records)
+    assert docs.block_of(page, begin=docs.PERFORMANCE_BEGIN, end=docs.PERFORMANCE_END) == block
+    assert docs.main(["performance", "--check", "--root", str(ROOT)]) == 0
+    # every benchmark the page describes has a result file, and every result file is described
+    described = set(re.findall(r"^\| `(bench_[a-z_0-9]+)` \|", page, flags=re.MULTILINE))
+    assert described == {r["benchmark"] for r in records}
+
+
+def test_benchmark_result_files_are_complete(tmp_path):
+    (tmp_path / "bench_x.json").write_text('{"benchmark": "bench_x", "date": "2026-12-20"}')
+    with pytest.raises(ValueError, match="bench_x.json: missing key.*command"):
+        docs.read_benchmark_results(tmp_path)
+
+
+def test_performance_table_marks_copied_figures():
+    rec = {
+        "benchmark": "bench_x",
+        "command": "python benchmarks/bench_x.py",
+        "date": "2026-12-16",
+        "machine": {"nproc": 2, "cpu": "CPU", "load_start": 0.1, "load_end": 0.5},
+        "source": "published, not rerun",
+        "figures": [{"name": "wall", "value": 1.2345, "unit": "s"}, {"name": "rows", "value": 1234.0, "unit": ""}],
+    }
+    text = docs.performance_markdown([rec, {**rec, "benchmark": "bench_y", "source": "measured"}])
+    assert "| `bench_x` | wall | 1.23 s | 2026-12-16 (published, not rerun) | 2 cores, CPU | 0.1-0.5 |" in text
+    assert "| `bench_y` | rows | 1,234 | 2026-12-16 | 2 cores, CPU | 0.1-0.5 |" in text
+    quiet = {**rec, "machine": {**rec["machine"], "load_start": 0.3, "load_end": 0.3}}
+    assert "| 2 cores, CPU | 0.3 |" in docs.performance_markdown([quiet])
+    assert "- `bench_x`: `python benchmarks/bench_x.py`" in text
+
+
+def test_readme_stays_short():
+    assert len((ROOT / "README.md").read_text().splitlines()) < 200
+
+
 def test_no_module_names_a_design_file_outside_the_repository():
     for path in (ROOT / "src").rglob("*.py"):
         assert "DESIGN.md" not in path.read_text(), path
