@@ -2,7 +2,7 @@
 
 Builds the 320-antenna layout, finds the minimum calibratable cutoff by the
 rank test and computes all seven rows (counts and the thermal-noise gain
-error). Target (issue 2): under 20 s on a 2-core machine.
+error). Target: under 20 s on a 2-core machine.
 
 Run: ``PYTHONPATH=src .venv/bin/python benchmarks/bench_table2.py`` (writes
 ``benchmarks/results/bench_table2.json`` unless ``--no-record``).
