@@ -69,8 +69,10 @@ lock:
 lint: install
 	$(BIN)/snakemake --lint
 
+# every benchmark; each writes benchmarks/results/<name>.json, then the table of docs/performance.md is regenerated
 bench: install
-	for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+	for b in benchmarks/bench_*.py; do echo "== $$b"; OPENBLAS_NUM_THREADS=1 $(BIN)/python $$b || exit 1; done
+	$(BIN)/python -m nonred.report.docs performance
 
 clean-results:
 	find results -mindepth 1 ! -name README.md -delete

@@ -167,6 +167,23 @@ def test_performance_table_marks_copied_figures():
     assert "- `bench_x`: `python benchmarks/bench_x.py`" in text
 
 
+def test_all_pages_leave_the_results_page_alone_without_a_run(tmp_path):
+    """`python -m nonred.report.docs` in a checkout without results/ rewrites nothing and --check passes."""
+    import shutil
+
+    for item in ("README.md", "docs", "config", "benchmarks/results"):
+        src = ROOT / item
+        (shutil.copytree if src.is_dir() else shutil.copy2)(src, tmp_path / item)
+    before = (tmp_path / "docs" / "results.md").read_text()
+    assert docs.main(["--root", str(tmp_path)]) == 0
+    assert (tmp_path / "docs" / "results.md").read_text() == before
+    assert docs.main(["--check", "--root", str(tmp_path)]) == 0
+    # an explicit `results` writes the page from the (absent) results: every section says "not run"
+    assert docs.main(["results", "--root", str(tmp_path)]) == 0
+    assert f"{docs.NOT_RUN} (`make study`)" in (tmp_path / "docs" / "results.md").read_text()
+    assert (tmp_path / "docs" / "study_cost.csv").read_text() == (ROOT / "docs" / "study_cost.csv").read_text()
+
+
 def test_readme_stays_short():
     assert len((ROOT / "README.md").read_text().splitlines()) < 200
 

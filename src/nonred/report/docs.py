@@ -30,7 +30,7 @@ These are written by this module, never by hand:
 
 Command line (from the repository root)::
 
-    python -m nonred.report.docs                       # every page below, the README's blocks included
+    python -m nonred.report.docs                       # every page below (results.md only if results/ has a run)
     python -m nonred.report.docs config                # docs/config.md only
     python -m nonred.report.docs results --results DIR # docs/results.md (and docs/study_cost.csv) from DIR
     python -m nonred.report.docs readme                # the README's blocks from docs/findings.csv, study_cost.csv
@@ -858,7 +858,9 @@ def _pages(which: str, results: Path, root: Path, answer: Path | None = None) ->
     if which == "findings":
         findings = findings_csv(findings_from_results(results, answer=answer))
         pages[findings_path] = findings
-    if which in ("all", "results"):
+    # `all` leaves docs/results.md alone in a checkout without a run (it would say "not run" everywhere)
+    has_run = (results / "claims.md").exists() or (results / "study").is_dir()
+    if which == "results" or (which == "all" and has_run):
         rows = study_cost_rows(results)
         pages[root / "docs" / "results.md"] = results_markdown(results)
         if not isinstance(rows, str):  # the study ran: its costs replace the recorded ones
