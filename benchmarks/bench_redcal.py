@@ -59,6 +59,7 @@ from nonred.calibrate.redcal import (  # noqa: E402
     northwest_antenna,
     relative_gain_error,
 )
+from nonred.calibrate.weighting import Weighting  # noqa: E402
 from nonred.instrument.layout import build_layout, cutoff_group_mask, minimum_cutoff, thermal_gain_error  # noqa: E402
 
 GLEAM = Path(__file__).resolve().parents[1] / "resources" / "gleam_bright.csv"
@@ -346,7 +347,7 @@ def main() -> None:
         cal = calibrate(
             data["vis_obs"],
             hera,
-            cutoff=cut,
+            weighting=Weighting.binary(cut),
             gain0=data["gain_true"],
             vis0=data["vis_redundant"],
             gain_ref=data["gain_true"],
@@ -369,7 +370,7 @@ def main() -> None:
             cal = calibrate(
                 d["vis_obs"],
                 lay,
-                cutoff=None,
+                weighting=Weighting.binary(None),
                 gain0=d["gain_true"],
                 vis0=d["vis_redundant"],
                 gain_ref=d["gain_true"],

@@ -210,6 +210,7 @@ _CALIBRATE = textwrap.dedent(
     import hashlib, sys
     import numpy as np
     from nonred.io import write_dataset
+    from nonred.calibrate.weighting import Weighting
     from nonred.instrument.layout import build_layout
     from nonred.calibrate.redcal import calibrate
 
@@ -223,7 +224,7 @@ _CALIBRATE = textwrap.dedent(
     vg = np.where(lay.bl_sign > 0, vg, np.conj(vg))
     vis = g[:, lay.ant1] * np.conj(g[:, lay.ant2]) * vg
     vis = vis * (1 + 0.02 * (rng.normal(size=vis.shape) + 1j * rng.normal(size=vis.shape)))
-    ds = calibrate(vis, lay, cutoff=sys.argv[2], gain0=g, vis0=v, gain_ref=g, freqs=freqs)
+    ds = calibrate(vis, lay, weighting=Weighting.binary(sys.argv[2]), gain0=g, vis0=v, gain_ref=g, freqs=freqs)
     write_dataset(ds, sys.argv[1], config_hash="test")
     """
 )

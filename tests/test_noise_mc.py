@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 
 from nonred.calibrate.redcal import calibrate
+from nonred.calibrate.weighting import Weighting
 from nonred.instrument.antennas import AntennaErrors, draw_gains
 from nonred.instrument.layout import build_layout, cutoff_group_mask, logcal_schur, minimum_cutoff, thermal_gain_error
 from nonred.instrument.noise import noise_rng
@@ -84,7 +85,12 @@ def test_noisy_calibration_reproduces_thermal_gain_error(noisy, which):
 
     cut = {"minimum": minimum_cutoff(LAYOUT), "6x": 6.0, "none": None}[which]
     cal = calibrate(
-        ds["vis_obs"].values, LAYOUT, cutoff=cut, gain0=gains, vis0=ds["vis_redundant"].values, gain_ref=gains
+        ds["vis_obs"].values,
+        LAYOUT,
+        weighting=Weighting.binary(cut),
+        gain0=gains,
+        vis0=ds["vis_redundant"].values,
+        gain_ref=gains,
     )
     assert bool(cal["converged"].all())
     err = np.log(np.abs(cal["gain"].values / gains))  # (realisation, ant)

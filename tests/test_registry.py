@@ -137,19 +137,6 @@ def test_check_axis_value_names_the_key_and_the_section():
         check_axis_value(CONFIG, "field", "lst25h", where="here")
 
 
-def test_axis_entry_is_the_named_config_entry():
-    from nonred.config import axis_entry, diffuse_params
-
-    assert axis_entry(CONFIG, "gains", "smooth") is None
-    assert axis_entry(CONFIG, "gains", "ripple4") == {"name": "ripple4", **CONFIG["gain_structures"]["ripple4"]}
-    assert axis_entry(CONFIG, "diffuse", "gsm") == diffuse_params(CONFIG, "gsm")
-    assert axis_entry(CONFIG, "noise", "season") == {"name": "season", "value": CONFIG["noise"]["levels"]["season"]}
-    with pytest.raises(ConfigError, match="'gain_structures'"):
-        axis_entry(CONFIG, "gains", "zz9")
-    with pytest.raises(ConfigError, match="spell themselves"):
-        axis_entry(CONFIG, "field", "lst4h")
-
-
 def test_sweeps_take_every_sweep_axis_of_the_registry():
     entry = {"arrays": ["hera"], "beams": ["airy"], "errors": ["none"], "cuts": ["nocut"], "seeds": [1]}
     entry.update({a.option: [a.default or "lst10h", _a_value(a)] for a in sweep_axes()})

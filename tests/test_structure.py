@@ -28,15 +28,7 @@ OPTIONAL_IMPORTS = {
 
 #: Modules that still import inside functions, to be moved by their owners; each is an expected failure
 #: (strict: once a module is clean its test passes and the entry must be removed).
-PENDING = {
-    "config.py": "nonred.study.tracks, nonred.instrument.uvbeam, nonred.names, nonred.instrument.layout",
-    "report/captions.py": "nonred.names, nonred.instrument.polybeam",
-    "report/docs.py": "pandas, io, nonred.study.plan, nonred.study.answer, nonred.names",
-    "report/plots/make.py": "the figure modules of nonred.report.plots, nonred.calibrate.redcal, nonred.names",
-    "sky/diffuse.py": "astropy.coordinates, nonred.streams",
-    "study/tracks.py": "nonred.instrument.noise, nonred.calibrate.smoothing, re",
-    "workflow/pipeline.py": "most of the package (the per-step imports of the pipeline)",
-}
+PENDING: dict[str, str] = {}
 
 
 def _inner_imports(path: Path) -> list[tuple[int, str]]:
@@ -159,6 +151,21 @@ def test_code_inputs_of_a_constructed_package(tmp_path):
     script.write_text("from nonred.a import f\n\nf()\n")
     got = [str(Path(p).relative_to(pkg)) for p in code_inputs(script, package=pkg)]
     assert got == ["__init__.py", "a.py", "c.py", "sub/__init__.py", "sub/b.py"]
+
+
+def test_type_only_imports_are_not_edges(tmp_path):
+    """An import under ``if TYPE_CHECKING:`` names a type for an annotation and never runs: no edge, no input."""
+    pkg = tmp_path / "src" / "nonred"
+    pkg.mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("from typing import TYPE_CHECKING\n\nif TYPE_CHECKING:\n    from nonred.b import B\n")
+    (pkg / "b.py").write_text("import nonred.a\n\n\nclass B:\n    pass\n")
+    graph = import_graph(pkg)
+    assert graph["nonred.a"] == frozenset() and graph["nonred.b"] == {"nonred.a"}
+    assert import_cycles(dict(graph)) == []
+    script = tmp_path / "rule.py"
+    script.write_text("import nonred.a\n")
+    assert [Path(p).name for p in code_inputs(script, package=pkg)] == ["__init__.py", "a.py"]
 
 
 def test_code_inputs_of_the_calibrate_rule():

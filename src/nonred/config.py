@@ -25,10 +25,13 @@ import numpy as np
 
 from nonred.axes import AXES, AXIS, column_axes, sweep_axes
 from nonred.figures import figure_keys
+from nonred.instrument.layout import build_layout, minimum_cutoff
+from nonred.instrument.uvbeam import check_uvbeam_file
 from nonred.names import (
     AXES_PATTERN,
     CAL_AXES,
     CAL_AXES_PATTERN,
+    DEFAULT_POLY_LEVELS,
     ERROR_TYPES,
     LEVELS,
     POLY_ERROR_TYPES,
@@ -67,7 +70,6 @@ __all__ = [
     "axes_suffix",
     "parse_axes",
     "check_axis_value",
-    "axis_entry",
     "AXES_PATTERN",
     "CAL_AXES_PATTERN",
     "PSPEC_AXES_PATTERN",
@@ -231,30 +233,6 @@ def check_axis_value(config: Mapping[str, Any], key: str, value: str, *, where: 
     if value != axis.default and value not in (defined or {}):
         raise ConfigError(f"{where}: {key} {value!r} is neither {axis.default!r} nor defined under {axis.section!r}")
     return value
-
-
-def axis_entry(config: Mapping[str, Any], key: str, value: str) -> dict[str, Any] | None:
-    """The config entry that axis ``key``'s value names, with its name (a rule's params); None at the paper's value.
-
-    ``{"name": value, **entry}`` for the entry ``value`` of the axis's config section (``gain_structures``,
-    ``diffuse``, ``noise.levels``: an entry that is not a mapping is given as ``value``).
-
-    Raises
-    ------
-    ConfigError
-        If the axis has no config section (the field) or ``value`` is not defined under it.
-    """
-    axis = AXIS[key]
-    if axis.section is None:
-        raise ConfigError(f"axis {key!r} names no config entry: its values spell themselves")
-    if value == axis.default:
-        return None
-    check_axis_value(config, key, value, where=key)
-    entry: Any = config
-    for part in axis.section.split("."):
-        entry = entry[part]
-    entry = entry[value]
-    return {"name": value, **entry} if isinstance(entry, Mapping) else {"name": value, "value": entry}
 
 
 def errors_kwargs(config: Mapping[str, Any], beam: str | None = None) -> dict[str, Any]:
@@ -591,7 +569,6 @@ def check_uvbeam_config(config: Mapping[str, Any], *, needed: bool = False) -> A
                 "beam FITS file that pyuvdata's UVBeam reads (az-za, E-field or power)"
             )
         return None
-    from nonred.instrument.uvbeam import check_uvbeam_file
 
     try:
         return check_uvbeam_file(path, read_settings(config).band.freqs)
@@ -605,8 +582,6 @@ def _check_poly(config: Mapping[str, Any]) -> None:
     ``poly_outlier`` is read by :func:`read_settings`; whether the outlier antenna exists in an array is checked
     when the antennas are drawn.
     """
-    from nonred.names import DEFAULT_POLY_LEVELS
-
     levels = config.get("poly_errors") or DEFAULT_POLY_LEVELS
     try:
         parse_errors("fiducial", config["errors"], beam="poly", poly_levels=levels)
@@ -636,8 +611,6 @@ def check_cutoffs(config: Mapping[str, Any]) -> dict[str, float]:
     ConfigError
         Naming the key, the cutoff, the array and its minimum.
     """
-    from nonred.instrument.layout import build_layout, minimum_cutoff
-
     cache: dict[tuple[int, bool], float] = {}
     minima: dict[str, float] = {}
     for name, spec in config["arrays"].items():

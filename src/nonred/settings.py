@@ -32,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,6 +40,9 @@ from typing import Any
 
 import numpy as np
 
+from nonred.analyse.delay_filter import filter_half_width
+from nonred.calibrate.smoothing import dpss_basis
+from nonred.instrument.layout import build_layout
 from nonred.names import (
     DEFAULT_POLY_LEVELS,
     LEVELS,
@@ -48,6 +52,8 @@ from nonred.names import (
     check_error_sets,
     parse_errors,
 )
+from nonred.sky.diffuse import DIFFUSE_KEYS, SYNCHROTRON_DEFAULTS, diffuse_memory_bytes, read_healpix_fits
+from nonred.study.tracks import snapshot_fields, snapshot_lsts, snapshot_times_s
 
 __all__ = [
     "RULE_MEM_MB",
@@ -107,7 +113,6 @@ def _number(value: Any, key: str, *, positive: bool = False, nonneg: bool = Fals
 
 
 def _name(name: Any, key: str) -> str:
-    import re
 
     if not isinstance(name, str) or name == "none" or re.fullmatch(TOKEN_PATTERN, name) is None:
         raise ConfigError(f"{key}: a name is lowercase letters and digits (starting with a letter), not 'none'")
@@ -282,8 +287,6 @@ class Smoother(_Plain):
             FWHM, or a frequency part :func:`nonred.calibrate.smoothing.dpss_basis` refuses on the band (a
             scale whose delay half-width reaches the Nyquist delay, a cutoff that keeps no mode).
         """
-        from nonred.calibrate.smoothing import dpss_basis
-
         key = f"smoothing.{name}"
         spec = dict(spec or {})
         unknown = sorted(set(spec) - {"freq_scale_mhz", "eigenval_cutoff", "time_fwhm_s"})
@@ -372,8 +375,6 @@ class DelayFilter(_Plain):
 
     def half_width_s(self, bl_length_m: np.ndarray) -> np.ndarray:
         """Half-width of the removed delays per baseline, s (:func:`nonred.analyse.delay_filter.filter_half_width`)."""
-        from nonred.analyse.delay_filter import filter_half_width
-
         return filter_half_width(bl_length_m, horizon=self.horizon, standoff_ns=self.standoff_ns)
 
 
@@ -389,8 +390,6 @@ class Track(_Plain):
     @classmethod
     def from_config(cls, name: str, spec: Mapping[str, Any]) -> Track:
         """Read and check an entry (:func:`nonred.study.tracks.snapshot_lsts`); raises ConfigError naming the key."""
-        from nonred.study.tracks import snapshot_lsts
-
         key = f"tracks.{name}"
         _name(name, key)
         snapshot_lsts(spec, where=key)
@@ -404,22 +403,16 @@ class Track(_Plain):
     @property
     def lsts(self) -> np.ndarray:
         """The snapshots' zenith LSTs, hours (:func:`nonred.study.tracks.snapshot_lsts`)."""
-        from nonred.study.tracks import snapshot_lsts
-
         return snapshot_lsts(self.spec, where=f"tracks.{self.name}")
 
     @property
     def fields(self) -> list[str]:
         """The snapshots' field names ``lst{H}h``."""
-        from nonred.study.tracks import snapshot_fields
-
         return snapshot_fields(self.spec, where=f"tracks.{self.name}")
 
     @property
     def times_s(self) -> np.ndarray:
         """The snapshots' times from the first, s."""
-        from nonred.study.tracks import snapshot_times_s
-
         return snapshot_times_s(self.spec, where=f"tracks.{self.name}")
 
 
@@ -481,8 +474,6 @@ class DiffuseSky(_Plain):
             that is missing, unreadable (truncated, not a HEALPix table), has UNSEEN (non-finite) or negative
             pixels or a unit that cannot be converted, or arrays that do not fit the simulating rules' memory.
         """
-        from nonred.sky.diffuse import DIFFUSE_KEYS, SYNCHROTRON_DEFAULTS
-
         key = f"diffuse.{name}"
         if name == "none" or not isinstance(name, str) or not name.isalnum() or not name[:1].isalpha():
             raise ConfigError(f"{key}: a diffuse sky name is lowercase letters and digits, not 'none'")
@@ -528,8 +519,6 @@ class DiffuseSky(_Plain):
         configured array with the most baselines; the limit the smallest of :data:`RULE_MEM_MB` of the
         simulating rules.
         """
-        from nonred.sky.diffuse import diffuse_memory_bytes
-
         if not arrays:
             return
         big = max(arrays.values(), key=lambda a: a.n_bl)
@@ -546,8 +535,6 @@ class DiffuseSky(_Plain):
 
 def _check_map_file(key: str, spec: Mapping[str, Any], band: Band) -> int:
     """Read a ``file`` diffuse map as rule ``diffuse_sky`` will; its nside, or ConfigError naming ``key.path``."""
-    from nonred.sky.diffuse import read_healpix_fits
-
     path = Path(str(spec["path"]))
     where = f"{key}.path {str(path)!r}"
     if not path.is_file():
@@ -680,7 +667,6 @@ def _check_factor_sigma(sigma: Any, key: str) -> None:
 
 
 def _arrays(config: Mapping[str, Any]) -> dict[str, ArrayShape]:
-    from nonred.instrument.layout import build_layout
 
     shapes: dict[tuple[int, bool], Any] = {}
     out = {}

@@ -18,7 +18,8 @@ import pandas as pd
 
 from nonred.analyse.metrics import paper_field_rows
 from nonred.figures import FIGURES, named
-from nonred.names import weighting_kind, weighting_order
+from nonred.instrument.polybeam import poly_fwhm_deg
+from nonred.names import POLY_ERROR_TYPES, weighting_kind, weighting_order
 
 __all__ = ["ReportTables", "PAPER_TEXT", "figure_captions", "table_caption", "captions_from_files", "study_captions"]
 __all__ += ["diffuse_captions"]
@@ -149,8 +150,6 @@ def _run_fig03(t: ReportTables) -> str:
 def _run_fig04(t: ReportTables) -> str:
     poly = ""
     if t.clean(beam="poly", errors="none") != "n/a":
-        from nonred.instrument.polybeam import poly_fwhm_deg
-
         poly = (
             f"; HERA poly beam (FWHM {poly_fwhm_deg(150e6):.1f} deg at 150 MHz, against the Airy beam's 9.8 deg) "
             f"{_pair(t, beam='poly', errors='none')}"
@@ -203,7 +202,6 @@ def _run_fig12(t: ReportTables) -> str:
 
 
 def _run_poly_grid(t: ReportTables) -> str:
-    from nonred.names import POLY_ERROR_TYPES
 
     parts = [
         f"{e} {t.clean(beam='poly', errors=e)}"

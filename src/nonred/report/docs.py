@@ -44,12 +44,19 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
+import json
 import sys
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 import yaml
+
+from nonred.names import weighting_label
+from nonred.study.answer import ablation_shifts, shift_clause, verdict
+from nonred.study.plan import slice_costs
 
 __all__ = [
     "SchemaKey",
@@ -403,10 +410,6 @@ def study_cost_rows(results: Path) -> list[dict[str, str]] | str:
         study did not run (no ``results/study/window.csv``, or one without ``vis_stem``), the reason, which the
         results page prints instead of the table.
     """
-    import pandas as pd
-
-    from nonred.study.plan import slice_costs
-
     path = results / "study" / "window.csv"
     if not path.exists():
         return f"{NOT_RUN} (`make study`)"
@@ -510,8 +513,6 @@ def read_benchmark_results(directory: Path) -> list[dict[str, Any]]:
     ValueError
         If a file lacks one of the keys ``benchmark``, ``command``, ``date``, ``machine``, ``source``, ``figures``.
     """
-    import json
-
     records = []
     for path in sorted(Path(directory).glob("*.json")):
         record = json.loads(path.read_text())
@@ -628,9 +629,6 @@ def findings_rows(
         ``_raise_shift`` and ``<tag>_lower``, ... (empty where none does), then ``answer_file`` and
         ``answer_config_sha256``.
     """
-    import pandas as pd
-
-    from nonred.study.answer import ablation_shifts
 
     def row(name: str, value: object, source: str) -> dict[str, str]:
         return {"finding": name, "value": "" if value is None else str(value), "source": source}
@@ -695,7 +693,6 @@ def findings_from_results(results: Path, *, answer: Path | None = None) -> list[
 
 
 def _csv_text(rows: list[dict[str, str]], columns: tuple[str, ...]) -> str:
-    import io
 
     out = io.StringIO()
     writer = csv.DictWriter(out, fieldnames=list(columns), lineterminator="\n")
@@ -730,9 +727,6 @@ def findings_markdown(rows: list[dict[str, str]]) -> str:
     which ablation moves the best clean fraction most (:func:`nonred.study.answer.shift_clause`). Numbers are
     per cent with one decimal; nothing is typed by hand.
     """
-    from nonred.names import weighting_label
-    from nonred.study.answer import shift_clause, verdict
-
     f = {r["finding"]: r["value"] for r in rows}
     lines = [
         FINDINGS_BEGIN,

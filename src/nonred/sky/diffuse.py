@@ -61,9 +61,11 @@ import numpy as np
 import xarray as xr
 from astropy import constants
 from astropy import units as u
+from astropy.coordinates import SkyCoord
 
 from nonred.sky.constants import FIELD_RA_DEG, HERA_LAT_DEG
 from nonred.sky.geometry import above_horizon, source_lmn
+from nonred.streams import stream_rng
 
 if TYPE_CHECKING:  # nonred.settings reads the diffuse entries with this module: the type only
     from nonred.settings import DiffuseSky
@@ -375,8 +377,6 @@ def read_healpix_fits(
 
 def pixel_radec(nside: int, *, frame: str = "galactic") -> tuple[np.ndarray, np.ndarray]:
     """ICRS right ascension and declination of the RING pixel centres of a map in ``frame``, deg."""
-    from astropy.coordinates import SkyCoord
-
     hp = _healpy()
     if frame not in ("galactic", "icrs"):
         raise ValueError(f"frame must be 'galactic' or 'icrs', got {frame!r}")
@@ -578,8 +578,6 @@ def diffuse_sky(sky: DiffuseSky, freqs) -> xr.Dataset:
     ValueError
         For an unknown model or synchrotron parameter, or a map whose columns do not match ``freq_hz``.
     """
-    from nonred.streams import stream_rng
-
     model = sky.model
     if model not in DIFFUSE_KEYS:
         raise ValueError(f"diffuse model must be one of {tuple(DIFFUSE_KEYS)}, got {model!r}")

@@ -56,6 +56,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from nonred.calibrate.smoothing import smooth_gains_freq, smooth_gains_time
+from nonred.instrument.noise import HERA_T_INT_S, noise_rng
 from nonred.names import ConfigError, format_field
 
 if TYPE_CHECKING:  # nonred.settings reads tracks with this module: the type only, no import cycle
@@ -162,8 +164,6 @@ def track_integration_s(step_min: float, integration_s: float, *, t_int_s: float
     t_int_s : float, optional
         One integration (LST bin), s; default :data:`nonred.instrument.noise.HERA_T_INT_S` (10.7 s).
     """
-    from nonred.instrument.noise import HERA_T_INT_S
-
     t_int = HERA_T_INT_S if t_int_s is None else float(t_int_s)
     step_s = float(step_min) * 60.0
     if not (step_s > 0 and float(integration_s) > 0 and t_int > 0):
@@ -178,8 +178,6 @@ def snapshot_noise_rng(seed: int, k: int) -> np.random.Generator:
     noise); ``k > 0`` is its PCG64 state advanced by ``k x 2^127`` draws,
     so the snapshots' noises are independent and each is reproducible alone.
     """
-    from nonred.instrument.noise import noise_rng
-
     if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
         raise ValueError(f"snapshot index must be a non-negative integer, got {k!r}")
     rng = noise_rng(seed)
@@ -210,8 +208,6 @@ def smooth_track_gains(
         :func:`nonred.calibrate.smoothing.smooth_gains_freq` of each snapshot if the
         smoother has a frequency part.
     """
-    from nonred.calibrate.smoothing import smooth_gains_freq, smooth_gains_time
-
     g = np.asarray(gains)
     if g.ndim != 3:
         raise ValueError(f"gains must be (n_time, n_freq, n_ant), got shape {g.shape}")

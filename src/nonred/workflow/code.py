@@ -4,7 +4,8 @@ A rule lists the code it runs as inputs, so that editing a module reruns
 the rules that use it, and only those. The list is not typed by hand: it
 is the transitive closure, within :mod:`nonred`, of the imports of the
 rule's script, read from the source with :mod:`ast` (nothing is
-imported). Importing ``nonred.a.b`` runs ``nonred/__init__.py`` and
+imported; type-only imports, under ``if TYPE_CHECKING:``, do not count).
+Importing ``nonred.a.b`` runs ``nonred/__init__.py`` and
 ``nonred/a/__init__.py`` too, so those count. The same reading gives the
 import graph of the package, whose cycles the tests forbid.
 """
@@ -40,7 +41,12 @@ def _parents(module: str) -> list[str]:
 
 
 def imports_of(path: Path, *, module: str = "", modules: Iterable[str] = ()) -> set[str]:
-    """The modules of the package that the source file ``path`` imports, anywhere in it.
+    """The modules of the package that the source file ``path`` imports when it runs, anywhere in it.
+
+    Imports in an ``if TYPE_CHECKING:`` block are left out: they name a type
+    for an annotation and never run (``nonred.settings`` reads the config
+    with the physics modules, whose functions take its objects, so such an
+    import is how a physics module names the object it is given).
 
     Parameters
     ----------
@@ -54,7 +60,11 @@ def imports_of(path: Path, *, module: str = "", modules: Iterable[str] = ()) -> 
     known = set(modules) or set(module_files())
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     found: set[str] = set()
-    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+    tree = ast.parse(path.read_text(), filename=str(path))
+    type_only = {id(n) for block in ast.walk(tree) if _is_type_checking(block) for n in _walk_body(block)}
+    for node in ast.walk(tree):
+        if id(node) in type_only:
+            continue
         names: list[str] = []
         if isinstance(node, ast.Import):
             names = [a.name for a in node.names]
@@ -70,6 +80,22 @@ def imports_of(path: Path, *, module: str = "", modules: Iterable[str] = ()) -> 
             if name and name != module:
                 found.add(name)
     return found
+
+
+def _is_type_checking(node: ast.AST) -> bool:
+    """An ``if TYPE_CHECKING:`` (or ``typing.TYPE_CHECKING``) block: imports for annotations only."""
+    if not isinstance(node, ast.If):
+        return False
+    test = node.test
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
+def _walk_body(block: ast.If) -> Iterable[ast.AST]:
+    """Every node in the body of an ``if`` block (not its ``else``)."""
+    for stmt in block.body:
+        yield from ast.walk(stmt)
 
 
 @cache

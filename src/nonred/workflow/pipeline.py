@@ -16,7 +16,20 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from nonred.analyse.delay_filter import dayenu_filter
+from nonred.analyse.metrics import window_metrics
+from nonred.analyse.pspec import cylindrical_power, noise_power
+from nonred.calibrate.redcal import calibrate, calibrated_visibilities
+from nonred.calibrate.smoothing import smoothed_calibration
+from nonred.calibrate.weighting import Weighting
+from nonred.instrument.antennas import add_gain_structure, draw_gains, draw_scenario_antennas
+from nonred.instrument.beams import omega_pp
 from nonred.instrument.layout import Layout
+from nonred.instrument.noise import noise_std
+from nonred.instrument.polybeam import poly_omega_pp
+from nonred.instrument.uvbeam import UVBeamBeams
+from nonred.io import read_dataset
+from nonred.names import parse_field, weighting_kind
 from nonred.settings import (
     Band,
     BeamModel,
@@ -30,6 +43,10 @@ from nonred.settings import (
     Smoother,
     WindowMetrics,
 )
+from nonred.simulate.visibilities import apply_gains, simulate_scenario
+from nonred.sky import field_sources, sky_label
+from nonred.sky.diffuse import with_diffuse
+from nonred.study.tracks import smooth_track_gains
 
 __all__ = [
     "Instrument",
@@ -114,8 +131,6 @@ def draw_instrument(
         each antenna stretched and rotated as the poly beam's draws for the same seed say.
     log : logging.Logger, optional
     """
-    from nonred.instrument.antennas import add_gain_structure, draw_gains, draw_scenario_antennas
-
     outlier = outlier or PolyOutlier()
     antennas, poly_beams = draw_scenario_antennas(
         layout.n_ant,
@@ -139,8 +154,6 @@ def draw_instrument(
     )
     uv_beams = None
     if beam == "uvbeam":
-        from nonred.instrument.uvbeam import UVBeamBeams
-
         if beam_file is None:
             raise ValueError("beam 'uvbeam' needs beam_file (config beam.uvbeam_file)")
         uv = UVBeamBeams.from_file(beam_file, n_ant=layout.n_ant)
@@ -200,12 +213,6 @@ def simulate_snapshot(
         The vis dataset of :func:`nonred.simulate.visibilities.simulate_scenario` with ``gain_structure``, ``attrs``
         and the sky attributes.
     """
-    from nonred.instrument.noise import noise_std
-    from nonred.names import parse_field
-    from nonred.simulate.visibilities import simulate_scenario
-    from nonred.sky import field_sources, sky_label
-    from nonred.sky.diffuse import with_diffuse
-
     ra0 = parse_field(field)
     lat = float(lat_deg)
     lmn, flux, _ = field_sources(catalog, freqs=freqs, ra0_deg=ra0, lat_deg=lat)
@@ -274,8 +281,6 @@ def read_vis_for(path: str | Path, step: str, *, band: Band | None = None) -> xr
     frequency grid is not the band's is refused (:meth:`nonred.settings.Band.check_grid`):
     it was written under another config.
     """
-    from nonred.io import read_dataset
-
     if step not in ("calibrate", "pspec"):
         raise ValueError(f"unknown step {step!r}: expected 'calibrate' or 'pspec'")
     vis = read_dataset(path, variables=STEP_VARIABLES[step])
@@ -294,15 +299,16 @@ def calibrate_vis(
     tol: float,
     max_iter: int,
     vis_file: str | Path = "",
-    weights: tuple[float | None, np.ndarray] | None = None,
+    weights: np.ndarray | None = None,
 ) -> xr.Dataset:
     """Redundantly calibrate one vis dataset with one weighting (paper Sec. 2.2-3.1).
 
     Lincal starts from the true gains and the error-free unique visibilities,
     and the degeneracies are fixed to the true gains (as in the paper). The
-    weights come from :func:`nonred.calibrate.weighting.solve_weights` (over the noise
-    variance when the data are noisy); :func:`nonred.calibrate.redcal.calibrate`
-    applies the cutoff to them and returns them as ``bl_weight``. If the
+    weights are the weighting's finished ones
+    (:meth:`nonred.calibrate.weighting.Weighting.baseline_weights`, over the noise
+    variance when the data are noisy, zero outside a binary cutoff), returned by
+    :func:`nonred.calibrate.redcal.calibrate` as ``bl_weight``. If the
     true gains carry a spectral structure that the calibration does not track (``gain_structure`` with
     ``gain_structure_tracked = 0``), only the smooth part is kept in the
     solution, so that the structure stays in the calibrated data.
@@ -319,24 +325,23 @@ def calibrate_vis(
         lincal's convergence tolerance and iteration cap.
     vis_file : str or path
         Recorded (base name) as the attribute ``vis_file``.
-    weights : (cutoff, weights), optional
-        :func:`nonred.calibrate.weighting.solve_weights` of this layout, weighting and
-        noise, computed once for many snapshots of a track; default: computed here.
+    weights : ndarray, shape (n_bl,), optional
+        The weighting's finished weights for this layout and noise, computed
+        once for many snapshots of a track; default: computed here.
 
     Returns
     -------
     xarray.Dataset
         The cal dataset of :func:`nonred.calibrate.redcal.calibrate` (``bl_weight`` in Jy-2 for noisy data).
     """
-    from nonred.calibrate.redcal import calibrate
-    from nonred.calibrate.weighting import solve_weights
-
     noise = float(vis.attrs.get("noise_std", 0.0))
-    cutoff, weights = solve_weights(layout, cut, noise_std=noise) if weights is None else weights
+    weighting = Weighting.from_name(cut)
+    if weights is None:
+        weights = weighting.baseline_weights(layout, noise_std=noise)
     cal = calibrate(
         vis["vis_obs"].values,
         layout,
-        cutoff=cutoff,
+        weighting=weighting,
         weights=weights,
         gain0=vis["gain_true"].values,
         vis0=vis["vis_redundant"].values,
@@ -380,8 +385,6 @@ def smooth_cal(cal: xr.Dataset, smoother: Smoother) -> xr.Dataset:
         ``smooth_n_modes`` 0, ``smooth_freq_scale_mhz`` and
         ``smooth_eigenval_cutoff`` 0: no frequency fit).
     """
-    from nonred.calibrate.smoothing import smoothed_calibration
-
     freq, fwhm = smoother.freq_part, smoother.time_fwhm_s
     name = str(smoother.name)
     if freq is not None:
@@ -413,10 +416,7 @@ def nominal_omega_pp(beam: str, freq: float, *, aperture: float = 6.0, uv_beam: 
             raise ValueError("beam 'uvbeam' needs uv_beam, the beam read from its file")
         return float(uv_beam.omega(np.array([float(freq)]), 4)[0])
     if beam == "poly":
-        from nonred.instrument.polybeam import poly_omega_pp
-
         return float(poly_omega_pp(np.array([float(freq)]))[0])
-    from nonred.instrument.beams import omega_pp
 
     return float(omega_pp(beam, np.array([float(freq)]), aperture=float(aperture))[0])
 
@@ -440,8 +440,6 @@ def noise_free_observed(vis: xr.Dataset, layout: Layout) -> np.ndarray:
     visibilities with the true gains applied (the noise stays out of the
     spectrum; it enters only through the gain solutions).
     """
-    from nonred.simulate.visibilities import apply_gains
-
     if float(vis.attrs.get("noise_std", 0.0)) > 0:
         return apply_gains(vis["vis_true"].values, vis["gain_true"].values, layout.ant1, layout.ant2)
     return vis["vis_obs"].values
@@ -507,9 +505,6 @@ def pspec_of(
         caller that forms many spectra of one snapshot; ``vis`` then needs
         only its ``freq`` coordinate and attributes. Default: computed here.
     """
-    from nonred.analyse.pspec import cylindrical_power, noise_power
-    from nonred.calibrate.redcal import calibrated_visibilities
-
     freqs = vis["freq"].values
     std = float(vis.attrs.get("noise_std", 0.0))
     gain = cal["gain"].transpose("freq", "ant").values
@@ -517,8 +512,6 @@ def pspec_of(
         observed = noise_free_observed(vis, layout)
     calibrated = calibrated_visibilities(observed, gain, layout.ant1, layout.ant2)
     if delay_filter is not None:
-        from nonred.analyse.delay_filter import dayenu_filter
-
         calibrated = dayenu_filter(
             calibrated,
             freqs,
@@ -580,8 +573,6 @@ def _task_pspec(
 
 def _task_row(weighting: str, smoother: str, filt: str, values: Mapping[str, Any], **extra: Any) -> dict[str, Any]:
     """One row of a study job: the task's names, its window metrics, then ``extra`` (iterations, noise power ...)."""
-    from nonred.names import weighting_kind
-
     return {
         "weighting": weighting,
         "weighting_kind": weighting_kind(weighting),
@@ -662,10 +653,6 @@ def study_rows(
         calibrated-noise power; the average of ``n`` independent snapshots has ``1 / sqrt(n)`` of a
         snapshot's noise fluctuation about it) and ``n_snapshots``.
     """
-    from nonred.analyse.metrics import window_metrics
-    from nonred.calibrate.weighting import solve_weights
-    from nonred.study.tracks import smooth_track_gains
-
     times = np.asarray(times_s, dtype=float)
     n_snap = times.size
     if n_snap < 1:
@@ -677,7 +664,7 @@ def study_rows(
     raw: dict[str, list[np.ndarray]] = {w: [] for w in weightings}
     n_iter = dict.fromkeys(weightings, 0)
     converged = dict.fromkeys(weightings, True)
-    weights: dict[str, tuple[float | None, np.ndarray]] = {}
+    weights: dict[str, np.ndarray] = {}
     freqs = None
     kept: list[tuple[xr.Dataset, np.ndarray] | None] = []  # per snapshot: (coords and attrs, noise-free observation)
     keep = True  # whether the track's observations fit in cache_bytes (decided on the first snapshot)
@@ -691,7 +678,9 @@ def study_rows(
                 kept.append((xr.Dataset(coords={"freq": vis["freq"]}, attrs=dict(vis.attrs)), observed))
         for w in weightings:
             if w not in weights:
-                weights[w] = solve_weights(layout, w, noise_std=float(vis.attrs.get("noise_std", 0.0)))
+                weights[w] = Weighting.from_name(w).baseline_weights(
+                    layout, noise_std=float(vis.attrs.get("noise_std", 0.0))
+                )
             cal = calibrate_vis(vis, layout, w, tol=tol, max_iter=max_iter, weights=weights[w])
             raw[w].append(cal["gain"].transpose("freq", "ant").values)
             n_iter[w] = max(n_iter[w], int(cal["n_iter"].max()))

@@ -17,9 +17,32 @@ import pandas as pd
 import xarray as xr
 from matplotlib.figure import Figure
 
+from nonred.calibrate.redcal import northwest_antenna
 from nonred.figures import FIGURES as REGISTRY
 from nonred.instrument.layout import layout_from_dataset
 from nonred.io import read_dataset
+from nonred.names import POLY_ERROR_TYPES
+from nonred.report.plots.answer import fig19_answer
+from nonred.report.plots.diffuse import fig18_diffuse
+from nonred.report.plots.gains import fig03_gain_errors_by_array, fig10_gain_errors_by_cutoff
+from nonred.report.plots.layout import fig01_layout, fig09_redundancy
+from nonred.report.plots.practice import fig16_practice
+from nonred.report.plots.pspec import (
+    fig04_beams,
+    fig06_fiducial,
+    fig07_error_grid,
+    fig08_array_sizes,
+    fig11_cutoffs,
+    fig12_cutoff_comparison,
+)
+from nonred.report.plots.signal import fig05_signal
+from nonred.report.plots.study import (
+    fig13_weighting_curves,
+    fig14_optimum_vs_level,
+    fig15_optimum_fields_gains,
+    fig17_beams,
+)
+from nonred.report.plots.visibility import fig02_redundancy_scatter
 
 __all__ = ["FIGURES", "make_figure"]
 
@@ -69,7 +92,6 @@ def _label_sky(fig: Figure, origins: Sequence[str]) -> None:
 
 
 def _fig01(inp: Mapping[str, list[xr.Dataset]], **_) -> tuple[Figure, str]:
-    from nonred.report.plots.layout import fig01_layout
 
     ds = inp["layout"][0]
     fig = fig01_layout(layout_from_dataset(ds), sector=ds["sector"].values)
@@ -77,7 +99,6 @@ def _fig01(inp: Mapping[str, list[xr.Dataset]], **_) -> tuple[Figure, str]:
 
 
 def _fig09(inp, *, cutoffs, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.layout import fig09_redundancy
 
     lay = layout_from_dataset(inp["layout"][0])
     fig = fig09_redundancy(lay, cutoffs=cutoffs)
@@ -85,7 +106,6 @@ def _fig09(inp, *, cutoffs, **_) -> tuple[Figure, str]:
 
 
 def _fig02(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.visibility import fig02_redundancy_scatter
 
     vis = inp["vis"]
     grid = {tuple(str(ds.attrs["errors"]).split("-")): ds for ds in vis}
@@ -94,8 +114,6 @@ def _fig02(inp, **_) -> tuple[Figure, str]:
 
 
 def _fig02p(inp, **_) -> tuple[Figure, str]:
-    from nonred.names import POLY_ERROR_TYPES
-    from nonred.report.plots.visibility import fig02_redundancy_scatter
 
     grid = {tuple(str(ds.attrs["errors"]).split("-")): ds for ds in inp["vis"]}
     fig = fig02_redundancy_scatter(grid, group=0, types=POLY_ERROR_TYPES)
@@ -107,8 +125,6 @@ def _gain_truths(vis: Sequence[xr.Dataset]) -> dict[str, xr.Dataset]:
 
 
 def _fig03(inp, **_) -> tuple[Figure, str]:
-    from nonred.calibrate.redcal import northwest_antenna
-    from nonred.report.plots.gains import fig03_gain_errors_by_array
 
     truths = _gain_truths(inp["vis"])
     cals = _by(inp["cal"], "array")
@@ -119,8 +135,6 @@ def _fig03(inp, **_) -> tuple[Figure, str]:
 
 
 def _fig10(inp, **_) -> tuple[Figure, str]:
-    from nonred.calibrate.redcal import northwest_antenna
-    from nonred.report.plots.gains import fig10_gain_errors_by_cutoff
 
     truth = inp["vis"][0]
     cals = _by(inp["cal"], "cut")
@@ -134,7 +148,6 @@ def _signal(inp) -> xr.Dataset:
 
 
 def _fig04(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.pspec import fig04_beams
 
     ps = _by(inp["pspec"], "beam")
     fig = fig04_beams(ps["gaussian"], ps["airy"], signal=_signal(inp), poly=ps.get("poly"))
@@ -143,7 +156,6 @@ def _fig04(inp, **_) -> tuple[Figure, str]:
 
 
 def _fig05(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.signal import fig05_signal
 
     ps = inp["pspec"][0]
     fig = fig05_signal(_signal(inp), kperp=ps["kperp"].values, kpar=ps["kpar"].values)
@@ -151,7 +163,6 @@ def _fig05(inp, **_) -> tuple[Figure, str]:
 
 
 def _fig06(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.pspec import fig06_fiducial
 
     ps = _by(inp["pspec"], "errors")
     fig = fig06_fiducial(ps["none"], ps["fiducial"], signal=_signal(inp))
@@ -159,7 +170,6 @@ def _fig06(inp, **_) -> tuple[Figure, str]:
 
 
 def _fig07(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.pspec import fig07_error_grid
 
     grid = {tuple(str(ds.attrs["errors"]).split("-")): ds for ds in inp["pspec"]}
     fig = fig07_error_grid(grid, signal=_signal(inp))
@@ -167,8 +177,6 @@ def _fig07(inp, **_) -> tuple[Figure, str]:
 
 
 def _fig07p(inp, **_) -> tuple[Figure, str]:
-    from nonred.names import POLY_ERROR_TYPES
-    from nonred.report.plots.pspec import fig07_error_grid
 
     grid = {tuple(str(ds.attrs["errors"]).split("-")): ds for ds in inp["pspec"]}
     fig = fig07_error_grid(grid, signal=_signal(inp), types=POLY_ERROR_TYPES)
@@ -176,7 +184,6 @@ def _fig07p(inp, **_) -> tuple[Figure, str]:
 
 
 def _fig08(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.pspec import fig08_array_sizes
 
     ps = _by(inp["pspec"], "array")
     fig = fig08_array_sizes(ps["half"], ps["hera"], ps["double"], signal=_signal(inp))
@@ -184,7 +191,6 @@ def _fig08(inp, **_) -> tuple[Figure, str]:
 
 
 def _fig11(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.pspec import fig11_cutoffs
 
     ps = _by(inp["pspec"], "cut")
     fig = fig11_cutoffs(ps, signal=_signal(inp))
@@ -192,7 +198,6 @@ def _fig11(inp, **_) -> tuple[Figure, str]:
 
 
 def _fig12(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.pspec import fig12_cutoff_comparison
 
     ps = {(str(d.attrs["errors"]), str(d.attrs["cut"])): d for d in inp["pspec"]}
     fig = fig12_cutoff_comparison(
@@ -202,25 +207,21 @@ def _fig12(inp, **_) -> tuple[Figure, str]:
 
 
 def _fig13(inp, *, sep, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.study import fig13_weighting_curves
 
     return fig13_weighting_curves(inp["window"][0], sep=sep), ""
 
 
 def _fig14(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.study import fig14_optimum_vs_level
 
     return fig14_optimum_vs_level(inp["optimum"][0], inp["window"][0]), ""
 
 
 def _fig15(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.study import fig15_optimum_fields_gains
 
     return fig15_optimum_fields_gains(inp["optimum"][0], inp["window"][0]), ""
 
 
 def _fig16(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.practice import fig16_practice
 
     return fig16_practice(inp["window"][0]), ""
 
@@ -236,19 +237,16 @@ def _fig11d(inp, **_) -> tuple[Figure, str]:
 
 
 def _fig18(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.diffuse import fig18_diffuse
 
     return fig18_diffuse(inp["window"][0]), ""
 
 
 def _fig19(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.answer import fig19_answer
 
     return fig19_answer(inp["window"][0]), ""
 
 
 def _fig17(inp, **_) -> tuple[Figure, str]:
-    from nonred.report.plots.study import fig17_beams
 
     return fig17_beams(inp["window"][0]), ""
 
