@@ -5,8 +5,8 @@ from pathlib import Path
 
 from snakemake.utils import min_version, validate
 
-from nonred.names import AXIS_WILDCARDS, errors_pattern
-from nonred.config import CUT_PATTERN, check_config, check_cutoffs
+from nonred.names import AXIS_WILDCARDS, WEIGHTING_PATTERN, errors_pattern
+from nonred.config import check_config, check_cutoffs
 
 min_version("9.0")
 
@@ -32,7 +32,7 @@ wildcard_constraints:
     beam="airy|gaussian|poly|uvbeam",
     errors=errors_pattern(config.get("error_sets") or None),
     seed="[0-9]+",
-    cut=CUT_PATTERN,
+    cut=WEIGHTING_PATTERN,
     # {axes}, {calaxes}, {psaxes} and the wildcards named after an axis, from the registry nonred.axes.AXES
     **AXIS_WILDCARDS,
 

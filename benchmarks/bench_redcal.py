@@ -111,7 +111,8 @@ def _fallback_scenario(layout, freqs, seed):
 def scenario(layout, freqs, seed, *, errors="fiducial"):
     """Observed, error-free and gain data of one scenario (dict of arrays) and a label."""
     try:
-        from nonred.instrument.antennas import DEFAULT_LEVELS, draw_antennas, draw_gains, parse_errors
+        from nonred.instrument.antennas import draw_antennas, draw_gains
+        from nonred.names import DEFAULT_LEVELS, parse_errors
         from nonred.simulate.visibilities import simulate_scenario
         from nonred.sky import field_sources, read_catalog, synthetic_catalog
     except ImportError:

@@ -39,17 +39,10 @@ from pathlib import Path
 import numpy as np
 from _record import add_record_options, write_record
 
-from nonred.instrument.antennas import (
-    DEFAULT_LEVELS,
-    ERROR_TYPES,
-    LEVELS,
-    draw_antennas,
-    draw_gains,
-    draw_scenario_antennas,
-    parse_errors,
-)
+from nonred.analyse.metrics import redundancy_scatter
+from nonred.instrument.antennas import draw_antennas, draw_gains, draw_scenario_antennas
 from nonred.instrument.layout import build_layout
-from nonred.report.plots.visibility import redundancy_scatter
+from nonred.names import DEFAULT_LEVELS, ERROR_TYPES, LEVELS, parse_errors
 from nonred.simulate.visibilities import simulate_scenario
 
 GLEAM = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "gleam_bright_126.csv"

@@ -6,24 +6,24 @@ import numpy as np
 import pytest
 
 from nonred.instrument.antennas import (
+    AntennaErrors,
+    add_gain_structure,
+    cable_reflection,
+    draw_antennas,
+    draw_gains,
+    gain_ripple,
+)
+from nonred.instrument.beams import C_LIGHT, fwhm_deg, half_power_argument
+from nonred.names import (
     DEFAULT_LEVELS,
     ERROR_TYPES,
     ERRORS_PATTERN,
     LEVELS,
-    STREAM,
-    AntennaErrors,
-    add_gain_structure,
-    cable_reflection,
     check_error_sets,
-    draw_antennas,
-    draw_gains,
     errors_pattern,
-    gain_ripple,
     parse_errors,
-    standard_deviates,
-    stream_rng,
 )
-from nonred.instrument.beams import C_LIGHT, fwhm_deg, half_power_argument
+from nonred.streams import STREAM, standard_deviates, stream_rng
 
 FREQS = np.linspace(140e6, 160e6, 100)
 

@@ -7,18 +7,16 @@ import pytest
 import yaml
 
 from nonred.config import (
-    ConfigError,
     Scenario,
     check_config,
     check_cutoffs,
     check_errors_name,
     deep_merge,
     figure_scenarios,
-    format_cut,
     frequencies,
     paper_scenarios,
-    parse_cut,
 )
+from nonred.names import ConfigError, format_cut, parse_cut
 
 ROOT = Path(__file__).resolve().parents[1]
 

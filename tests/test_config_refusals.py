@@ -19,7 +19,8 @@ import pytest
 import xarray as xr
 import yaml
 
-from nonred.config import ConfigError, check_config, deep_merge
+from nonred.config import check_config, deep_merge
+from nonred.names import ConfigError
 from nonred.settings import POLY_SIGMA_K, RULE_MEM_MB, Band, read_settings
 from nonred.sky.diffuse import diffuse_memory_bytes
 from nonred.workflow.pipeline import read_vis_for

@@ -13,7 +13,6 @@ import yaml
 
 from nonred.analyse.metrics import metrics_table, paper_field_rows
 from nonred.config import (
-    ConfigError,
     check_config,
     deep_merge,
     diffuse_scenarios,
@@ -22,8 +21,9 @@ from nonred.config import (
     parse_axes,
     sweep_scenarios,
 )
-from nonred.instrument.antennas import draw_antennas, draw_gains, parse_errors
+from nonred.instrument.antennas import draw_antennas, draw_gains
 from nonred.instrument.layout import build_layout
+from nonred.names import ConfigError, parse_errors
 from nonred.report.captions import diffuse_captions, study_captions
 from nonred.report.plots.diffuse import fig18_diffuse
 from nonred.settings import DiffuseSky, read_settings

@@ -12,10 +12,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from nonred import names
-from nonred.axes import STAGES, stage_axes
+from nonred.axes import FIELD_PATTERN, STAGES, stage_axes
 from nonred.names import (
     AXES_PATTERN,
-    FIELD_PATTERN,
     WEIGHTING_PATTERN,
     ConfigError,
     as_cutoff,

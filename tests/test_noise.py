@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from nonred.instrument.antennas import STREAM, standard_deviates
 from nonred.instrument.noise import (
     HERA_DEFAULT,
     NoiseBudget,
@@ -14,6 +13,7 @@ from nonred.instrument.noise import (
     sefd_jy,
     sky_temperature,
 )
+from nonred.streams import STREAM, standard_deviates
 
 K_B = 1.380649e-23  # J/K, exact (SI 2019)
 JY = 1.0e-26  # W m^-2 Hz^-1

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 import yaml
 
-from nonred.config import ConfigError, Scenario, check_config, parse_post, post_suffix
+from nonred.config import Scenario, check_config, parse_post, post_suffix
 from nonred.instrument.antennas import AntennaErrors, draw_gains
 from nonred.instrument.layout import build_layout
+from nonred.names import ConfigError
 from nonred.settings import DelayFilter, Smoother
 from nonred.simulate.visibilities import simulate_scenario
 from nonred.workflow.pipeline import calibrate_vis, pspec_of, smooth_cal

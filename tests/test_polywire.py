@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from nonred.config import ConfigError, check_config, deep_merge, figure_scenarios, paper_scenarios
-from nonred.instrument.antennas import draw_antennas, draw_gains, draw_scenario_antennas, parse_errors
+from nonred.config import check_config, deep_merge, figure_scenarios, paper_scenarios
+from nonred.instrument.antennas import draw_antennas, draw_gains, draw_scenario_antennas
 from nonred.instrument.layout import build_layout
 from nonred.instrument.polybeam import OUTLIER_STRETCH, PolyBeams, draw_poly_perturbations, poly_omega_pp
+from nonred.names import ConfigError, parse_errors
 from nonred.simulate.visibilities import simulate_redundant, simulate_scenario
 from nonred.workflow.pipeline import nominal_omega_pp
 

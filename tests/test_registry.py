@@ -15,7 +15,6 @@ from nonred import axes as registry
 from nonred import names
 from nonred.axes import AXES, AXIS, STAGES, later_axes, stage_axes, sweep_axes
 from nonred.config import (
-    ConfigError,
     Scenario,
     check_axis_value,
     deep_merge,
@@ -26,6 +25,7 @@ from nonred.config import (
     sweep_scenarios,
 )
 from nonred.figures import BY_KEY, FIGURES, figure_keys, figure_names
+from nonred.names import ConfigError
 from nonred.report import captions
 from nonred.report.plots import make
 from nonred.study import plan

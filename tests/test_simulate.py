@@ -5,20 +5,15 @@ import pytest
 from matplotlib.figure import Figure
 
 import nonred.calibrate.redcal as rc
+from nonred.analyse.metrics import redundancy_scatter
 from nonred.instrument import gains
-from nonred.instrument.antennas import (
-    DEFAULT_LEVELS,
-    ERROR_TYPES,
-    LEVELS,
-    AntennaErrors,
-    draw_antennas,
-    draw_gains,
-    parse_errors,
-)
+from nonred.instrument.antennas import AntennaErrors, draw_antennas, draw_gains
 from nonred.instrument.beams import C_LIGHT, power_beam
+from nonred.instrument.gains import apply_gains
 from nonred.instrument.layout import build_layout
-from nonred.report.plots.visibility import fig02_redundancy_scatter, redundancy_scatter
-from nonred.simulate.visibilities import apply_gains, simulate_redundant, simulate_scenario, simulate_visibilities
+from nonred.names import DEFAULT_LEVELS, ERROR_TYPES, LEVELS, parse_errors
+from nonred.report.plots.visibility import fig02_redundancy_scatter
+from nonred.simulate.visibilities import simulate_redundant, simulate_scenario, simulate_visibilities
 
 FREQS = np.linspace(140e6, 160e6, 12)
 HEX3 = build_layout(3, 14.6, split=False)  # 19 antennas, 30 groups

@@ -183,3 +183,36 @@ def test_no_hand_typed_code_list(rules):
         if re.search(r"(?<![\w.])code\s*\(", line)
     ]
     assert not hand, "code inputs are read from the scripts (code_of), not typed:\n" + "\n".join(hand)
+
+
+# ---------------------------------------------------------------- (d) one home per name
+
+
+def _own_and_all(path: Path) -> tuple[set[str], list[str]]:
+    """The names a module defines at its top level, and its ``__all__``."""
+    tree = ast.parse(path.read_text())
+    own: set[str] = set()
+    exported: list[str] = []
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            own.add(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            names = {t.id for t in targets if isinstance(t, ast.Name)}
+            own |= names
+            if "__all__" in names and isinstance(node.value, (ast.List, ast.Tuple)):
+                exported = [e.value for e in node.value.elts if isinstance(e, ast.Constant)]
+    return own, exported
+
+
+@pytest.mark.parametrize(
+    "path", [p for p in module_files().values() if p.name != "__init__.py"], ids=lambda p: str(p.relative_to(PACKAGE))
+)
+def test_a_module_exports_only_what_it_defines(path):
+    """No re-exports (``nonred.config`` once re-exported ``nonred.names``' parsers): a name has one home.
+
+    Packages' ``__init__`` files gather their modules' names and are left out.
+    """
+    own, exported = _own_and_all(path)
+    foreign = [name for name in exported if name not in own]
+    assert not foreign, f"{path.relative_to(PACKAGE)} re-exports {foreign}: import them from their own module"

@@ -10,8 +10,8 @@ import pytest
 import yaml
 from matplotlib.figure import Figure
 
-from nonred.config import ConfigError, make_scenario
-from nonred.names import weighting_kind
+from nonred.config import make_scenario
+from nonred.names import ConfigError, weighting_kind, weighting_order
 from nonred.report.plots.study import (
     fig13_weighting_curves,
     fig14_optimum_vs_level,
@@ -27,7 +27,6 @@ from nonred.study.plan import (
     seed_statistics,
     study_plan,
     study_vis_weightings,
-    weighting_order,
 )
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from nonred.config import ConfigError, deep_merge, scenario_sigmas
+from nonred.config import deep_merge, scenario_sigmas
+from nonred.names import ConfigError
 from nonred.study.plan import (
     FULL_SCENARIO,
     GROUP_COLUMNS,

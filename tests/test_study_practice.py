@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
-from nonred.config import ConfigError
+from nonred.names import ConfigError
 from nonred.report.plots.practice import fig16_practice
 from nonred.study.plan import GROUP_COLUMNS, WINDOW_COLUMNS, optimum_table, study_plan, study_vis_tasks, study_window
 

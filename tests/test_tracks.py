@@ -11,10 +11,10 @@ import yaml
 
 from nonred.analyse.pspec import cylindrical_power
 from nonred.analyse.signal import read_signal_table
-from nonred.config import ConfigError, check_config, make_scenario, parse_axes
+from nonred.config import check_config, make_scenario, parse_axes
 from nonred.instrument.layout import build_layout
 from nonred.instrument.noise import HERA_T_INT_S, noise_rng, noise_std
-from nonred.names import weighting_kind
+from nonred.names import ConfigError, weighting_kind
 from nonred.settings import NoiseLevel, Smoother, Track, read_settings
 from nonred.sky import read_catalog
 from nonred.study.plan import GROUP_COLUMNS, WINDOW_COLUMNS, study_plan, study_vis_tasks, study_window
@@ -198,7 +198,7 @@ def test_snapshot_noise_std_and_streams(sky):
 
 
 def _gvis(ds):
-    from nonred.simulate.visibilities import apply_gains
+    from nonred.instrument.gains import apply_gains
 
     return apply_gains(ds["vis_true"].values, ds["gain_true"].values, LAYOUT.ant1, LAYOUT.ant2)
 

@@ -7,9 +7,9 @@ import pytest
 
 from nonred.calibrate.redcal import calibrate
 from nonred.calibrate.weighting import MIN_WEIGHT, Weighting, gaussian_weights
-from nonred.config import ConfigError
 from nonred.instrument.antennas import draw_antennas, draw_gains
 from nonred.instrument.layout import build_layout, cutoff_group_mask, minimum_cutoff
+from nonred.names import ConfigError
 from nonred.simulate.visibilities import simulate_scenario
 
 LAYOUT = build_layout(4, 14.6, split=True)

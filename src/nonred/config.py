@@ -28,21 +28,16 @@ from nonred.figures import figure_keys
 from nonred.instrument.layout import build_layout, minimum_cutoff
 from nonred.instrument.uvbeam import check_uvbeam_file
 from nonred.names import (
-    AXES_PATTERN,
     CAL_AXES,
-    CAL_AXES_PATTERN,
     DEFAULT_POLY_LEVELS,
     ERROR_TYPES,
     LEVELS,
     POLY_ERROR_TYPES,
     PSPEC_AXES,
-    PSPEC_AXES_PATTERN,
-    WEIGHTING_PATTERN,
     ConfigError,
     format_axes,
     format_cut,
     format_field,
-    parse_cut,
     parse_errors,
     parse_field,
     parse_weighting,
@@ -52,30 +47,17 @@ from nonred.names import parse_axes as _parse_axes
 from nonred.settings import Band, read_settings
 
 __all__ = [
-    "ConfigError",
-    "ERROR_TYPES",
-    "ERROR_LEVELS",
     "BEAMS",
     "Scenario",
     "check_config",
     "check_cutoffs",
     "frequencies",
-    "format_cut",
-    "parse_cut",
-    "parse_weighting",
-    "weighting_kind",
-    "format_field",
-    "parse_field",
     "default_field",
     "axes_suffix",
     "parse_axes",
     "check_axis_value",
-    "AXES_PATTERN",
-    "CAL_AXES_PATTERN",
-    "PSPEC_AXES_PATTERN",
     "post_suffix",
     "parse_post",
-    "CUT_PATTERN",
     "check_errors_name",
     "check_uvbeam_config",
     "UVBEAM_FILE_KEY",
@@ -87,17 +69,12 @@ __all__ = [
     "figure_scenarios",
     "DIFFUSE_FIGURES",
     "diffuse_scenarios",
-    "read_settings",
     "deep_merge",
 ]
 
-# The grammars of the names live in nonred.names; these are their names here.
-ERROR_LEVELS = LEVELS
 BEAMS = ("airy", "gaussian", "poly", "uvbeam")
 #: The config key of the ``uvbeam`` beam's file.
 UVBEAM_FILE_KEY = "beam.uvbeam_file"
-#: Regular expression of the ``{cut}`` wildcard (the weighting).
-CUT_PATTERN = WEIGHTING_PATTERN
 #: The paper's values of the new axes (their defaults in :data:`nonred.axes.AXES`): no noise, smooth gains.
 NO_NOISE = AXIS["noise"].default
 SMOOTH_GAINS = AXIS["gains"].default
@@ -377,12 +354,12 @@ def figure_scenarios(config: Mapping[str, Any], *, seed: int | None = None) -> d
     Figures are drawn for ``figure_seed`` unless ``seed`` is given.
     """
     s = int(config["figure_seed"] if seed is None else seed)
-    poly_grid = [f"{t}-{lvl}" for t in POLY_ERROR_TYPES for lvl in ERROR_LEVELS]
+    poly_grid = [f"{t}-{lvl}" for t in POLY_ERROR_TYPES for lvl in LEVELS]
 
     def sc(*args: Any) -> Scenario:
         return make_scenario(config, *args)
 
-    grid = [f"{t}-{lvl}" for t in ERROR_TYPES for lvl in ERROR_LEVELS]
+    grid = [f"{t}-{lvl}" for t in ERROR_TYPES for lvl in LEVELS]
     sizes = [a for a in ("half", "hera", "double") if a in config["arrays"]]
     cuts = _cuts(config)
     return {
@@ -587,7 +564,7 @@ def _check_poly(config: Mapping[str, Any]) -> None:
         parse_errors("fiducial", config["errors"], beam="poly", poly_levels=levels)
     except ValueError as err:
         raise ConfigError(f"poly_errors: {err}") from err
-    for lv in ERROR_LEVELS:
+    for lv in LEVELS:
         if not float(levels["sidelobe"][lv]) < 1.0:
             raise ConfigError(
                 f"poly_errors.sidelobe.{lv} must be below 1 (perturb_scale), got {levels['sidelobe'][lv]}"

@@ -67,7 +67,6 @@ from nonred.axes import AXES, EXCLUSIVE_AXES, FIELD_PATTERN, TOKEN_PATTERN, Axis
 __all__ = [
     "ConfigError",
     "DECIMAL_PATTERN",
-    "TOKEN_PATTERN",
     "format_decimal",
     # weighting
     "WEIGHTING_KINDS",
@@ -99,10 +98,8 @@ __all__ = [
     "errors_pattern",
     "parse_errors",
     # fields and axes
-    "FIELD_PATTERN",
     "format_field",
     "parse_field",
-    "Axis",
     "VIS_AXES",
     "AXES_PATTERN",
     "CAL_AXES",
@@ -110,7 +107,6 @@ __all__ = [
     "CAL_AXES_PATTERN",
     "LATER_AXIS_DEFAULTS",
     "STUDY_AXIS_DEFAULTS",
-    "EXCLUSIVE_AXES",
     "SNAPSHOT_AXES_PATTERN",
     "TRACK_AXES_PATTERN",
     "PSPEC_AXES_PATTERN",

@@ -41,17 +41,10 @@ from typing import Any
 import numpy as np
 
 from nonred.analyse.delay_filter import filter_half_width
+from nonred.axes import TOKEN_PATTERN
 from nonred.calibrate.smoothing import dpss_basis
 from nonred.instrument.layout import build_layout
-from nonred.names import (
-    DEFAULT_POLY_LEVELS,
-    LEVELS,
-    OUTLIER_KEY,
-    TOKEN_PATTERN,
-    ConfigError,
-    check_error_sets,
-    parse_errors,
-)
+from nonred.names import DEFAULT_POLY_LEVELS, LEVELS, OUTLIER_KEY, ConfigError, check_error_sets, parse_errors
 from nonred.sky.diffuse import DIFFUSE_KEYS, SYNCHROTRON_DEFAULTS, diffuse_memory_bytes, read_healpix_fits
 from nonred.study.tracks import snapshot_fields, snapshot_lsts, snapshot_times_s
 

@@ -49,33 +49,13 @@ import numpy as np
 from nonred.instrument.beams import fwhm_deg
 from nonred.instrument.polybeam import draw_poly_perturbations
 from nonred.names import (
-    DEFAULT_LEVELS,
     ERROR_TYPES,
-    ERRORS_PATTERN,
-    FACTOR_PATTERN,
-    LEVELS,
-    SET_NAME_PATTERN,
     beam_error_types,
-    check_error_sets,
-    errors_pattern,
-    parse_errors,
 )
-from nonred.streams import STREAM, standard_deviates, stream_rng
+from nonred.streams import standard_deviates, stream_rng
 
 __all__ = [
-    "ERROR_TYPES",
-    "LEVELS",
-    "DEFAULT_LEVELS",
-    "STREAM",
-    "FACTOR_PATTERN",
-    "SET_NAME_PATTERN",
-    "ERRORS_PATTERN",
     "AntennaErrors",
-    "check_error_sets",
-    "errors_pattern",
-    "parse_errors",
-    "standard_deviates",
-    "stream_rng",
     "draw_antennas",
     "draw_scenario_antennas",
     "draw_gains",

@@ -44,8 +44,7 @@ __all__ = [
     "uniform_step",
     "check_sky",
     "simulate_visibilities",
-    "simulate_redundant",
-    "apply_gains",  # nonred.instrument.gains.apply_gains, which the simulator uses
+    "simulate_redundant",  # nonred.instrument.gains.apply_gains, which the simulator uses
     "simulate_scenario",
 ]
 

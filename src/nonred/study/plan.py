@@ -85,22 +85,14 @@ import numpy as np
 import pandas as pd
 
 from nonred.axes import AXES, AXIS, column_axes
-from nonred.config import (
-    BEAMS,
-    NO_FIELD,
-    NO_TRACK,
-    ConfigError,
-    check_axis_value,
-    check_errors_name,
-    default_field,
-    make_scenario,
-    parse_weighting,
-)
+from nonred.config import BEAMS, NO_FIELD, NO_TRACK, check_axis_value, check_errors_name, default_field, make_scenario
 from nonred.names import (
     DEFAULT_LEVELS,
     ERROR_TYPES,
     STUDY_AXIS_DEFAULTS,
+    ConfigError,
     parse_errors,
+    parse_weighting,
     weighting_label,
     weighting_length,
     weighting_order,
@@ -128,7 +120,6 @@ __all__ = [
     "study_vis_weightings",
     "study_window",
     "WINDOW_COLUMNS",
-    "weighting_order",
 ]
 
 #: The axes of the paper's first tables (generation 0: noise, field, gains) and those added later, as columns.
@@ -485,7 +476,7 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
 
     Raises
     ------
-    nonred.config.ConfigError
+    nonred.names.ConfigError
         Naming the offending key (``study.<key>``,
         ``study.slices.<name>.<axis>``, ``study.slices.<name>.scenario.<axis>``
         or ``study.slices.<name>.ablations.<ablation>[.<axis>]``).

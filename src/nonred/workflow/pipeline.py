@@ -24,6 +24,7 @@ from nonred.calibrate.smoothing import smoothed_calibration
 from nonred.calibrate.weighting import Weighting
 from nonred.instrument.antennas import add_gain_structure, draw_gains, draw_scenario_antennas
 from nonred.instrument.beams import omega_pp
+from nonred.instrument.gains import apply_gains
 from nonred.instrument.layout import Layout
 from nonred.instrument.noise import noise_std
 from nonred.instrument.polybeam import poly_omega_pp
@@ -43,7 +44,7 @@ from nonred.settings import (
     Smoother,
     WindowMetrics,
 )
-from nonred.simulate.visibilities import apply_gains, simulate_scenario
+from nonred.simulate.visibilities import simulate_scenario
 from nonred.sky import field_sources, sky_label
 from nonred.sky.diffuse import with_diffuse
 from nonred.study.tracks import smooth_track_gains

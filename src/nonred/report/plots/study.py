@@ -39,16 +39,9 @@ from matplotlib.patches import Patch
 from matplotlib.ticker import FixedLocator, NullLocator
 
 from nonred.config import NO_NOISE, SMOOTH_GAINS
-from nonred.names import parse_field, parse_weighting
+from nonred.names import parse_field, parse_weighting, weighting_order
 from nonred.report.plots.style import RC, new_figure
-from nonred.study.plan import (
-    GROUP_COLUMNS,
-    METRICS,
-    effective_length,
-    error_scale,
-    seed_statistics,
-    weighting_order,
-)
+from nonred.study.plan import GROUP_COLUMNS, METRICS, effective_length, error_scale, seed_statistics
 
 __all__ = [
     "METRIC_TITLES",

@@ -17,7 +17,7 @@ from nonred.analyse.metrics import redundancy_scatter
 from nonred.names import ERROR_TYPES, LEVELS
 from nonred.report.plots.style import new_figure
 
-__all__ = ["redundancy_scatter", "fig02_redundancy_scatter"]
+__all__ = ["fig02_redundancy_scatter"]
 
 _TYPE_TITLE = {
     "position": "Antenna position",
