@@ -49,16 +49,12 @@ import numpy as np  # noqa: E402
 import scipy.linalg.lapack  # noqa: E402
 from _record import add_record_options, write_record  # noqa: E402
 
-from nonred.calibrate.redcal import (  # noqa: E402
-    RedcalPlan,
-    calibrate,
-    fix_degeneracies,
-    gain_error_delay_fraction,
-    lincal,
-    model_visibilities,
-    northwest_antenna,
-    relative_gain_error,
-)
+from nonred.calibrate.redcal.calibration import calibrate  # noqa: E402
+from nonred.calibrate.redcal.degeneracies import fix_degeneracies  # noqa: E402
+from nonred.calibrate.redcal.diagnostics import gain_error_delay_fraction, northwest_antenna, relative_gain_error  # noqa: E402
+from nonred.calibrate.redcal.lincal import lincal  # noqa: E402
+from nonred.calibrate.redcal.model import model_visibilities  # noqa: E402
+from nonred.calibrate.redcal.plan import RedcalPlan  # noqa: E402
 from nonred.calibrate.weighting import Weighting  # noqa: E402
 from nonred.instrument.layout import build_layout, cutoff_group_mask, minimum_cutoff, thermal_gain_error  # noqa: E402
 
@@ -114,7 +110,9 @@ def scenario(layout, freqs, seed, *, errors="fiducial"):
         from nonred.instrument.antennas import draw_antennas, draw_gains
         from nonred.names import DEFAULT_LEVELS, parse_errors
         from nonred.simulate.visibilities import simulate_scenario
-        from nonred.sky import field_sources, read_catalog, synthetic_catalog
+        from nonred.sky.geometry import field_sources
+        from nonred.sky.readers import read_catalog
+        from nonred.sky.synthetic import synthetic_catalog
     except ImportError:
         return _fallback_scenario(layout, freqs, seed)
     if GLEAM.exists():

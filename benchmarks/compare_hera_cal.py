@@ -53,7 +53,9 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from nonred.calibrate.redcal import fix_degeneracies, lincal, model_visibilities  # noqa: E402
+from nonred.calibrate.redcal.degeneracies import fix_degeneracies  # noqa: E402
+from nonred.calibrate.redcal.lincal import lincal  # noqa: E402
+from nonred.calibrate.redcal.model import model_visibilities  # noqa: E402
 from nonred.instrument.layout import build_layout, cutoff_group_mask  # noqa: E402
 from nonred.io import read_dataset  # noqa: E402
 

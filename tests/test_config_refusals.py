@@ -3,7 +3,7 @@
 Each case is checked on :func:`nonred.config.check_config` (what the Snakefile runs before any job:
 :func:`nonred.settings.read_settings`); ``test_snakemake_refuses_before_any_job`` runs Snakemake on one of them in a
 temporary copy of the repository and finds nothing written. The frequency grid of a rule's input is checked
-where the input is read (:func:`nonred.workflow.pipeline.read_vis_for`).
+where the input is read (:func:`nonred.workflow.jobs.read_vis_for`).
 """
 
 from __future__ import annotations
@@ -21,9 +21,10 @@ import yaml
 
 from nonred.config import check_config, deep_merge
 from nonred.names import ConfigError
-from nonred.settings import POLY_SIGMA_K, RULE_MEM_MB, Band, read_settings
+from nonred.reading import read_settings
+from nonred.settings import POLY_SIGMA_K, RULE_MEM_MB, Band
 from nonred.sky.diffuse import diffuse_memory_bytes
-from nonred.workflow.pipeline import read_vis_for
+from nonred.workflow.jobs import read_vis_for
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())

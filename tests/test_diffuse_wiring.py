@@ -24,12 +24,14 @@ from nonred.config import (
 from nonred.instrument.antennas import draw_antennas, draw_gains
 from nonred.instrument.layout import build_layout
 from nonred.names import ConfigError, parse_errors
+from nonred.reading import read_settings
 from nonred.report.captions import diffuse_captions, study_captions
 from nonred.report.plots.diffuse import fig18_diffuse
-from nonred.settings import DiffuseSky, read_settings
+from nonred.settings import DiffuseSky
 from nonred.simulate.visibilities import simulate_redundant, simulate_scenario, simulate_visibilities
-from nonred.sky import field_sources, read_catalog
 from nonred.sky.diffuse import diffuse_sky, pixel_solid_angle, rayleigh_jeans_factor, with_diffuse
+from nonred.sky.geometry import field_sources
+from nonred.sky.readers import read_catalog
 from nonred.study.plan import GROUP_COLUMNS, WINDOW_COLUMNS, optimum_table, study_plan
 from nonred.workflow.jobs import scenario_attrs
 

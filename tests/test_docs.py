@@ -212,7 +212,7 @@ _CALIBRATE = textwrap.dedent(
     from nonred.io import write_dataset
     from nonred.calibrate.weighting import Weighting
     from nonred.instrument.layout import build_layout
-    from nonred.calibrate.redcal import calibrate
+    from nonred.calibrate.redcal.calibration import calibrate
 
     lay = build_layout(4, 14.6)
     freqs = np.linspace(140e6, 160e6, 4)

@@ -12,7 +12,7 @@ from pyuvdata import UVCal, UVData
 from pyuvdata.telescopes import KNOWN_TELESCOPES
 from pyuvdata.utils.phasing import transform_app_to_icrs
 
-from nonred.calibrate.redcal import calibrate
+from nonred.calibrate.redcal.calibration import calibrate
 from nonred.calibrate.weighting import Weighting
 from nonred.instrument.layout import build_layout, cutoff_group_mask, minimum_cutoff
 from nonred.report import export as ex

@@ -104,7 +104,7 @@ def test_read_selected_variables_keeps_coords_and_attributes(tmp_path):
 
 
 def test_read_vis_for_reads_what_each_step_uses(tmp_path):
-    from nonred.workflow.pipeline import read_vis_for
+    from nonred.workflow.jobs import read_vis_for
 
     rng = np.random.default_rng(1)
     names = ("vis_obs", "vis_true", "vis_redundant", "gain_true")

@@ -28,7 +28,7 @@ deviation 2.7 %), so 15 % is ~10 standard errors away. Run time about 12 s.
 import numpy as np
 import pytest
 
-from nonred.calibrate.redcal import calibrate
+from nonred.calibrate.redcal.calibration import calibrate
 from nonred.calibrate.weighting import Weighting
 from nonred.instrument.antennas import AntennaErrors, draw_gains
 from nonred.instrument.layout import build_layout, cutoff_group_mask, logcal_schur, minimum_cutoff, thermal_gain_error

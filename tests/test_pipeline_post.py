@@ -8,13 +8,15 @@ import numpy as np
 import pytest
 import yaml
 
-from nonred.config import Scenario, check_config, parse_post, post_suffix
+from nonred.config import Scenario, check_config, post_suffix
 from nonred.instrument.antennas import AntennaErrors, draw_gains
 from nonred.instrument.layout import build_layout
-from nonred.names import ConfigError
+from nonred.names import ConfigError, parse_post
 from nonred.settings import DelayFilter, Smoother
 from nonred.simulate.visibilities import simulate_scenario
-from nonred.workflow.pipeline import calibrate_vis, pspec_of, smooth_cal
+from nonred.workflow.calibration import calibrate_vis
+from nonred.workflow.power import pspec_of
+from nonred.workflow.smoothing import smooth_cal
 
 LAYOUT = build_layout(4, 14.6, split=True)
 FREQS = np.linspace(140e6, 160e6, 32)
@@ -113,7 +115,7 @@ def test_delay_filter_empties_the_wedge(redundant):
 
 def test_mean_inverse_gain_power_is_the_mean_over_baselines():
     """The pair-count form of <|g_i g_j|^-2> equals the direct mean over the (freq, bl) array (1e-13)."""
-    from nonred.workflow.pipeline import mean_inverse_gain_power
+    from nonred.workflow.power import mean_inverse_gain_power
 
     layout = build_layout(4, 14.6, split=True)
     rng = np.random.default_rng(3)

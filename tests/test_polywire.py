@@ -14,7 +14,7 @@ from nonred.instrument.layout import build_layout
 from nonred.instrument.polybeam import OUTLIER_STRETCH, PolyBeams, draw_poly_perturbations, poly_omega_pp
 from nonred.names import ConfigError, parse_errors
 from nonred.simulate.visibilities import simulate_redundant, simulate_scenario
-from nonred.workflow.pipeline import nominal_omega_pp
+from nonred.workflow.power import nominal_omega_pp
 
 DATA = Path(__file__).parent / "data"
 HEX3 = build_layout(3, 14.6, split=False)  # 19 antennas, 30 groups

@@ -7,7 +7,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from nonred.calibrate import redcal as rc
+from nonred.calibrate.redcal import plan as redcal_plan
+from nonred.calibrate.redcal.calibration import calibrate
+from nonred.calibrate.redcal.degeneracies import fix_degeneracies
+from nonred.calibrate.redcal.diagnostics import gain_error_delay_fraction, northwest_antenna, relative_gain_error
+from nonred.calibrate.redcal.lincal import lincal
+from nonred.calibrate.redcal.logcal import logcal
+from nonred.calibrate.redcal.model import calibrated_visibilities, model_visibilities
 from nonred.calibrate.weighting import Weighting
 from nonred.instrument.layout import build_layout, cutoff_group_mask, minimum_cutoff, thermal_gain_error
 
@@ -38,11 +44,11 @@ def _perturb(x, rng, level):
 
 
 def _fix(layout, gain, vis, ref):
-    return rc.fix_degeneracies(gain, vis, gain_ref=ref, antpos=layout.antpos, group_vector=layout.group_vector)
+    return fix_degeneracies(gain, vis, gain_ref=ref, antpos=layout.antpos, group_vector=layout.group_vector)
 
 
 def _lincal(layout, vis_obs, g0, v0, **kw):
-    return rc.lincal(vis_obs, **_bl(layout), antpos=layout.antpos, gain0=g0, vis0=v0, **kw)
+    return lincal(vis_obs, **_bl(layout), antpos=layout.antpos, gain0=g0, vis0=v0, **kw)
 
 
 def _flip_some(layout, vis_obs, rng, frac=0.4):
@@ -64,7 +70,7 @@ def _flip_some(layout, vis_obs, rng, frac=0.4):
 def test_lincal_recovers_redundant_gains_from_perturbed_start(small_layout):
     rng = np.random.default_rng(11)
     gt, vt = _truth(small_layout, rng)
-    vo = rc.model_visibilities(gt, vt, **_bl(small_layout))
+    vo = model_visibilities(gt, vt, **_bl(small_layout))
     res = _lincal(small_layout, vo, _perturb(gt, rng, 0.1), _perturb(vt, rng, 0.1))
     assert res.converged.all()
     assert res.n_iter.max() < 20
@@ -78,7 +84,7 @@ def test_lincal_recovers_redundant_gains_from_perturbed_start(small_layout):
 def test_lincal_chisq_never_increases(small_layout):
     rng = np.random.default_rng(12)
     gt, vt = _truth(small_layout, rng)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.2)  # non-redundant
+    vo = _perturb(model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.2)  # non-redundant
     res = _lincal(small_layout, vo, _perturb(gt, rng, 0.3), _perturb(vt, rng, 0.3))
     assert res.converged.all()
     hist = res.chisq_history
@@ -125,7 +131,7 @@ def test_lincal_matches_dense_least_squares_with_general_weights(hex3_layout):
     rng = np.random.default_rng(13)
     freqs = FREQS[:2]
     gt, vt = _truth(hex3_layout, rng, freqs)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(hex3_layout)), rng, 0.15)
+    vo = _perturb(model_visibilities(gt, vt, **_bl(hex3_layout)), rng, 0.15)
     w = rng.uniform(0.2, 3.0, (freqs.size, hex3_layout.n_bl))
     res = _lincal(hex3_layout, vo, gt, vt, weights=w)
     assert res.converged.all()
@@ -143,14 +149,14 @@ def test_lincal_matches_dense_least_squares_with_general_weights(hex3_layout):
 def test_zero_weight_is_the_same_as_dropping_the_baseline(small_layout):
     rng = np.random.default_rng(14)
     gt, vt = _truth(small_layout, rng)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.1)
+    vo = _perturb(model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.1)
     w = rng.uniform(0.5, 2.0, small_layout.n_bl)
     drop = rng.random(small_layout.n_bl) < 0.2
     w0 = np.where(drop, 0.0, w)
     g0, v0 = _perturb(gt, rng, 0.05), _perturb(vt, rng, 0.05)
     full = _lincal(small_layout, vo, g0, v0, weights=w0)
     keep = ~drop
-    sub = rc.lincal(
+    sub = lincal(
         vo[:, keep],
         ant1=small_layout.ant1[keep],
         ant2=small_layout.ant2[keep],
@@ -170,7 +176,7 @@ def test_zero_weight_is_the_same_as_dropping_the_baseline(small_layout):
 def test_groups_of_zero_weight_keep_their_start(small_layout):
     rng = np.random.default_rng(15)
     gt, vt = _truth(small_layout, rng)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.1)
+    vo = _perturb(model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.1)
     mask = cutoff_group_mask(small_layout, 3.0)
     assert not mask.all()
     v0 = _perturb(vt, rng, 0.05)
@@ -183,12 +189,12 @@ def test_groups_of_zero_weight_keep_their_start(small_layout):
 def test_negative_sign_baselines_are_equivalent(small_layout):
     rng = np.random.default_rng(16)
     gt, vt = _truth(small_layout, rng)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.1)
+    vo = _perturb(model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.1)
     flipped, data, flip = _flip_some(small_layout, vo, rng)
     assert flip.any() and (flipped.bl_sign < 0).any()
     # the flipped description models the flipped data identically
-    m1 = rc.model_visibilities(gt, vt, **_bl(small_layout))
-    m2 = rc.model_visibilities(gt, vt, **_bl(flipped))
+    m1 = model_visibilities(gt, vt, **_bl(small_layout))
+    m2 = model_visibilities(gt, vt, **_bl(flipped))
     np.testing.assert_allclose(np.where(flip, np.conj(m1), m1), m2, rtol=1e-14)
     a = _lincal(small_layout, vo, gt, vt)
     b = _lincal(flipped, data, gt, vt)
@@ -199,7 +205,7 @@ def test_negative_sign_baselines_are_equivalent(small_layout):
 def test_chunking_does_not_change_the_result(small_layout):
     rng = np.random.default_rng(17)
     gt, vt = _truth(small_layout, rng)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.1)
+    vo = _perturb(model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.1)
     a = _lincal(small_layout, vo, gt, vt, chunk=1)
     b = _lincal(small_layout, vo, gt, vt)
     np.testing.assert_allclose(a.gain, b.gain, atol=1e-13)
@@ -209,7 +215,7 @@ def test_chunking_does_not_change_the_result(small_layout):
 def test_max_iter_caps_and_reports(small_layout):
     rng = np.random.default_rng(18)
     gt, vt = _truth(small_layout, rng)
-    vo = _perturb(rc.model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.2)
+    vo = _perturb(model_visibilities(gt, vt, **_bl(small_layout)), rng, 0.2)
     res = _lincal(small_layout, vo, _perturb(gt, rng, 0.2), _perturb(vt, rng, 0.2), max_iter=2)
     assert np.all(res.n_iter == 2) and not res.converged.any()
     assert res.chisq_history.shape == (3, FREQS.size)
@@ -218,7 +224,7 @@ def test_max_iter_caps_and_reports(small_layout):
 def test_lincal_bad_input(small_layout):
     rng = np.random.default_rng(19)
     gt, vt = _truth(small_layout, rng)
-    vo = rc.model_visibilities(gt, vt, **_bl(small_layout))
+    vo = model_visibilities(gt, vt, **_bl(small_layout))
     with pytest.raises(ValueError, match="non-negative"):
         _lincal(small_layout, vo, gt, vt, weights=-np.ones(small_layout.n_bl))
     with pytest.raises(ValueError, match="weights must have shape"):
@@ -241,11 +247,11 @@ def test_lincal_bad_input(small_layout):
 def test_logcal_exact_on_redundant_data(small_layout):
     rng = np.random.default_rng(21)
     gt, vt = _truth(small_layout, rng, small_phase=True)
-    vo = rc.model_visibilities(gt, vt, **_bl(small_layout))
+    vo = model_visibilities(gt, vt, **_bl(small_layout))
     flipped, data, _ = _flip_some(small_layout, vo, rng)
     kw = dict(n_ant=small_layout.n_ant, n_group=small_layout.n_group)
-    gl, vl = rc.logcal(vo, **_bl(small_layout), antpos=small_layout.antpos, **kw)
-    ge, ve = rc.logcal(data, **_bl(flipped), **kw)  # eigendecomposition path, with s = -1
+    gl, vl = logcal(vo, **_bl(small_layout), antpos=small_layout.antpos, **kw)
+    ge, ve = logcal(data, **_bl(flipped), **kw)  # eigendecomposition path, with s = -1
     np.testing.assert_allclose(gl, ge, atol=1e-12)
     np.testing.assert_allclose(vl, ve, atol=1e-12)
     # minimum-norm constraint choice
@@ -269,12 +275,12 @@ def test_thermal_noise_monte_carlo_matches_table2_formula(small_layout):
     freqs = np.linspace(140e6, 160e6, 4)
     gt, vt = _truth(small_layout, rng, freqs, small_phase=True)
     gt, vt = np.tile(gt, (n_real, 1)), np.tile(vt, (n_real, 1))  # realisations as channels
-    model = rc.model_visibilities(gt, vt, **_bl(small_layout))
+    model = model_visibilities(gt, vt, **_bl(small_layout))
     sigma = np.abs(model) / snr
     vo = model + sigma * (rng.normal(size=model.shape) + 1j * rng.normal(size=model.shape))
     expected = thermal_gain_error(small_layout, np.ones(small_layout.n_group, bool)) / snr
     kw = dict(n_ant=small_layout.n_ant, n_group=small_layout.n_group, antpos=small_layout.antpos)
-    gl, vl = rc.logcal(vo, **_bl(small_layout), **kw)
+    gl, vl = logcal(vo, **_bl(small_layout), **kw)
     g_log, _ = _fix(small_layout, gl, vl, gt)
     res = _lincal(small_layout, vo, gt, vt, weights=1.0 / sigma**2)
     assert res.converged.all()
@@ -313,7 +319,7 @@ def test_fix_degeneracies_removes_a_degenerate_transformation(small_layout):
     v = vt * np.exp(-2 * eta[:, None] + 1j * (k @ small_layout.group_vector.T))
     # the transformed pair is an equally good solution
     np.testing.assert_allclose(
-        rc.model_visibilities(g, v, **_bl(small_layout)), rc.model_visibilities(gt, vt, **_bl(small_layout)), rtol=1e-12
+        model_visibilities(g, v, **_bl(small_layout)), model_visibilities(gt, vt, **_bl(small_layout)), rtol=1e-12
     )
     gf, vf = _fix(small_layout, g, v, gt)
     assert np.abs(gf / gt - 1).max() < 1e-12
@@ -328,8 +334,8 @@ def test_fix_degeneracies_keeps_model_visibilities(small_layout):
     flipped, _, _ = _flip_some(small_layout, np.zeros((1, small_layout.n_bl)), rng)
     gf, vf = _fix(small_layout, g, v, gt)
     for lay in (small_layout, flipped):
-        before = rc.model_visibilities(g, v, **_bl(lay))
-        after = rc.model_visibilities(gf, vf, **_bl(lay))
+        before = model_visibilities(g, v, **_bl(lay))
+        after = model_visibilities(gf, vf, **_bl(lay))
         np.testing.assert_allclose(after, before, rtol=1e-12)
     # the fixed gains have no degenerate component left relative to gt
     ratio = np.log(gf / gt)
@@ -344,10 +350,10 @@ def test_fix_degeneracies_keeps_model_visibilities(small_layout):
 def test_calibrate_cutoff_below_minimum_raises(small_layout):
     rng = np.random.default_rng(41)
     gt, vt = _truth(small_layout, rng)
-    vo = rc.model_visibilities(gt, vt, **_bl(small_layout))
+    vo = model_visibilities(gt, vt, **_bl(small_layout))
     minimum = minimum_cutoff(small_layout)
     with pytest.raises(ValueError, match=rf"minimum calibratable cutoff {minimum:.6g} x sep = .* m"):
-        rc.calibrate(vo, small_layout, weighting=Weighting.binary(minimum * 0.9), gain0=gt, vis0=vt, gain_ref=gt)
+        calibrate(vo, small_layout, weighting=Weighting.binary(minimum * 0.9), gain0=gt, vis0=vt, gain_ref=gt)
     with pytest.raises(ValueError, match="cutoff must be"):
         Weighting.binary("seven")
 
@@ -356,14 +362,14 @@ def test_calibrate_refuses_weights_outside_the_cutoff(small_layout):
     """The weights of calibrate are the weighting's finished ones: non-zero outside its cutoff is an error."""
     rng = np.random.default_rng(40)
     gt, vt = _truth(small_layout, rng)
-    vo = rc.model_visibilities(gt, vt, **_bl(small_layout))
+    vo = model_visibilities(gt, vt, **_bl(small_layout))
     cut3 = Weighting.from_name("cut3")
     outside = int(np.count_nonzero(cut3.baseline_weights(small_layout) == 0))
     assert outside > 0
     ones = np.ones(small_layout.n_bl)
     message = rf"non-zero on {outside} baseline\(s\) outside the cutoff of weighting 'cut3'"
     with pytest.raises(ValueError, match=message):
-        rc.calibrate(vo, small_layout, weighting=cut3, weights=ones, gain0=gt, vis0=vt, gain_ref=gt)
+        calibrate(vo, small_layout, weighting=cut3, weights=ones, gain0=gt, vis0=vt, gain_ref=gt)
 
 
 def test_calibrate_fills_excluded_groups(small_layout, monkeypatch):
@@ -372,13 +378,13 @@ def test_calibrate_fills_excluded_groups(small_layout, monkeypatch):
     flipped, _, flip = _flip_some(small_layout, np.zeros((1, small_layout.n_bl)), rng)
     # nonred.instrument.layout's rank test assumes bl_sign = +1; the flipped description
     # is the same array, so take its minimum cutoff from the original.
-    monkeypatch.setattr(rc.plan, "minimum_cutoff", lambda layout: minimum_cutoff(small_layout))
-    m = rc.model_visibilities(gt, vt, **_bl(flipped))
+    monkeypatch.setattr(redcal_plan, "minimum_cutoff", lambda layout: minimum_cutoff(small_layout))
+    m = model_visibilities(gt, vt, **_bl(flipped))
     cut = 3.0
     mask = cutoff_group_mask(flipped, cut)
     assert 0 < mask.sum() < mask.size
     # redundant data, perturbed start: everything recovered, including unsolved groups
-    ds = rc.calibrate(
+    ds = calibrate(
         m,
         flipped,
         weighting=Weighting.binary(cut),
@@ -399,22 +405,22 @@ def test_calibrate_fills_excluded_groups(small_layout, monkeypatch):
     np.testing.assert_array_equal(ds["freq"].values, FREQS)
     # non-redundant data: excluded groups hold the mean calibrated visibility
     vo = _perturb(m, rng, 0.1)
-    ds = rc.calibrate(vo, flipped, weighting=Weighting.binary(cut), gain0=gt, vis0=vt, gain_ref=gt)
+    ds = calibrate(vo, flipped, weighting=Weighting.binary(cut), gain0=gt, vis0=vt, gain_ref=gt)
     cal = vo / (ds["gain"].values[:, flipped.ant1] * np.conj(ds["gain"].values[:, flipped.ant2]))
     cal = np.where(flip, np.conj(cal), cal)
     for grp in np.flatnonzero(~mask)[:5]:
         members = flipped.bl_group == grp
         np.testing.assert_allclose(ds["vis_sol"].values[:, grp], cal[:, members].mean(axis=1), rtol=1e-12)
     # with no cutoff every group is solved and attrs say so
-    ds = rc.calibrate(vo, flipped, weighting=Weighting.from_name("nocut"), gain0=gt, vis0=vt, gain_ref=gt)
+    ds = calibrate(vo, flipped, weighting=Weighting.from_name("nocut"), gain0=gt, vis0=vt, gain_ref=gt)
     assert ds.attrs["cutoff"] == "none" and ds.attrs["n_group_used"] == flipped.n_group
 
 
 def test_calibrated_visibilities(small_layout):
     rng = np.random.default_rng(43)
     gt, vt = _truth(small_layout, rng)
-    vo = rc.model_visibilities(gt, vt, **_bl(small_layout))
-    cal = rc.calibrated_visibilities(vo, gt, small_layout.ant1, small_layout.ant2)
+    vo = model_visibilities(gt, vt, **_bl(small_layout))
+    cal = calibrated_visibilities(vo, gt, small_layout.ant1, small_layout.ant2)
     np.testing.assert_allclose(cal, vt[:, small_layout.bl_group], rtol=1e-13)
 
 
@@ -423,9 +429,9 @@ def test_calibrated_visibilities(small_layout):
 
 def test_relative_gain_error():
     g = np.array([[2.0 + 0j, 1j]])
-    np.testing.assert_allclose(rc.relative_gain_error(g, np.array([[1.0, 1.0]])), [[1.0, -1 + 1j]])
+    np.testing.assert_allclose(relative_gain_error(g, np.array([[1.0, 1.0]])), [[1.0, -1 + 1j]])
     with pytest.raises(ValueError, match="shape"):
-        rc.relative_gain_error(g, np.ones((2, 2)))
+        relative_gain_error(g, np.ones((2, 2)))
 
 
 def test_gain_error_delay_fraction_known_answers():
@@ -442,21 +448,21 @@ def test_gain_error_delay_fraction_known_answers():
         ]
     )
     g = g_true * (1 + err)
-    frac = rc.gain_error_delay_fraction(g, g_true, freqs, taper=None)
+    frac = gain_error_delay_fraction(g, g_true, freqs, taper=None)
     np.testing.assert_allclose(frac, [0.0, 1.0, 0.8], atol=1e-12)
-    frac = rc.gain_error_delay_fraction(g, g_true, freqs)  # Blackman-Harris: leakage < 1e-6
+    frac = gain_error_delay_fraction(g, g_true, freqs)  # Blackman-Harris: leakage < 1e-6
     np.testing.assert_allclose(frac, [0.0, 1.0, 0.8], atol=1e-6)
     ones = np.ones((n, 2), complex)
-    assert np.isnan(rc.gain_error_delay_fraction(ones, ones, freqs)).all()  # exactly zero error
+    assert np.isnan(gain_error_delay_fraction(ones, ones, freqs)).all()  # exactly zero error
     with pytest.raises(ValueError, match="evenly spaced"):
-        rc.gain_error_delay_fraction(g, g_true, freqs**1.01)
+        gain_error_delay_fraction(g, g_true, freqs**1.01)
 
 
 def test_northwest_antenna(hex3_layout):
-    i = rc.northwest_antenna(hex3_layout.antpos)
+    i = northwest_antenna(hex3_layout.antpos)
     np.testing.assert_allclose(hex3_layout.antpos[i, :2], [-14.6, np.sqrt(3) * 14.6])
     hera = build_layout(11, 14.6).antpos
-    j = rc.northwest_antenna(hera)
+    j = northwest_antenna(hera)
     top = hera[:, 1] >= hera[:, 1].max() - 1e-6
     assert top[j] and hera[j, 0] == hera[top, 0].min()
 
@@ -476,7 +482,7 @@ def test_gain_figures(hex3_layout):
     for k, name in enumerate(("half", "hera", "double")):
         g = gt * (1 + 1e-3 * (k + 1) * np.exp(2j * np.pi * FREQS / 7e6))[:, None]
         cals[name] = xr.Dataset({"gain": (("freq", "ant"), g)}, attrs={"sep": 7.3 * 2**k, "cutoff": "none"})
-    ant = rc.northwest_antenna(hex3_layout.antpos)
+    ant = northwest_antenna(hex3_layout.antpos)
     fig = fig03_gain_errors_by_array(cals, {n: truth for n in cals}, antenna={n: ant for n in cals}, freqs=FREQS)
     top, bottom = fig.axes[:2]
     assert len(top.get_lines()) == 3 + 1  # three arrays and the zero line

@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nonred.calibrate import redcal as rc
 from nonred.calibrate.redcal import _gauss_newton as gn
 from nonred.calibrate.redcal import linsys
+from nonred.calibrate.redcal.degeneracies import fix_degeneracies
+from nonred.calibrate.redcal.lincal import lincal
+from nonred.calibrate.redcal.model import model_visibilities
 from nonred.instrument.layout import cutoff_group_mask
 
 
@@ -75,7 +77,7 @@ def _problem(layout, seed):
     )
     vt = rng.normal(size=(freqs.size, layout.n_group)) + 1j * rng.normal(size=(freqs.size, layout.n_group))
     bl = dict(ant1=layout.ant1, ant2=layout.ant2, bl_group=layout.bl_group, bl_sign=layout.bl_sign)
-    vo = rc.model_visibilities(gt, vt, **bl)
+    vo = model_visibilities(gt, vt, **bl)
     vo = vo * (1 + 0.1 * (rng.normal(size=vo.shape) + 1j * rng.normal(size=vo.shape)))  # non-redundant
     return vo, gt, vt, bl
 
@@ -84,15 +86,15 @@ def test_reusing_the_factorisation_reaches_the_gauss_newton_minimum(small_layout
     """Chord steps (default) and a new factorisation at every step converge to the same minimum."""
     vo, gt, vt, bl = _problem(small_layout, 5)
     kw = dict(**bl, antpos=small_layout.antpos, gain0=gt, vis0=vt)
-    chord = rc.lincal(vo, **kw)
+    chord = lincal(vo, **kw)
     monkeypatch.setattr(gn, "REFRESH_ABOVE", 0.0)
-    newton = rc.lincal(vo, **kw)
+    newton = lincal(vo, **kw)
     assert chord.converged.all() and newton.converged.all()
     np.testing.assert_array_equal(newton.n_factor, newton.n_iter)  # rebuilt before every step
     assert np.all(chord.n_factor < chord.n_iter)
     fix = dict(gain_ref=gt, antpos=small_layout.antpos, group_vector=small_layout.group_vector)
-    g1, v1 = rc.fix_degeneracies(chord.gain, chord.vis, **fix)
-    g2, v2 = rc.fix_degeneracies(newton.gain, newton.vis, **fix)
+    g1, v1 = fix_degeneracies(chord.gain, chord.vis, **fix)
+    g2, v2 = fix_degeneracies(newton.gain, newton.vis, **fix)
     assert np.abs(g1 - g2).max() < 1e-10
     assert np.abs(v1 - v2).max() < 1e-10 * np.abs(vt).max()
     np.testing.assert_allclose(chord.chisq, newton.chisq, rtol=1e-12)
@@ -102,13 +104,13 @@ def test_a_stale_factorisation_still_converges(small_layout, monkeypatch):
     """With the matrices never rebuilt after the first step, lincal still converges (more slowly)."""
     vo, gt, vt, bl = _problem(small_layout, 6)
     kw = dict(**bl, antpos=small_layout.antpos, gain0=gt, vis0=vt)
-    ref = rc.lincal(vo, **kw)
+    ref = lincal(vo, **kw)
     monkeypatch.setattr(gn, "REFRESH_ABOVE", np.inf)
     monkeypatch.setattr(gn, "REFRESH_RATIO", np.inf)
-    stale = rc.lincal(vo, **kw, max_iter=300)
+    stale = lincal(vo, **kw, max_iter=300)
     assert stale.converged.all()
     assert np.all(stale.n_factor == 1) and np.all(stale.n_iter >= ref.n_iter)
     fix = dict(gain_ref=gt, antpos=small_layout.antpos, group_vector=small_layout.group_vector)
-    g1, _ = rc.fix_degeneracies(stale.gain, stale.vis, **fix)
-    g2, _ = rc.fix_degeneracies(ref.gain, ref.vis, **fix)
+    g1, _ = fix_degeneracies(stale.gain, stale.vis, **fix)
+    g2, _ = fix_degeneracies(ref.gain, ref.vis, **fix)
     assert np.abs(g1 - g2).max() < 1e-9

@@ -5,8 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nonred.calibrate import redcal as rc
 from nonred.calibrate.redcal import plan as plan_mod
+from nonred.calibrate.redcal.calibration import calibrate
+from nonred.calibrate.redcal.degeneracies import fix_degeneracies
+from nonred.calibrate.redcal.lincal import lincal
+from nonred.calibrate.redcal.logcal import logcal
+from nonred.calibrate.redcal.model import model_visibilities
+from nonred.calibrate.redcal.plan import RedcalPlan, calibration_plan
 from nonred.calibrate.weighting import Weighting
 from nonred.instrument.layout import cutoff_group_mask
 
@@ -97,7 +102,7 @@ def _problem(layout, seed=2019, n_freq=1):
         rng.normal(0, 0.2, layout.n_ant)[None] + 2j * np.pi * rng.normal(0, 0.5e-9, layout.n_ant)[None] * freqs[:, None]
     )
     vt = rng.normal(size=(n_freq, layout.n_group)) + 1j * rng.normal(size=(n_freq, layout.n_group))
-    vo = rc.model_visibilities(gt, vt, **_bl(layout))
+    vo = model_visibilities(gt, vt, **_bl(layout))
     vo = vo * (1 + 0.05 * (rng.normal(size=vo.shape) + 1j * rng.normal(size=vo.shape)))  # non-redundant
     w = rng.uniform(0.5, 2.0, layout.n_bl)
     return vo, gt, vt, w
@@ -106,8 +111,8 @@ def _problem(layout, seed=2019, n_freq=1):
 def test_lincal_matches_the_previous_implementation(small_layout):
     """The same minimum as lincal before this branch, to 1e-10 (gains and chi^2)."""
     vo, gt, vt, w = _problem(small_layout)
-    res = rc.lincal(vo, **_bl(small_layout), antpos=small_layout.antpos, gain0=gt, vis0=vt, weights=w)
-    g, _ = rc.fix_degeneracies(
+    res = lincal(vo, **_bl(small_layout), antpos=small_layout.antpos, gain0=gt, vis0=vt, weights=w)
+    g, _ = fix_degeneracies(
         res.gain, res.vis, gain_ref=gt, antpos=small_layout.antpos, group_vector=small_layout.group_vector
     )
     previous = np.array(_PREVIOUS_RE) + 1j * np.array(_PREVIOUS_IM)
@@ -119,23 +124,21 @@ def test_lincal_matches_the_previous_implementation(small_layout):
 def test_a_plan_reused_across_data_sets_gives_the_fresh_answer(small_layout):
     """One plan, two data sets (and new weight values of the same support): bit-identical to no plan."""
     mask = cutoff_group_mask(small_layout, 3.0)[small_layout.bl_group]
-    plan = rc.RedcalPlan.build(**_bl(small_layout), antpos=small_layout.antpos, weights=mask)
+    plan = RedcalPlan.build(**_bl(small_layout), antpos=small_layout.antpos, weights=mask)
     for seed in (1, 2):
         vo, gt, vt, w = _problem(small_layout, seed, n_freq=3)
         kw = dict(**_bl(small_layout), antpos=small_layout.antpos, gain0=gt, vis0=vt, weights=w * mask)
-        fresh = rc.lincal(vo, **kw)
-        planned = rc.lincal(vo, **kw, plan=plan)
+        fresh = lincal(vo, **kw)
+        planned = lincal(vo, **kw, plan=plan)
         assert fresh.converged.all()
         for name in ("gain", "vis", "chisq", "n_iter", "n_factor", "group_used"):
             np.testing.assert_array_equal(getattr(planned, name), getattr(fresh, name))
-        g_fresh = rc.logcal(
-            vo, **_bl(small_layout), n_ant=small_layout.n_ant, n_group=small_layout.n_group, weights=mask
-        )
-        g_plan = rc.logcal(
+        g_fresh = logcal(vo, **_bl(small_layout), n_ant=small_layout.n_ant, n_group=small_layout.n_group, weights=mask)
+        g_plan = logcal(
             vo, **_bl(small_layout), n_ant=small_layout.n_ant, n_group=small_layout.n_group, weights=mask, plan=plan
         )
         # with the plan logcal uses its degeneracy bases (as with antpos)
-        g_pos = rc.logcal(
+        g_pos = logcal(
             vo,
             **_bl(small_layout),
             n_ant=small_layout.n_ant,
@@ -149,14 +152,14 @@ def test_a_plan_reused_across_data_sets_gives_the_fresh_answer(small_layout):
 
 def test_a_plan_refuses_other_weights_or_baselines(small_layout):
     mask = cutoff_group_mask(small_layout, 3.0)[small_layout.bl_group]
-    plan = rc.RedcalPlan.build(**_bl(small_layout), antpos=small_layout.antpos, weights=mask)
+    plan = RedcalPlan.build(**_bl(small_layout), antpos=small_layout.antpos, weights=mask)
     vo, gt, vt, w = _problem(small_layout)
     kw = dict(antpos=small_layout.antpos, gain0=gt, vis0=vt, plan=plan)
     with pytest.raises(ValueError, match="support differs"):
-        rc.lincal(vo, **_bl(small_layout), weights=w, **kw)
+        lincal(vo, **_bl(small_layout), weights=w, **kw)
     other = dict(_bl(small_layout), ant1=small_layout.ant2, ant2=small_layout.ant1)
     with pytest.raises(ValueError, match="other baselines"):
-        rc.lincal(vo, **other, weights=w * mask, **kw)
+        lincal(vo, **other, weights=w * mask, **kw)
 
 
 def test_calibrate_with_a_plan_and_its_cache(small_layout, monkeypatch):
@@ -166,19 +169,19 @@ def test_calibrate_with_a_plan_and_its_cache(small_layout, monkeypatch):
     cut3 = Weighting.from_name("cut3")
     w = w * cut3.baseline_weights(small_layout)  # finished: zero outside the cutoff
     kw = dict(weighting=cut3, gain0=gt, vis0=vt, gain_ref=gt, weights=w)
-    first = rc.calibrate(vo, small_layout, **kw)
+    first = calibrate(vo, small_layout, **kw)
     assert len(plan_mod._CACHE) == 1
     np.testing.assert_array_equal(first["bl_weight"].values, w)
     cached = plan_mod.calibration_plan(small_layout, cut3, w)
     assert cached is next(iter(plan_mod._CACHE.values()))
-    again = rc.calibrate(vo, small_layout, **kw, plan=cached)
-    fresh = rc.calibrate(vo, small_layout, **kw, plan=rc.calibration_plan(small_layout, cut3, w, cache=False))
+    again = calibrate(vo, small_layout, **kw, plan=cached)
+    fresh = calibrate(vo, small_layout, **kw, plan=calibration_plan(small_layout, cut3, w, cache=False))
     for ds in (again, fresh):
         for name in first.data_vars:
             np.testing.assert_array_equal(ds[name].values, first[name].values)
     with pytest.raises(ValueError, match="another layout or cutoff"):
-        rc.calibrate(vo, small_layout, **dict(kw, weighting=Weighting.from_name("cut4")), plan=cached)
+        calibrate(vo, small_layout, **dict(kw, weighting=Weighting.from_name("cut4")), plan=cached)
     # the default weights are the weighting's own (ones inside the cutoff): the support of w, so the same plan
-    plain = rc.calibrate(vo, small_layout, weighting=cut3, gain0=gt, vis0=vt, gain_ref=gt)
+    plain = calibrate(vo, small_layout, weighting=cut3, gain0=gt, vis0=vt, gain_ref=gt)
     assert len(plan_mod._CACHE) == 1
     np.testing.assert_array_equal(plain["bl_weight"].values, cut3.baseline_weights(small_layout))

@@ -21,11 +21,10 @@ from nonred.config import (
     figure_scenarios,
     make_scenario,
     parse_axes,
-    parse_post,
     sweep_scenarios,
 )
 from nonred.figures import BY_KEY, FIGURES, figure_keys, figure_names
-from nonred.names import ConfigError
+from nonred.names import ConfigError, parse_post
 from nonred.report import captions
 from nonred.report.plots import make
 from nonred.study import plan

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-import nonred.calibrate.redcal as rc
 from nonred.analyse.metrics import redundancy_scatter
+from nonred.calibrate.redcal.model import model_visibilities
 from nonred.instrument import gains
 from nonred.instrument.antennas import AntennaErrors, draw_antennas, draw_gains
 from nonred.instrument.beams import C_LIGHT, power_beam
@@ -195,7 +195,7 @@ def test_one_gain_application():
     g = draw_gains(FREQS[:3], HEX3.n_ant, seed=2)
     v = rng.normal(size=(3, HEX3.n_group)) + 1j * rng.normal(size=(3, HEX3.n_group))
     oriented = np.where(HEX3.bl_sign < 0, np.conj(v[:, HEX3.bl_group]), v[:, HEX3.bl_group])
-    model = rc.model_visibilities(g, v, ant1=HEX3.ant1, ant2=HEX3.ant2, bl_group=HEX3.bl_group, bl_sign=HEX3.bl_sign)
+    model = model_visibilities(g, v, ant1=HEX3.ant1, ant2=HEX3.ant2, bl_group=HEX3.bl_group, bl_sign=HEX3.bl_sign)
     np.testing.assert_array_equal(model, apply_gains(oriented, g, HEX3.ant1, HEX3.ant2))
 
 

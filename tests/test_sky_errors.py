@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 from astropy.table import Table
 
-from nonred import sky
+from nonred.sky.readers import read_catalog
 
 HEADER = "name,ra_deg,dec_deg,flux_151mhz_jy,spectral_index\n"
 ROW = "GLEAM J100000-300000,150.0,-30.0,20.0,-0.8\n"
@@ -26,7 +26,7 @@ def _write(tmp_path: Path, name: str, text: str) -> Path:
 def _message(path: Path) -> str:
     """The ValueError message of reading ``path`` (and that it is not a pandas/astropy exception type)."""
     with pytest.raises(ValueError) as info:
-        sky.read_catalog(path)
+        read_catalog(path)
     assert type(info.value) is ValueError
     return str(info.value)
 
@@ -85,7 +85,7 @@ def test_missing_column_is_named(tmp_path, column):
 
 def test_name_column_is_optional(tmp_path):
     frame = pd.read_csv(io.StringIO(HEADER + ROW)).drop(columns="name")
-    cat = sky.read_catalog(_write(tmp_path, "noname.csv", frame.to_csv(index=False)))
+    cat = read_catalog(_write(tmp_path, "noname.csv", frame.to_csv(index=False)))
     assert list(cat["name"].values) == ["noname_0"]
 
 

@@ -216,3 +216,16 @@ def test_a_module_exports_only_what_it_defines(path):
     own, exported = _own_and_all(path)
     foreign = [name for name in exported if name not in own]
     assert not foreign, f"{path.relative_to(PACKAGE)} re-exports {foreign}: import them from their own module"
+
+
+@pytest.mark.parametrize(
+    "path", [p for p in module_files().values() if p.name == "__init__.py"], ids=lambda p: str(p.relative_to(PACKAGE))
+)
+def test_a_package_init_imports_no_module_of_the_package(path):
+    """A package's ``__init__`` is its docstring: importing one module (the diffuse sky's) loads no other.
+
+    (``nonred.sky`` once imported astropy.coordinates for every importer of a sky module, and
+    ``nonred.calibrate.redcal`` scipy.signal for every calibration job.)
+    """
+    own = sorted(imports_of(path, module=".".join(path.relative_to(PACKAGE.parent).parts[:-1])))
+    assert not own, f"{path.relative_to(PACKAGE)} imports {own}: import names from their own modules"

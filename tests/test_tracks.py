@@ -11,30 +11,28 @@ import yaml
 
 from nonred.analyse.pspec import cylindrical_power
 from nonred.analyse.signal import read_signal_table
+from nonred.calibrate.smoothing import smooth_track_gains
 from nonred.config import check_config, make_scenario, parse_axes
 from nonred.instrument.layout import build_layout
 from nonred.instrument.noise import HERA_T_INT_S, noise_rng, noise_std
 from nonred.names import ConfigError, weighting_kind
-from nonred.settings import NoiseLevel, Smoother, Track, read_settings
-from nonred.sky import read_catalog
+from nonred.reading import read_settings, read_track
+from nonred.settings import NoiseLevel, Smoother
+from nonred.sky.readers import read_catalog
 from nonred.study.plan import GROUP_COLUMNS, WINDOW_COLUMNS, study_plan, study_vis_tasks, study_window
 from nonred.study.tracks import (
     MAX_SNAPSHOTS,
-    smooth_track_gains,
     snapshot_fields,
     snapshot_lsts,
     snapshot_noise_rng,
     snapshot_times_s,
     track_integration_s,
 )
-from nonred.workflow.pipeline import (
-    calibrate_vis,
-    draw_instrument,
-    pspec_of,
-    simulate_snapshot,
-    smooth_cal,
-    study_rows,
-)
+from nonred.workflow.calibration import calibrate_vis
+from nonred.workflow.power import pspec_of
+from nonred.workflow.simulation import draw_instrument, simulate_snapshot
+from nonred.workflow.smoothing import smooth_cal
+from nonred.workflow.study_rows import study_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
@@ -130,7 +128,7 @@ def test_bad_tracks_name_the_key(spec, key):
 
 
 def test_max_snapshots_allowed():
-    assert Track.from_config("t", {"start_h": 0.0, "stop_h": 23.5, "step_min": 30.0}).lsts.size == MAX_SNAPSHOTS
+    assert read_track("t", {"start_h": 0.0, "stop_h": 23.5, "step_min": 30.0}).lsts.size == MAX_SNAPSHOTS
 
 
 def test_field_and_track_both_refused():

@@ -23,7 +23,7 @@ from nonred.instrument.polybeam import OUTLIER_STRETCH, poly_omega_p, poly_omega
 from nonred.instrument.uvbeam import UVBeamBeams, file_sha256  # noqa: E402
 from nonred.names import ConfigError, parse_errors  # noqa: E402
 from nonred.simulate.visibilities import simulate_redundant, simulate_scenario  # noqa: E402
-from nonred.workflow.pipeline import _omega_pp, nominal_omega_pp  # noqa: E402
+from nonred.workflow.power import _omega_pp, nominal_omega_pp  # noqa: E402
 
 HEX3 = build_layout(3, 14.6, split=False)  # 19 antennas
 FREQS = np.linspace(140e6, 160e6, 8)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nonred.calibrate.redcal import calibrate
+from nonred.calibrate.redcal.calibration import calibrate
 from nonred.calibrate.weighting import MIN_WEIGHT, Weighting, gaussian_weights
 from nonred.instrument.antennas import draw_antennas, draw_gains
 from nonred.instrument.layout import build_layout, cutoff_group_mask, minimum_cutoff

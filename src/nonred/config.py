@@ -44,7 +44,7 @@ from nonred.names import (
     weighting_kind,
 )
 from nonred.names import parse_axes as _parse_axes
-from nonred.settings import Band, read_settings
+from nonred.reading import read_band, read_settings
 
 __all__ = [
     "BEAMS",
@@ -57,7 +57,6 @@ __all__ = [
     "parse_axes",
     "check_axis_value",
     "post_suffix",
-    "parse_post",
     "check_errors_name",
     "check_uvbeam_config",
     "UVBEAM_FILE_KEY",
@@ -165,11 +164,6 @@ def post_suffix(**values: str) -> tuple[str, str]:
     )
 
 
-def parse_post(calaxes: str, psaxes: str = "") -> dict[str, str]:
-    """Inverse of :func:`post_suffix`: the cal and pspec axes (``smoothing``, ``filter``), defaults filled in."""
-    return {**_parse_axes(calaxes, axes=CAL_AXES), **_parse_axes(psaxes, axes=PSPEC_AXES)}
-
-
 def _axis_defaults(config: Mapping[str, Any]) -> dict[str, str]:
     """The paper's value of every axis: its default in the registry, the field's from ``sky.ra0_deg``."""
     return {a.key: default_field(config) if a.default is None else a.default for a in AXES}
@@ -248,7 +242,7 @@ def scenario_sigmas(config: Mapping[str, Any], errors: str, beam: str) -> dict[s
 
 def frequencies(config: Mapping[str, Any]) -> np.ndarray:
     """The frequency grid, Hz: ``numpy.linspace(start, stop, n_chan)`` (band edges inclusive; :class:`Band`)."""
-    return Band.from_config(config["frequency"]).freqs
+    return read_band(config["frequency"]).freqs
 
 
 @dataclass(frozen=True, order=True)

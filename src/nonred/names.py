@@ -65,6 +65,7 @@ import numpy as np
 from nonred.axes import AXES, EXCLUSIVE_AXES, FIELD_PATTERN, TOKEN_PATTERN, Axis, later_axes, stage_axes
 
 __all__ = [
+    "parse_post",
     "ConfigError",
     "DECIMAL_PATTERN",
     "format_decimal",
@@ -814,3 +815,11 @@ def _check_exclusive(values: Mapping[str, str], defaults: Mapping[str, str]) -> 
                 f"a scenario has a {one} or a {other}, never both: got {one} {values[one]!r} and "
                 f"{other} {values[other]!r} (a track's snapshots take their LSTs from config 'tracks')"
             )
+
+
+def parse_post(calaxes: str, psaxes: str = "") -> dict[str, str]:
+    """The cal and pspec axes (``smoothing``, ``filter``) of a name's suffixes, defaults filled in.
+
+    The inverse of :func:`nonred.config.post_suffix`.
+    """
+    return {**parse_axes(calaxes, axes=CAL_AXES), **parse_axes(psaxes, axes=PSPEC_AXES)}

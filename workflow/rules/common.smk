@@ -1,8 +1,10 @@
 # Shared definitions: scenario lists, code inputs and input functions.
-from nonred.config import figure_scenarios, paper_scenarios, parse_axes, parse_post
+from nonred.config import figure_scenarios, paper_scenarios, parse_axes
+from nonred.names import parse_post
 from nonred.config import DIFFUSE_FIGURES, diffuse_scenarios
 from nonred.names import SNAPSHOT_AXES_PATTERN, parse_field
-from nonred.settings import RULE_MEM_MB, as_params, read_settings
+from nonred.settings import RULE_MEM_MB, as_params
+from nonred.reading import read_settings
 from nonred.workflow.code import code_inputs
 
 #: The config's definitions, read and checked once (nonred.settings); rule params are the plain forms
@@ -140,7 +142,7 @@ def axis_params(wildcards):
 def instrument_params(wildcards):
     """What a simulating job draws its antennas and gains from: its ``{errors}``'s sigmas for its beam, the beam
     model (without the beam file, an input), the gain model, the outlier antenna (None unless its sigmas turn it
-    on) and the latitude (nonred.workflow.pipeline.draw_instrument)."""
+    on) and the latitude (nonred.workflow.simulation.draw_instrument)."""
     sigmas = SETTINGS.sigmas(wildcards.errors, wildcards.beam)
     return {
         "sigmas": sigmas,

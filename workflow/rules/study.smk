@@ -38,7 +38,7 @@ STUDY_FIGURES = figure_names("study")
 # One job per scenario: a single snapshot, or a time track (`_track-{name}`, config `tracks`) whose snapshots are
 # simulated and calibrated in memory in two passes (gains, then power spectra with the smoothed gains); a snapshot
 # is a track of one. Only the rows are written. Memory: one full-core snapshot (~1 GB), the gains, and the
-# snapshots' noise-free data kept for pass 2 (82 MB each, at most 1 GiB: nonred.workflow.pipeline.TRACK_CACHE_BYTES;
+# snapshots' noise-free data kept for pass 2 (82 MB each, at most 1 GiB: nonred.workflow.study_rows.TRACK_CACHE_BYTES;
 # longer tracks simulate each snapshot again instead).
 rule study_rows:
     input:

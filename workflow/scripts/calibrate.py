@@ -3,8 +3,8 @@
 from nonred.instrument.layout import layout_from_dataset
 from nonred.io import read_dataset, write_dataset
 from nonred.settings import Band, Calibration
-from nonred.workflow.jobs import scenario_attrs
-from nonred.workflow.pipeline import calibrate_vis, read_vis_for
+from nonred.workflow.calibration import calibrate_vis
+from nonred.workflow.jobs import read_vis_for, scenario_attrs
 from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)

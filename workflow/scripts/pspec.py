@@ -1,10 +1,10 @@
-"""Rule `pspec`: cylindrical delay power spectrum of the calibrated visibilities (nonred.workflow.pipeline.pspec_of)."""
+"""Rule `pspec`: cylindrical delay power spectrum of the calibrated visibilities (nonred.workflow.power.pspec_of)."""
 
 from nonred.instrument.layout import layout_from_dataset
 from nonred.io import read_dataset, write_dataset
 from nonred.settings import Band, DelayFilter, PowerSpectrum
-from nonred.workflow.jobs import scenario_attrs
-from nonred.workflow.pipeline import pspec_of, read_vis_for
+from nonred.workflow.jobs import read_vis_for, scenario_attrs
+from nonred.workflow.power import pspec_of
 from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)

@@ -1,9 +1,10 @@
-"""Rule `simulate`: non-redundant antennas, gains and visibilities of one scenario (nonred.workflow.pipeline)."""
+"""Rule `simulate`: non-redundant antennas, gains and visibilities of one scenario (nonred.workflow.simulation)."""
 
 from nonred.instrument.noise import noise_rng
 from nonred.io import write_dataset
-from nonred.workflow.jobs import scenario_attrs, snapshot_simulator
+from nonred.workflow.jobs import scenario_attrs
 from nonred.workflow.rules import start
+from nonred.workflow.simulation import snapshot_simulator
 
 log, config_hash = start(snakemake)
 p, wc = snakemake.params, snakemake.wildcards

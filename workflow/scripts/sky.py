@@ -3,7 +3,9 @@
 import numpy as np
 
 from nonred.io import write_dataset
-from nonred.sky import read_catalog, sky_label, synthetic_catalog
+from nonred.sky.catalog import sky_label
+from nonred.sky.readers import read_catalog
+from nonred.sky.synthetic import synthetic_catalog
 from nonred.workflow.rules import start
 
 log, config_hash = start(snakemake)

@@ -1,9 +1,9 @@
-"""Rule `smooth`: one calibration's gain solutions smoothed over frequency (nonred.workflow.pipeline.smooth_cal)."""
+"""Rule `smooth`: one calibration's gain solutions smoothed over frequency (nonred.workflow.smoothing.smooth_cal)."""
 
 from nonred.io import read_dataset, write_dataset
 from nonred.settings import Band, Smoother
-from nonred.workflow.pipeline import smooth_cal
 from nonred.workflow.rules import start
+from nonred.workflow.smoothing import smooth_cal
 
 log, config_hash = start(snakemake)
 cal = read_dataset(snakemake.input.cal)

@@ -1,8 +1,8 @@
 """Rule `study_rows`: every study task of one scenario (weighting, smoothing, filter), to its window metrics.
 
 A scenario is a single snapshot at its field or a time track (`_track-{name}`): a snapshot is a track of one
-(nonred.workflow.pipeline.study_rows). The snapshots are simulated in memory, each exactly as rule `simulate`
-would write it (nonred.workflow.jobs.snapshot_simulator at the snapshot's field, the noise of integration
+(nonred.workflow.study_rows.study_rows). The snapshots are simulated in memory, each exactly as rule `simulate`
+would write it (nonred.workflow.simulation.snapshot_simulator at the snapshot's field, the noise of integration
 nonred.study.tracks.track_integration_s from nonred.study.tracks.snapshot_noise_rng on a track, the noise level's
 from nonred.instrument.noise.noise_rng on a snapshot, which is snapshot 0's); no vis file is written or read
 (`snakemake results/vis/<name>.nc` still writes one on request).
@@ -14,9 +14,10 @@ import pandas as pd
 from nonred.io import read_dataset, write_csv
 from nonred.settings import Track
 from nonred.study.tracks import snapshot_noise_rng, track_integration_s
-from nonred.workflow.jobs import scenario_attrs, snapshot_simulator, study_settings
-from nonred.workflow.pipeline import study_rows
+from nonred.workflow.jobs import scenario_attrs
 from nonred.workflow.rules import start
+from nonred.workflow.simulation import snapshot_simulator
+from nonred.workflow.study_rows import study_rows, study_settings
 
 log, config_hash = start(snakemake)
 p, wc = snakemake.params, snakemake.wildcards

@@ -35,7 +35,10 @@ import numpy as np
 import scipy.signal.windows
 import xarray as xr
 
+from nonred.settings import Smoother
+
 __all__ = [
+    "smooth_track_gains",
     "SmoothResult",
     "dpss_basis",
     "fit_delay",
@@ -460,4 +463,41 @@ def smoothed_calibration(
         smooth_eigenval_cutoff=float(eigenval_cutoff),
         smooth_n_modes=int(res.n_modes),
     )
+    return out
+
+
+def smooth_track_gains(
+    gains: np.ndarray, freqs: np.ndarray, times_s: np.ndarray, smoother: Smoother | None
+) -> np.ndarray:
+    """A track's gain solutions smoothed as HERA does: over time (Gaussian), then over frequency (DPSS).
+
+    Parameters
+    ----------
+    gains : numpy.ndarray
+        Complex gain solutions, (n_time, n_freq, n_ant), degeneracies fixed.
+    freqs : numpy.ndarray
+        Channel frequencies, Hz.
+    times_s : numpy.ndarray
+        Snapshot times, s (:func:`snapshot_times_s`).
+    smoother : nonred.settings.Smoother or None
+        The smoother (its frequency part and/or ``time_fwhm_s``); None: the raw gains.
+
+    Returns
+    -------
+    numpy.ndarray
+        Smoothed gains, same shape: :func:`nonred.calibrate.smoothing.smooth_gains_time`
+        with ``time_fwhm_s`` if given (the identity for one snapshot), then
+        :func:`nonred.calibrate.smoothing.smooth_gains_freq` of each snapshot if the
+        smoother has a frequency part.
+    """
+    g = np.asarray(gains)
+    if g.ndim != 3:
+        raise ValueError(f"gains must be (n_time, n_freq, n_ant), got shape {g.shape}")
+    freq, fwhm = (None, None) if smoother is None else (smoother.freq_part, smoother.time_fwhm_s)
+    out = g.astype(np.complex128, copy=True)
+    if fwhm is not None and g.shape[0] > 1:
+        out = smooth_gains_time(out, np.asarray(times_s, dtype=float), fwhm_s=fwhm)
+    if freq is not None:
+        for k in range(out.shape[0]):
+            out[k] = smooth_gains_freq(out[k], freqs, **freq).gain
     return out

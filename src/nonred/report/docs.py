@@ -400,7 +400,7 @@ _STUDY_COST_HEADERS = ("slice", "jobs", "rows", "CPU (min)", "wall, sum over job
 def study_cost_rows(results: Path) -> list[dict[str, str]] | str:
     """The cost of each study slice from a run's study jobs' benchmark files (``results/benchmarks/study/*.tsv``).
 
-    :func:`nonred.study.plan.slice_costs` charges each job (rules ``study_vis``, ``study_track``) to its slices
+    :func:`nonred.study.plan.slice_costs` charges each job (rule ``study_rows``) to its slices
     in proportion to its rows, for its CPU time and its wall time.
 
     Returns
@@ -454,7 +454,7 @@ def study_cost_section(rows: list[dict[str, str]] | str) -> list[str]:
     if isinstance(rows, str):
         return lines + [rows, ""]
     lines += [
-        "One job per scenario (rules `study_vis`, `study_track`: simulation, calibration of every weighting, "
+        "One job per scenario (rule `study_rows`: simulation, calibration of every weighting, "
         "power spectra, window metrics); a job shared by slices is charged to each in proportion to its rows; "
         "`missing`: jobs without a benchmark file. With `-c2` two jobs run at a time, so the elapsed time is "
         "about half the wall sum (which, on a busy machine, also counts time spent waiting for a core). The same "

@@ -34,43 +34,8 @@ understands, e.g. "GLEAM, 126 sources > 15 Jy at 151 MHz").
 
 Direction cosines are ``(l, m, n)`` = (east, north, up) components of the unit
 vector towards the source in the local horizon frame.
+
+Each name is imported from the module that defines it (``from nonred.sky.geometry import field_sources``):
+this file imports nothing, so that importing one module of the package (the diffuse sky's, say) does not
+load astropy.coordinates for the others.
 """
-
-from __future__ import annotations
-
-from nonred.sky.astrometry import lst_time, source_lmn_astropy
-from nonred.sky.catalog import sky_label
-from nonred.sky.constants import (
-    FIELD_RA_DEG,
-    GLEAM_AREA_SR,
-    GLEAM_N_ABOVE_15JY,
-    HERA_HEIGHT_M,
-    HERA_LAT_DEG,
-    HERA_LON_DEG,
-    REF_FREQ,
-)
-from nonred.sky.geometry import above_horizon, field_sources, source_lmn, spectral_flux
-from nonred.sky.readers import read_catalog
-from nonred.sky.synthetic import gleam_mask, synthetic_catalog
-from nonred.sky.vizier import fetch_vizier_gleam
-
-__all__ = [
-    "REF_FREQ",
-    "HERA_LAT_DEG",
-    "HERA_LON_DEG",
-    "HERA_HEIGHT_M",
-    "FIELD_RA_DEG",
-    "GLEAM_N_ABOVE_15JY",
-    "GLEAM_AREA_SR",
-    "read_catalog",
-    "fetch_vizier_gleam",
-    "synthetic_catalog",
-    "gleam_mask",
-    "sky_label",
-    "spectral_flux",
-    "source_lmn",
-    "source_lmn_astropy",
-    "lst_time",
-    "above_horizon",
-    "field_sources",
-]

@@ -55,7 +55,6 @@ point sources are; only pixels with ``n > 0`` are simulated.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 import xarray as xr
@@ -63,12 +62,10 @@ from astropy import constants
 from astropy import units as u
 from astropy.coordinates import SkyCoord
 
+from nonred.settings import DiffuseSky
 from nonred.sky.constants import FIELD_RA_DEG, HERA_LAT_DEG
 from nonred.sky.geometry import above_horizon, source_lmn
 from nonred.streams import stream_rng
-
-if TYPE_CHECKING:  # nonred.settings reads the diffuse entries with this module: the type only
-    from nonred.settings import DiffuseSky
 
 __all__ = [
     "SYNCHROTRON_DEFAULTS",

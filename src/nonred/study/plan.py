@@ -544,7 +544,7 @@ def study_vis_weightings(plan: pd.DataFrame) -> dict[str, list[str]]:
 
 
 def study_vis_tasks(plan: pd.DataFrame) -> dict[str, list[list[str]]]:
-    """What one ``study_vis`` job computes: per vis file, its ``[weighting, smoothing, filter]`` triples.
+    """What one ``study_rows`` job computes: per vis file, its ``[weighting, smoothing, filter]`` triples.
 
     Each weighting is calibrated once; each smoothing of it (``none``: the
     raw solution) is applied to that solution, and each filter (``none``:
@@ -575,7 +575,7 @@ def study_window(plan: pd.DataFrame, rows: Mapping[str, pd.DataFrame]) -> pd.Dat
     plan : pandas.DataFrame
         :func:`study_plan` (its ``slice, vis_stem, weighting, stem`` columns are used).
     rows : mapping
-        vis_stem -> the rows one ``study_vis`` job wrote (one per weighting; other columns kept).
+        vis_stem -> the rows one ``study_rows`` job wrote (one per weighting; other columns kept).
 
     Returns
     -------
@@ -836,8 +836,8 @@ def require_columns(frame: pd.DataFrame, columns: Iterable[str], *, name: str) -
 def slice_costs(window: pd.DataFrame, job_seconds: Mapping[str, float]) -> pd.DataFrame:
     """The measured cost of each slice of a study, from the study jobs' benchmark files.
 
-    Each scenario (``vis_stem``) is one job (rule ``study_vis`` or
-    ``study_track``, which simulate in memory: the job's time includes the
+    Each scenario (``vis_stem``) is one job (rule ``study_rows``, which
+    simulates in memory: the job's time includes the
     simulation); a job shared by several slices (or rows) is charged to each
     row in proportion: its seconds are split evenly over the rows of
     ``window`` it computed.

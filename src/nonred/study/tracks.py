@@ -9,10 +9,10 @@ scenario axis, ``_track-{name}`` in the stem in place of the field
 same gains and the same noise level; only the sky moves (each snapshot sees
 the sources of its own field). Each snapshot is calibrated on its own (per
 weighting), the gains are smoothed over time and/or frequency
-(:func:`smooth_track_gains`), and the power spectrum of the track is the
+(:func:`nonred.calibrate.smoothing.smooth_track_gains`), and the power spectrum of the track is the
 average over its snapshots of their delay power spectra, each formed from
 the snapshot's data calibrated with its smoothed gains
-(:func:`nonred.workflow.pipeline.study_rows`, which computes a single snapshot as a track of one).
+(:func:`nonred.workflow.study_rows.study_rows`, which computes a single snapshot as a track of one).
 
 Noise
 -----
@@ -52,16 +52,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from nonred.calibrate.smoothing import smooth_gains_freq, smooth_gains_time
 from nonred.instrument.noise import HERA_T_INT_S, noise_rng
 from nonred.names import ConfigError, format_field
-
-if TYPE_CHECKING:  # nonred.settings reads tracks with this module: the type only, no import cycle
-    from nonred.settings import Smoother
 
 __all__ = [
     "MAX_SNAPSHOTS",
@@ -70,7 +66,6 @@ __all__ = [
     "snapshot_times_s",
     "track_integration_s",
     "snapshot_noise_rng",
-    "smooth_track_gains",
 ]
 
 #: The most snapshots a track may have (memory and run time grow with it).
@@ -182,40 +177,3 @@ def snapshot_noise_rng(seed: int, k: int) -> np.random.Generator:
         raise ValueError(f"snapshot index must be a non-negative integer, got {k!r}")
     rng = noise_rng(seed)
     return rng if k == 0 else np.random.Generator(rng.bit_generator.jumped(int(k)))
-
-
-def smooth_track_gains(
-    gains: np.ndarray, freqs: np.ndarray, times_s: np.ndarray, smoother: Smoother | None
-) -> np.ndarray:
-    """A track's gain solutions smoothed as HERA does: over time (Gaussian), then over frequency (DPSS).
-
-    Parameters
-    ----------
-    gains : numpy.ndarray
-        Complex gain solutions, (n_time, n_freq, n_ant), degeneracies fixed.
-    freqs : numpy.ndarray
-        Channel frequencies, Hz.
-    times_s : numpy.ndarray
-        Snapshot times, s (:func:`snapshot_times_s`).
-    smoother : nonred.settings.Smoother or None
-        The smoother (its frequency part and/or ``time_fwhm_s``); None: the raw gains.
-
-    Returns
-    -------
-    numpy.ndarray
-        Smoothed gains, same shape: :func:`nonred.calibrate.smoothing.smooth_gains_time`
-        with ``time_fwhm_s`` if given (the identity for one snapshot), then
-        :func:`nonred.calibrate.smoothing.smooth_gains_freq` of each snapshot if the
-        smoother has a frequency part.
-    """
-    g = np.asarray(gains)
-    if g.ndim != 3:
-        raise ValueError(f"gains must be (n_time, n_freq, n_ant), got shape {g.shape}")
-    freq, fwhm = (None, None) if smoother is None else (smoother.freq_part, smoother.time_fwhm_s)
-    out = g.astype(np.complex128, copy=True)
-    if fwhm is not None and g.shape[0] > 1:
-        out = smooth_gains_time(out, np.asarray(times_s, dtype=float), fwhm_s=fwhm)
-    if freq is not None:
-        for k in range(out.shape[0]):
-            out[k] = smooth_gains_freq(out[k], freqs, **freq).gain
-    return out

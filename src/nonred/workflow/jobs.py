@@ -1,32 +1,25 @@
-"""A job's scenario: its file attributes and, for the simulating rules, its snapshot simulator."""
+"""A job's scenario as file attributes (every axis, from the rule's wildcards and params), and its vis input read."""
 
 from __future__ import annotations
 
-import logging
-from collections.abc import Callable, Mapping
-from functools import partial
+from pathlib import Path
 from typing import Any
 
-from nonred.config import parse_post
-from nonred.instrument.layout import layout_from_dataset
-from nonred.io import read_dataset
-from nonred.names import weighting_kind
-from nonred.settings import (
-    Band,
-    BeamModel,
-    Calibration,
-    DelayFilter,
-    GainModel,
-    GainStructure,
-    NoiseLevel,
-    PolyOutlier,
-    PowerSpectrum,
-    Smoother,
-    WindowMetrics,
-)
-from nonred.workflow.pipeline import draw_instrument, simulate_snapshot
+import xarray as xr
 
-__all__ = ["scenario_attrs", "snapshot_simulator", "study_settings"]
+from nonred.io import read_dataset
+from nonred.names import parse_post, weighting_kind
+from nonred.settings import Band
+
+__all__ = ["STEP_VARIABLES", "read_vis_for", "scenario_attrs"]
+
+#: The variables of a vis file each step reads (the others, e.g. ``vis_true``
+#: for a noise-free calibration, are not needed).
+STEP_VARIABLES = {
+    "calibrate": ("vis_obs", "gain_true", "vis_redundant", "gain_structure"),
+    "pspec": ("vis_obs",),
+    "pspec_noise": ("vis_true", "gain_true"),
+}
 
 
 def scenario_attrs(wildcards: Any, axes: dict[str, Any]) -> dict[str, Any]:
@@ -71,81 +64,20 @@ def scenario_attrs(wildcards: Any, axes: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def snapshot_simulator(snakemake: Any, log: logging.Logger | None = None) -> tuple[Any, Callable[..., Any]]:
-    """The layout of a simulating rule and its scenario's snapshot simulator (rules simulate and study_rows).
+def read_vis_for(path: str | Path, step: str, *, band: Band | None = None) -> xr.Dataset:
+    """Read the variables of a vis file that ``step`` (``calibrate`` or ``pspec``) uses.
 
-    Reads the rule's inputs ``layout``, ``catalog``, ``diffuse`` (when the
-    scenario has a diffuse sky) and ``beam_file`` (beam ``uvbeam``), rebuilds
-    the band, the instrument's settings and the scenario's axes from the
-    params ``band``, ``instrument`` and ``axes`` (plain forms of
-    :mod:`nonred.settings` objects) and draws the scenario's antennas and gains
-    once (:func:`nonred.workflow.pipeline.draw_instrument`).
-
-    Returns
-    -------
-    layout : nonred.instrument.layout.Layout
-    simulate : callable
-        :func:`nonred.workflow.pipeline.simulate_snapshot` with everything but
-        ``field`` (and the optional ``noise_integration_s``, ``rng``,
-        ``attrs``) bound: ``simulate(field=..., rng=...)`` -> vis dataset.
+    With thermal noise (attribute ``noise_std > 0``) the power spectrum also
+    needs ``vis_true`` and ``gain_true`` (see :func:`pspec_of`), which are
+    then read as well. With ``band`` (the rules pass it), a file whose
+    frequency grid is not the band's is refused (:meth:`nonred.settings.Band.check_grid`):
+    it was written under another config.
     """
-    p, wc = snakemake.params, snakemake.wildcards
-    band = Band.from_params(p.band)
-    inst = p.instrument
-    beam_model = BeamModel.from_params(inst["beam"])
-    freqs = band.freqs
-    layout = layout_from_dataset(read_dataset(snakemake.input.layout))
-    catalog = read_dataset(snakemake.input.catalog)
-    diffuse = None
-    if p.axes.get("diffuse"):
-        diffuse = read_dataset(snakemake.input.diffuse[0])
-        band.check_grid(diffuse["freq"].values, what=f"diffuse sky file {snakemake.input.diffuse[0]}")
-    beam_file = snakemake.input.beam_file[0] if snakemake.input.get("beam_file") else None
-    instrument = draw_instrument(
-        layout,
-        freqs,
-        beam=wc.beam,
-        sigmas=inst["sigmas"],
-        seed=int(wc.seed),
-        beam_model=beam_model,
-        gains=GainModel.from_params(inst["gains"]),
-        structure=GainStructure.from_params(p.axes["gains"]),
-        outlier=PolyOutlier.from_params(inst["outlier"]),
-        beam_file=beam_file,
-        log=log,
-    )
-    simulate = partial(
-        simulate_snapshot,
-        layout,
-        catalog,
-        instrument,
-        freqs=freqs,
-        beam=wc.beam,
-        beam_model=beam_model,
-        lat_deg=float(inst["lat_deg"]),
-        noise=NoiseLevel.from_params(p.axes["noise"]),
-        diffuse=diffuse,
-        log=log,
-    )
-    return layout, simulate
-
-
-def study_settings(params: Mapping[str, Any]) -> dict[str, Any]:
-    """The settings of a study job, rebuilt from its ``params.study`` (rule study_rows).
-
-    Returns
-    -------
-    dict
-        The keyword arguments of :func:`nonred.workflow.pipeline.study_rows` besides the simulator, times,
-        layout, signal, tasks, beam and log:
-        ``aperture``, ``calibration``, ``pspec``, ``metrics``, ``smoothers`` and ``filters`` (those the
-        tasks name) as :mod:`nonred.settings` objects.
-    """
-    return {
-        "aperture": float(params["aperture"]),
-        "calibration": Calibration.from_params(params["calibration"]),
-        "pspec": PowerSpectrum.from_params(params["pspec"]),
-        "metrics": WindowMetrics.from_params(params["metrics"]),
-        "smoothers": {name: Smoother.from_params(s) for name, s in params["smoothers"].items()},
-        "filters": {name: DelayFilter.from_params(f) for name, f in params["filters"].items()},
-    }
+    if step not in ("calibrate", "pspec"):
+        raise ValueError(f"unknown step {step!r}: expected 'calibrate' or 'pspec'")
+    vis = read_dataset(path, variables=STEP_VARIABLES[step])
+    if band is not None:
+        band.check_grid(vis["freq"].values, what=f"vis file {Path(path).name}")
+    if step == "pspec" and float(vis.attrs.get("noise_std", 0.0)) > 0:
+        vis = vis.merge(read_dataset(path, variables=STEP_VARIABLES["pspec_noise"]), combine_attrs="override")
+    return vis

@@ -47,8 +47,7 @@ set-threads:
   pspec: 1
   export_vis: 1
   export_cal: 1
-  study_vis: 1
-  study_track: 1
+  study_rows: 1
 
 set-resources:
   layout: {mem_mb: 500, runtime: 5}
@@ -73,12 +72,11 @@ set-resources:
   fig12_cutoff_comparison: {mem_mb: 1000, runtime: 5}
   export_vis: {mem_mb: 2000, runtime: 10}
   export_cal: {mem_mb: 1000, runtime: 5}
-  # study_vis: one snapshot scenario simulated in memory, up to 13 weightings (calibrate + pspec + metrics
-  # each); full core, 109 jobs of `snakemake -c2 study` (2026-12-16): 10-86 s wall, peak 0.64-0.89 GB
-  study_vis: {mem_mb: 2500, runtime: 30}
-  # study_track: one time track simulated and calibrated in memory (5 snapshots, up to 13 weightings x 3
-  # tasks; the snapshots' noise-free data kept between the passes): 18 jobs, 92-444 s wall, peak 0.87-1.14 GB
-  study_track: {mem_mb: 3000, runtime: 60}
+  # study_rows: one scenario simulated in memory, up to 13 weightings (calibrate + pspec + metrics each); a
+  # track's snapshots' noise-free data kept between its two passes. Measured in the full study (2026-12-16):
+  # snapshots 10-86 s wall, peak 0.64-0.89 GB; 5-snapshot tracks 92-444 s, peak 0.87-1.14 GB. The runtime is
+  # the rule's own (30 min for a snapshot, 10 min per snapshot of a track).
+  study_rows: {mem_mb: 3000}
   redundancy_metrics: {mem_mb: 3000, runtime: 10}
   gain_metrics: {mem_mb: 3000, runtime: 10}
 

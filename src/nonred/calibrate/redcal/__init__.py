@@ -46,32 +46,8 @@ non-zero weight, the cutoff) is built once in a :class:`RedcalPlan`
 (:func:`calibration_plan` for :func:`calibrate`) and passed to
 :func:`lincal`, :func:`logcal` and :func:`calibrate` for every data set of
 a track (see :mod:`nonred.calibrate.redcal.plan`).
+
+Each name is imported from the module that defines it (``from nonred.calibrate.redcal.calibration import
+calibrate``, ``...lincal import lincal``): this file imports nothing, so that a job that runs only the
+solver does not load the diagnostics' scipy.signal.
 """
-
-from nonred.calibrate.redcal._arrays import CHUNK_BYTES
-from nonred.calibrate.redcal._gauss_newton import MAX_HALVINGS
-from nonred.calibrate.redcal._lincal import LincalResult, lincal
-from nonred.calibrate.redcal._logcal import logcal
-from nonred.calibrate.redcal.calibration import calibrate
-from nonred.calibrate.redcal.degeneracies import fix_degeneracies
-from nonred.calibrate.redcal.diagnostics import gain_error_delay_fraction, northwest_antenna, relative_gain_error
-from nonred.calibrate.redcal.model import calibrated_visibilities, model_visibilities
-from nonred.calibrate.redcal.plan import CalibrationPlan, RedcalPlan, calibration_plan
-
-__all__ = [
-    "CHUNK_BYTES",
-    "MAX_HALVINGS",
-    "LincalResult",
-    "RedcalPlan",
-    "CalibrationPlan",
-    "calibration_plan",
-    "model_visibilities",
-    "calibrated_visibilities",
-    "logcal",
-    "lincal",
-    "fix_degeneracies",
-    "calibrate",
-    "relative_gain_error",
-    "gain_error_delay_fraction",
-    "northwest_antenna",
-]

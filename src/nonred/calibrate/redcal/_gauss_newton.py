@@ -3,7 +3,7 @@
 Notation (per channel, ``s = +1`` baselines ``b = (i, j, g)``): ``c_b = g_i
 conj(g_j)``, model ``m_b = c_b V_g``, residual ``r_b = d_b - m_b``, weights
 ``w_b``. The step is ``dg_i = g_i eps_i``, ``eps = alpha + i beta``, and
-``dV_g``; see the docstring of :mod:`nonred.calibrate.redcal._lincal` for the derivation.
+``dV_g``; see the docstring of :mod:`nonred.calibrate.redcal.lincal` for the derivation.
 
 All arrays have one row per channel still iterating; the rows of a
 :class:`ChunkState` are dropped as channels stop (:meth:`ChunkState.keep`).
@@ -267,7 +267,7 @@ def accept(st: ChunkState, step: Step, rows: np.ndarray, t: np.ndarray, chi_new:
 
 
 def converged(dchi: np.ndarray, chi_old: np.ndarray, floor: np.ndarray, update: np.ndarray, tol: float) -> np.ndarray:
-    """Convergence test of an accepted step (see :mod:`nonred.calibrate.redcal._lincal`)."""
+    """Convergence test of an accepted step (see :mod:`nonred.calibrate.redcal.lincal`)."""
     denom = np.maximum(chi_old, floor)
     rel = np.divide(np.abs(dchi), denom, out=np.zeros(dchi.size), where=denom > 0)
     return (rel < tol) & (update < tol)

@@ -12,8 +12,8 @@ import numpy as np
 import xarray as xr
 
 from nonred.calibrate.redcal._arrays import as_vis, as_weights, chunks, orient, rows_of
-from nonred.calibrate.redcal._lincal import LincalResult, lincal
 from nonred.calibrate.redcal.degeneracies import fix_degeneracies
+from nonred.calibrate.redcal.lincal import LincalResult, lincal
 from nonred.calibrate.redcal.linsys import spsum
 from nonred.calibrate.redcal.model import calibrated_visibilities
 from nonred.calibrate.redcal.plan import CalibrationPlan, calibration_plan, layout_key

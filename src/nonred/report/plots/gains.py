@@ -18,7 +18,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from nonred.calibrate.redcal import relative_gain_error
+from nonred.calibrate.redcal.diagnostics import relative_gain_error
 from nonred.names import as_cutoff, weighting_label
 from nonred.report.plots.style import new_figure
 

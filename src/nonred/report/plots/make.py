@@ -17,7 +17,7 @@ import pandas as pd
 import xarray as xr
 from matplotlib.figure import Figure
 
-from nonred.calibrate.redcal import northwest_antenna
+from nonred.calibrate.redcal.diagnostics import northwest_antenna
 from nonred.figures import FIGURES as REGISTRY
 from nonred.instrument.layout import layout_from_dataset
 from nonred.io import read_dataset

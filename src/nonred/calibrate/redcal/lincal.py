@@ -141,7 +141,7 @@ def lincal(
     The formulation (Eq. 9-13 in the ``(alpha, beta)`` parametrisation), the
     reuse of the factorisations, the treatment of the degeneracies, the step
     control and the convergence test are described in the docstring of
-    :mod:`nonred.calibrate.redcal._lincal`; in short, a channel has converged when an
+    :mod:`nonred.calibrate.redcal.lincal`; in short, a channel has converged when an
     accepted step changed ``chi^2`` (relative) and the solution (largest
     relative update) by less than ``tol``.
 
