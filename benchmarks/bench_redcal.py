@@ -201,7 +201,7 @@ def time_lincal(layout, data, cutoff, label, rates, target, repeat=3, figures=No
 
     The spread of the runs shows how busy the machine is (the first run of
     the process also loads the compiled kernels). Each timed call builds its
-    own :class:`nonred.calibrate.redcal.RedcalPlan`; the time of building one, and the
+    own :class:`nonred.calibrate.redcal.plan.RedcalPlan`; the time of building one, and the
     fastest call with one plan shared by the ``repeat`` calls (as a time
     track does), are printed after the floor. With ``figures`` (a list), the
     best wall time, its CPU time and the ratio to the floor are appended to it.

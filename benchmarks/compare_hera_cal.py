@@ -5,10 +5,10 @@ the same baselines (the 6x-cutoff subset of the HERA core by default), the
 same starting point (true gains and error-free unique visibilities) and the
 same convergence criterion (``1e-10``). For each solver the script reports
 wall time, iterations, the final ``chi^2 = sum_b |V_obs_b - model_b|^2`` over
-the used baselines (computed here, with :func:`nonred.calibrate.redcal.model_visibilities`,
+the used baselines (computed here, with :func:`nonred.calibrate.redcal.model.model_visibilities`,
 from each solution, so the definition is identical), and -- after moving both
 solutions along the degeneracies to the true gains with
-:func:`nonred.calibrate.redcal.fix_degeneracies` -- the largest relative difference
+:func:`nonred.calibrate.redcal.degeneracies.fix_degeneracies` -- the largest relative difference
 between the gain solutions.
 
 hera_cal is an optional, external package: it is imported inside

@@ -1,7 +1,7 @@
 """Values the schema accepts but no job could use are refused when the config is read, naming the key.
 
 Each case is checked on :func:`nonred.config.check_config` (what the Snakefile runs before any job:
-:func:`nonred.settings.read_settings`); ``test_snakemake_refuses_before_any_job`` runs Snakemake on one of them in a
+:func:`nonred.reading.read_settings`); ``test_snakemake_refuses_before_any_job`` runs Snakemake on one of them in a
 temporary copy of the repository and finds nothing written. The frequency grid of a rule's input is checked
 where the input is read (:func:`nonred.workflow.jobs.read_vis_for`).
 """

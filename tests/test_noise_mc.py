@@ -17,7 +17,7 @@ would give each baseline its own S/N). Noise ``N = 0.01`` Jy (S/N = 100)
 is added by :func:`nonred.simulate.visibilities.simulate_scenario`, the pipeline's
 simulation, and every channel is an independent calibration problem, so
 the ``R`` channels are ``R`` realisations. Calibration is
-:func:`nonred.calibrate.redcal.calibrate` from the true start with uniform weights.
+:func:`nonred.calibrate.redcal.calibration.calibrate` from the true start with uniform weights.
 
 Statistics. With R = 300 the std of one antenna has a relative error of
 ``1/sqrt(2 (R-1)) = 4.1 %``; the median over 85 antennas scattered by

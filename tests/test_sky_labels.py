@@ -1,4 +1,4 @@
-"""The plain-words sky description: catalogue attribute ``label`` and :func:`nonred.sky.sky_label`."""
+"""The plain-words sky description: catalogue attribute ``label`` and :func:`nonred.sky.catalog.sky_label`."""
 
 from __future__ import annotations
 

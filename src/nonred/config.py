@@ -482,7 +482,7 @@ def check_config(config: Mapping[str, Any]) -> None:
 
     The config's definitions (band, beam, noise levels, gain structures,
     smoothers, delay filters, tracks, diffuse skies, error sets and poly
-    levels) are read and checked by :func:`nonred.settings.read_settings`, the one
+    levels) are read and checked by :func:`nonred.reading.read_settings`, the one
     reading the rules' params come from too; besides that:
 
     - ``figure_seed`` one of ``seeds``;

@@ -374,7 +374,7 @@ def gain_metrics(cal: xr.Dataset, vis: xr.Dataset, *, delay_min: float = 200e-9)
         ``rms_gain_error``: rms of ``|g / g_true - 1|`` over antennas and
         frequency; ``frac_high_delay``: median over antennas of the fraction
         of the gain error's power above ``delay_min``
-        (:func:`nonred.calibrate.redcal.gain_error_delay_fraction`).
+        (:func:`nonred.calibrate.redcal.diagnostics.gain_error_delay_fraction`).
     """
     gain = cal["gain"].transpose("freq", "ant").values
     truth = vis["gain_true"].transpose("freq", "ant").values

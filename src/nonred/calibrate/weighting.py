@@ -25,7 +25,7 @@ and give a solution of their own (tests/test_weighting.py).
 A weighting is read from its name once, into a :class:`Weighting`, which
 builds the finished per-baseline weights (the Gaussian or ones, over the
 noise variance, zero outside a binary cutoff) and carries the cutoff that
-:func:`nonred.calibrate.redcal.calibrate` checks against the minimum
+:func:`nonred.calibrate.redcal.calibration.calibrate` checks against the minimum
 calibratable one. Nothing downstream parses the name or applies the cutoff again.
 """
 
@@ -140,7 +140,7 @@ class Weighting:
             The Gaussian weights (``gaussian``) or ones, over the noise
             variance, times the cutoff mask (zero outside a ``binary``
             cutoff, inclusive at X sep): exactly the ``bl_weight`` that
-            :func:`nonred.calibrate.redcal.calibrate` solves with and records.
+            :func:`nonred.calibrate.redcal.calibration.calibrate` solves with and records.
 
         Raises
         ------

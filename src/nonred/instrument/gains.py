@@ -2,7 +2,7 @@
 
 One function, used both where the simulator corrupts the true visibilities
 (:func:`nonred.simulate.visibilities.simulate_scenario`) and where redundant
-calibration forms its model (:func:`nonred.calibrate.redcal.model_visibilities`),
+calibration forms its model (:func:`nonred.calibrate.redcal.model.model_visibilities`),
 so the two apply the gains with the same products in the same order. It
 needs numpy only, so neither side imports the other.
 """

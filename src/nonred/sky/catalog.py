@@ -109,7 +109,7 @@ def sky_label(catalog: xr.Dataset, *, n_above: int | None = None) -> str:
     Parameters
     ----------
     catalog : xarray.Dataset
-        Catalogue from :func:`~nonred.sky.read_catalog`,
+        Catalogue from :func:`~nonred.sky.readers.read_catalog`,
         :func:`~nonred.sky.synthetic_catalog` or
         :func:`~nonred.sky.fetch_vizier_gleam`. One without a ``label``
         attribute (written by an older version) is described as a

@@ -142,7 +142,7 @@ def field_sources(
     Parameters
     ----------
     catalog : xarray.Dataset
-        Catalogue as returned by :func:`~nonred.sky.read_catalog` or
+        Catalogue as returned by :func:`~nonred.sky.readers.read_catalog` or
         :func:`~nonred.sky.synthetic_catalog` (its ``ref_freq`` attribute is
         honoured, 151 MHz if absent).
     freqs : array_like, shape (n_freq,)

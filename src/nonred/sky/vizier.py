@@ -103,7 +103,7 @@ def fetch_vizier_gleam(
     Returns
     -------
     xarray.Dataset
-        The catalogue, as returned by :func:`~nonred.sky.read_catalog` on the
+        The catalogue, as returned by :func:`~nonred.sky.readers.read_catalog` on the
         cache, with ``label`` "GLEAM, ...".
 
     Raises

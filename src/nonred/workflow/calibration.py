@@ -34,7 +34,7 @@ def calibrate_vis(
     weights are the weighting's finished ones
     (:meth:`nonred.calibrate.weighting.Weighting.baseline_weights`, over the noise
     variance when the data are noisy, zero outside a binary cutoff), returned by
-    :func:`nonred.calibrate.redcal.calibrate` as ``bl_weight``. If the
+    :func:`nonred.calibrate.redcal.calibration.calibrate` as ``bl_weight``. If the
     true gains carry a spectral structure that the calibration does not track (``gain_structure`` with
     ``gain_structure_tracked = 0``), only the smooth part is kept in the
     solution, so that the structure stays in the calibrated data.
@@ -58,7 +58,7 @@ def calibrate_vis(
     Returns
     -------
     xarray.Dataset
-        The cal dataset of :func:`nonred.calibrate.redcal.calibrate` (``bl_weight`` in Jy-2 for noisy data).
+        The cal dataset of :func:`nonred.calibrate.redcal.calibration.calibrate` (``bl_weight`` in Jy-2 for noisy data).
     """
     noise = float(vis.attrs.get("noise_std", 0.0))
     weighting = Weighting.from_name(cut)

@@ -80,7 +80,7 @@ def calibrate(
     vis_units : str
         Units of ``vis_obs`` (``vis_sol`` gets them, ``chisq`` their square).
     plan : CalibrationPlan, optional
-        :func:`nonred.calibrate.redcal.calibration_plan` of ``(layout, weighting,
+        :func:`nonred.calibrate.redcal.plan.calibration_plan` of ``(layout, weighting,
         weights)``: what depends only on the layout, the cutoff and the
         support of the weights, shared by the calls of a track (the result
         is identical without it). By default the plan is taken from the

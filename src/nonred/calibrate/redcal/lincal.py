@@ -38,7 +38,7 @@ degeneracies (to first order).
 Plans. Everything that depends only on the baselines, the positions and
 the support of the weights (the kept baselines, their orientation and
 order, the index structures of the assembly, the degeneracy bases) is a
-:class:`nonred.calibrate.redcal.RedcalPlan`, built per call or once for a track and
+:class:`nonred.calibrate.redcal.plan.RedcalPlan`, built per call or once for a track and
 passed as ``plan`` (:mod:`nonred.calibrate.redcal.plan`).
 
 Step control and convergence. A step is accepted only if it does not
@@ -169,7 +169,7 @@ def lincal(
         ``CHUNK_CACHE_BYTES``, at least one).
     plan : RedcalPlan, optional
         What depends only on the baselines, ``antpos`` and the support of
-        ``weights`` (:class:`nonred.calibrate.redcal.RedcalPlan`), built once for a
+        ``weights`` (:class:`nonred.calibrate.redcal.plan.RedcalPlan`), built once for a
         track of calls with the same layout and weighting; the result is
         identical to that of a call without it. Its baselines must be those
         of the call and its support that of ``weights``.

@@ -61,7 +61,7 @@ def logcal(
     chunk : int, optional
         Channels processed at once (default: from a memory budget).
     plan : RedcalPlan, optional
-        A plan for these baselines (:class:`nonred.calibrate.redcal.RedcalPlan`):
+        A plan for these baselines (:class:`nonred.calibrate.redcal.plan.RedcalPlan`):
         its validated arrays and degeneracy bases are used (``antpos``
         defaults to the plan's), so a track need not rebuild them; the
         result is the same. Its support need not be that of ``weights``.

@@ -5,8 +5,8 @@ times (one call per time, or per data set), and a study calibrates each
 layout with a dozen weightings. Everything that depends only on the
 baselines, the nominal positions and *which* baselines have non-zero
 weight is therefore gathered in a :class:`RedcalPlan`, built once and
-passed to :func:`nonred.calibrate.redcal.lincal`, :func:`nonred.calibrate.redcal.logcal` and
-:func:`nonred.calibrate.redcal.calibrate`:
+passed to :func:`nonred.calibrate.redcal.lincal.lincal`, :func:`nonred.calibrate.redcal.logcal.logcal` and
+:func:`nonred.calibrate.redcal.calibration.calibrate`:
 
 - the validated baseline arrays;
 - the baselines kept by lincal (non-zero weight in some channel), ordered
@@ -50,9 +50,9 @@ PLAN_CACHE_SIZE = 8
 class RedcalPlan:
     """The layout- and weighting-dependent part of redundant calibration, built once.
 
-    Build it with :meth:`build` (arrays, as :func:`nonred.calibrate.redcal.lincal`
+    Build it with :meth:`build` (arrays, as :func:`nonred.calibrate.redcal.lincal.lincal`
     takes them) or :func:`calibration_plan` (a layout and a weighting, as
-    :func:`nonred.calibrate.redcal.calibrate` takes them); treat it as read-only.
+    :func:`nonred.calibrate.redcal.calibration.calibrate` takes them); treat it as read-only.
 
     Attributes
     ----------
@@ -104,7 +104,7 @@ class RedcalPlan:
         Parameters
         ----------
         ant1, ant2, bl_group, bl_sign : array_like of int, shape (n_bl,)
-            As for :func:`nonred.calibrate.redcal.lincal`.
+            As for :func:`nonred.calibrate.redcal.lincal.lincal`.
         antpos : array_like, shape (n_ant, 3)
             Nominal positions; ``n_ant`` is taken from it.
         n_group : int, optional
@@ -205,7 +205,7 @@ def _check_coverage(a: np.ndarray, b: np.ndarray, w: np.ndarray, n_ant: int) -> 
 
 @dataclass(frozen=True, eq=False)
 class CalibrationPlan:
-    """A :class:`RedcalPlan` for :func:`nonred.calibrate.redcal.calibrate`: a layout, a weighting and its support.
+    """A :class:`RedcalPlan` for :func:`~nonred.calibrate.redcal.calibration.calibrate`: layout, weighting, support.
 
     Attributes
     ----------
@@ -266,7 +266,7 @@ _CACHE: OrderedDict[tuple, CalibrationPlan] = OrderedDict()
 
 
 def calibration_plan(layout: Layout, weighting: Weighting, weights=None, *, cache: bool = True) -> CalibrationPlan:
-    """The plan of :func:`nonred.calibrate.redcal.calibrate` for a layout, a weighting and its weights' support.
+    """The plan of :func:`~nonred.calibrate.redcal.calibration.calibrate` for a layout, a weighting and its support.
 
     Parameters
     ----------

@@ -2,7 +2,7 @@
 
 Both figures show ``g / g_true - 1`` (real part on top, imaginary part
 below) of a single antenna, by default the north-west corner one
-(:func:`nonred.calibrate.redcal.northwest_antenna`), after the degeneracies have been
+(:func:`nonred.calibrate.redcal.diagnostics.northwest_antenna`), after the degeneracies have been
 fixed to the true gains. Figure 3 compares arrays of different antenna
 separation without a cutoff; Figure 10 compares baseline-length cutoffs on
 the HERA core.
