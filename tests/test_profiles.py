@@ -84,11 +84,13 @@ def test_slurm_profile_names_only_existing_rules(workdir):
     assert named <= rules, f"profile names unknown rules: {sorted(named - rules)}"
     groups = {g.split("=")[1] for g in prof["groups"]}
     assert groups == {c.split("=")[0] for c in prof["group-components"]}
-    # Every per-rule memory request fits a group job's memory limit, and runtimes are minutes.
+    # Every per-rule memory request fits a group job's memory limit, and runtimes are minutes (a rule
+    # without one in the profile keeps its own: study_rows's depends on the track's snapshots).
     limit = int(prof["resources"][0].split("=")[1])
     for rule, res in prof["set-resources"].items():
         assert 0 < res["mem_mb"] <= limit, rule
-        assert 1 <= res["runtime"] <= 24 * 60, rule
+        assert 1 <= res.get("runtime", 1) <= 24 * 60, rule
+    assert "runtime" not in prof["set-resources"]["study_rows"]
     assert prof["executor"] == "slurm"
 
 
