@@ -96,7 +96,7 @@ def test_window_metrics_known_fractions():
     for c in half:
         power[c] = 0.5 * s[c]
     out = metrics.window_metrics(_pspec(power), sig)
-    assert set(out) == {"n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1"}
+    assert set(out) == {"n_window", "f_clean_1", "f_clean_0.1", "f_clean_lowk_1", *metrics.LEAK_COLUMNS}
     assert out["n_window"] == n_window == 33
     assert out["f_clean_1"] == pytest.approx(8 / 33, rel=1e-15)
     assert out["f_clean_0.1"] == pytest.approx(5 / 33, rel=1e-15)
@@ -118,6 +118,45 @@ def test_window_metrics_strict_threshold_and_empty_corner():
     out = metrics.window_metrics(_pspec(0.999 * s), sig, lowk_kperp=0.001)
     assert out["f_clean_1"] == 1.0
     assert math.isnan(out["f_clean_lowk_1"])  # no cell in the corner
+    assert math.isnan(out["leak_lowk"]) and math.isnan(out["medratio_lowk"])
+    assert out["leak_window"] == pytest.approx(math.log10(0.999), abs=1e-14)
+
+
+def test_leakage_known_values():
+    """Constructed cells: the summed ratio and the median log ratio, and what the clean fraction misses."""
+    sig = np.array([1.0, 1.0, 2.0, 4.0])
+    region = np.array([True, True, True, True])
+    # ratios 10, 1e-3, 1e-3, 1e-3: one bright cell sets the sum, the median is the typical cell
+    power = np.array([10.0, 1e-3, 2e-3, 4e-3])
+    leak, med = metrics.leakage(power, sig, region)
+    assert leak == pytest.approx(math.log10((10.0 + 1e-3 + 2e-3 + 4e-3) / 8.0), rel=1e-14)
+    assert med == pytest.approx(-3.0, abs=1e-12)
+    # the region restricts the cells
+    leak2, med2 = metrics.leakage(power, sig, np.array([False, True, True, False]))
+    assert leak2 == pytest.approx(math.log10(3e-3 / 3.0), rel=1e-14) and med2 == pytest.approx(-3.0, abs=1e-12)
+    # an empty region: NaN; no foreground in a cell: -inf for that cell, the median still finite
+    assert all(math.isnan(x) for x in metrics.leakage(power, sig, np.zeros(4, bool)))
+    _, med0 = metrics.leakage(np.array([0.0, 1.0, 1.0]), np.ones(3), np.ones(3, bool))
+    assert med0 == 0.0
+    with pytest.raises(ValueError, match="positive 21 cm power"):
+        metrics.leakage(power, -sig, region)
+
+
+def test_leakage_tells_apart_what_the_clean_fraction_ties():
+    """Spectra the clean fraction ties (0) have leakage statistics two decades apart.
+
+    Every window cell 100x or 1e4x above the signal; a spectrum 10x below everywhere has leak = medratio = -1.
+    """
+    sig = _signal()
+    s = metrics.signal_on_grid(_pspec(np.ones((4, 11))), sig).values
+    a = metrics.window_metrics(_pspec(100.0 * s), sig)
+    b = metrics.window_metrics(_pspec(1.0e4 * s), sig)
+    assert a["f_clean_1"] == b["f_clean_1"] == 0.0
+    assert a["leak_window"] == pytest.approx(2.0, abs=1e-12) and b["leak_window"] == pytest.approx(4.0, abs=1e-12)
+    assert a["medratio_lowk"] == pytest.approx(2.0, abs=1e-12) and b["medratio_lowk"] == pytest.approx(4.0, abs=1e-12)
+    c = metrics.window_metrics(_pspec(0.1 * s), sig)
+    for key in metrics.LEAK_COLUMNS:
+        assert c[key] == pytest.approx(-1.0, abs=1e-12), key
 
 
 def _row(**kw):
@@ -167,6 +206,7 @@ def test_metrics_table_columns_and_order():
         "smoothing",
         "filter",
         "diffuse",
+        *metrics.LEAK_COLUMNS,
     ]
     assert list(df["weighting"]) == list(df["cut"])  # the name, as in results/study/window.csv
     assert list(df["weighting_kind"][2:]) == ["binary", "binary", "uniform", "binary"]

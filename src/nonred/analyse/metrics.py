@@ -22,6 +22,8 @@ from nonred.calibrate.redcal.diagnostics import gain_error_delay_fraction, relat
 from nonred.names import LATER_AXIS_DEFAULTS, weighting_kind, weighting_order
 
 __all__ = [
+    "LEAK_COLUMNS",
+    "leakage",
     "signal_on_grid",
     "window_mask",
     "window_metrics",
@@ -53,6 +55,11 @@ METRIC_COLUMNS = (
     "smoothing",
     "filter",
     "diffuse",
+    # appended (the columns before them keep their places)
+    "leak_window",
+    "leak_lowk",
+    "medratio_window",
+    "medratio_lowk",
 )
 #: Columns :func:`metrics_table` derives from ``cut``.
 _DERIVED = ("weighting", "weighting_kind")
@@ -167,6 +174,46 @@ def window_mask(pspec: xr.Dataset) -> xr.DataArray:
     return mask
 
 
+#: The continuous leakage statistics of :func:`window_metrics` (log10 of foreground over 21 cm power; lower is
+#: cleaner), beside the clean fractions, which saturate when every cell is far on one side of the signal.
+LEAK_COLUMNS = ("leak_window", "leak_lowk", "medratio_window", "medratio_lowk")
+#: Rows given without them (made before they existed) have NaN.
+_LEAK_DEFAULTS = dict.fromkeys(LEAK_COLUMNS, math.nan)
+
+
+def leakage(power: np.ndarray, signal: np.ndarray, region: np.ndarray) -> tuple[float, float]:
+    """Two continuous measures of the foreground power left in a region of the (k_perp, k_par) plane.
+
+    Parameters
+    ----------
+    power, signal : numpy.ndarray
+        Foreground (calibrated-data) power and 21 cm power on the same cells, same units (mK^2 (Mpc/h)^3);
+        ``signal`` must be positive where ``region`` is set.
+    region : numpy.ndarray of bool
+        The cells counted.
+
+    Returns
+    -------
+    leak : float
+        ``log10(sum P_fg / sum P_21)`` over the region: the region's total foreground power in units of its
+        total signal power (0: as much foreground as signal; -2: a hundredth). Set by the brightest cells.
+    medratio : float
+        The median over the region's cells of ``log10(P_fg / P_21)``: the typical cell (negative: most of the
+        cells are below the signal). A cell with no foreground power counts as ``-inf``.
+        Both are NaN for an empty region.
+    """
+    p = np.asarray(power, dtype=float)[region]
+    s = np.asarray(signal, dtype=float)[region]
+    if p.size == 0:
+        return math.nan, math.nan
+    if np.any(s <= 0) or np.any(p < 0):
+        raise ValueError("leakage needs positive 21 cm power and non-negative foreground power in the region")
+    with np.errstate(divide="ignore"):
+        leak = float(np.log10(p.sum() / s.sum()))
+        medratio = float(np.median(np.log10(p / s)))
+    return leak, medratio
+
+
 def _fraction(clean: np.ndarray, region: np.ndarray) -> float:
     n = int(region.sum())
     return float(np.count_nonzero(clean & region)) / n if n else math.nan
@@ -207,8 +254,12 @@ def window_metrics(
     -------
     dict
         ``n_window`` (int) and ``f_clean_1``, ``f_clean_0.1``,
-        ``f_clean_lowk_1`` (with the default ratios). A fraction over an empty
-        region (no window cell, or none in the low-k corner) is NaN.
+        ``f_clean_lowk_1`` (with the default ratios), and the continuous
+        statistics of :func:`leakage` over the window and the low-k corner:
+        ``leak_window``, ``leak_lowk`` (log10 of the summed foreground over
+        the summed 21 cm power) and ``medratio_window``, ``medratio_lowk``
+        (the median of the cells' log10 ratio). A value over an empty region
+        (no window cell, or none in the low-k corner) is NaN.
     """
     ratios = [float(r) for r in ratios]
     if any(not (r > 0 and math.isfinite(r)) for r in ratios + [float(lowk_ratio)]):
@@ -225,6 +276,8 @@ def window_metrics(
     for r in ratios:
         out[f"f_clean_{r:g}"] = _fraction(power < r * sig, win)
     out[f"f_clean_lowk_{float(lowk_ratio):g}"] = _fraction(power < lowk_ratio * sig, lowk)
+    out["leak_window"], out["medratio_window"] = leakage(power, sig, win)
+    out["leak_lowk"], out["medratio_lowk"] = leakage(power, sig, lowk)
     return out
 
 
@@ -251,7 +304,7 @@ def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
         (:func:`nonred.names.weighting_order`: effective length, binary
         before Gaussian, ``nocut`` last), index 0..n-1.
     """
-    rows = [{**_OPTIONAL, **dict(r)} for r in rows]
+    rows = [{**_OPTIONAL, **_LEAK_DEFAULTS, **dict(r)} for r in rows]
     given = [c for c in METRIC_COLUMNS if c not in _DERIVED]
     for i, r in enumerate(rows):
         missing = [c for c in given if c not in r]
@@ -265,7 +318,7 @@ def metrics_table(rows: Iterable[Mapping[str, object]]) -> pd.DataFrame:
         return df
     df["seed"] = df["seed"].astype(int)
     df["n_window"] = df["n_window"].astype(int)
-    for c in ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1"):
+    for c in ("f_clean_1", "f_clean_0.1", "f_clean_lowk_1", *LEAK_COLUMNS):
         df[c] = df[c].astype(float)
     for c in ("array", "beam", "errors", "cut", "noise", "field", "gains", "weighting", "weighting_kind", *_OPTIONAL):
         df[c] = df[c].astype(str)

@@ -84,6 +84,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from nonred.analyse.metrics import LEAK_COLUMNS
 from nonred.axes import AXES, AXIS, column_axes
 from nonred.config import BEAMS, NO_FIELD, NO_TRACK, check_axis_value, check_errors_name, default_field, make_scenario
 from nonred.names import (
@@ -580,8 +581,9 @@ def study_window(plan: pd.DataFrame, rows: Mapping[str, pd.DataFrame]) -> pd.Dat
     Returns
     -------
     pandas.DataFrame
-        One row per planned (slice, scenario), :data:`WINDOW_COLUMNS` first; a scenario shared by several
-        slices appears once per slice.
+        One row per planned (slice, scenario), :data:`WINDOW_COLUMNS` first, then the leakage statistics
+        (:data:`nonred.analyse.metrics.LEAK_COLUMNS`; NaN in rows computed before they existed); a scenario
+        shared by several slices appears once per slice.
 
     Raises
     ------
@@ -600,12 +602,16 @@ def study_window(plan: pd.DataFrame, rows: Mapping[str, pd.DataFrame]) -> pd.Dat
     on = ["vis_stem", "weighting", *_POST]
     keys = plan[["slice", *on, "stem", "scenario"]]
     window = keys.merge(computed, on=on, how="left", validate="m:1")
+    for col in LEAK_COLUMNS:  # rows of a job that ran before the leakage statistics existed
+        if col not in window.columns:
+            window[col] = np.nan
     missing = window["f_clean_1"].isna() & window["n_window"].isna()
     if missing.any():
         raise ValueError(
             f"study rows missing for {missing.sum()} planned scenarios, e.g. {window.loc[missing, 'stem'].iloc[0]}"
         )
-    return window[list(WINDOW_COLUMNS) + [c for c in window.columns if c not in WINDOW_COLUMNS]]
+    first = [*WINDOW_COLUMNS, *LEAK_COLUMNS]
+    return window[first + [c for c in window.columns if c not in first]]
 
 
 def _weighting_names(window: pd.DataFrame) -> pd.Series:
