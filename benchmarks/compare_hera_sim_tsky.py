@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from nonred.instrument.polybeam import poly_voltage
+from nonred.settings import DiffuseSky
 from nonred.sky.diffuse import diffuse_sky, field_pixels
 
 HERA_SIM_DATA = Path("/work/side_sim/lib/python3.11/site-packages/hera_sim/data/HERA_Tsky_Reformatted.npz")
@@ -45,7 +46,7 @@ def hera_sim_tsky(path: Path = HERA_SIM_DATA) -> tuple[np.ndarray, np.ndarray, n
 
 def ours_tsky(lst_h: np.ndarray, freqs: np.ndarray, *, nside: int = 32, seed: int = 0) -> np.ndarray:
     """Our default diffuse sky's temperature weighted by the fitted HERA power beam, (lst, freq), K."""
-    sky = diffuse_sky({"model": "synchrotron", "nside": nside, "seed": seed}, freqs)
+    sky = diffuse_sky(DiffuseSky("gsm", "synchrotron", nside, seed=seed), freqs)
     temp = np.asarray(sky["temperature_k"].values)
     out = np.empty((lst_h.size, freqs.size))
     for i, lst in enumerate(lst_h):

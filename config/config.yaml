@@ -92,8 +92,9 @@ noise:             # the {noise} axis ("_noise-<name>"): radiometer noise on vis
                                   # (N = 0.0018 Jy: gain noise ~1e-4, where it competes with non-redundancy)
 
 diffuse:           # the {diffuse} axis ("_diffuse-<name>" in the vis stem; paper: none, point sources only)
-  gsm: {model: synchrotron, nside: 32, seed: 0}   # statistical Galactic synchrotron (nonred.sky.diffuse; parameters
-                                                  # and sources there); nside 32: ~6,100 pixels above the horizon
+  gsm: {model: synchrotron, nside: 32}   # statistical Galactic synchrotron (nonred.sky.diffuse; parameters and
+                                         # sources there), drawn from each scenario's seed (seed: <int> holds it
+                                         # fixed); nside 32: ~6,100 pixels above the horizon
   # mymap: {model: file, path: gsm2016_150MHz.fits, frame: galactic, unit: K, freq_hz: 150.0e+6, beta: -2.5}
 figure_diffuse: gsm          # the diffuse sky of fig06d / fig11d (`snakemake -c2 diffuse`)
 error_sets:        # name -> {position: m, beamsize: deg, pointing: deg}: extra {errors} names (missing types 0)

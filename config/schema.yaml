@@ -264,7 +264,7 @@ properties:
       properties:
         model: {enum: [synchrotron, file], description: "synchrotron: the seeded statistical model of nonred.sky.diffuse; file: a HEALPix FITS map or cube (e.g. written by pygdsm)."}
         nside: {type: integer, minimum: 1, description: "synchrotron: HEALPix resolution (a power of two; pixels ~ 12 nside^2, about half above the horizon)."}
-        seed: {type: integer, minimum: 0, description: "synchrotron: seed of the random fields (stream 'diffuse'); the same sky for every scenario seed."}
+        seed: {oneOf: [{const: scenario}, {type: integer, minimum: 0}], default: scenario, description: "synchrotron: `scenario` (default): the random fields drawn from each scenario's seed (stream 'diffuse'), another sky for every seed; an integer: the sky held fixed, the same for every scenario seed."}
         lmax: {type: integer, minimum: 2, description: "synchrotron: largest multipole drawn (default 3 nside - 1)."}
         t_mean_k: {type: number, description: "synchrotron: mean 150 MHz brightness temperature, K (Rogers & Bowman 2008: 237)."}
         beta_mean: {type: number, description: "synchrotron: mean spectral index (Rogers & Bowman 2008: -2.5)."}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -126,6 +127,40 @@ def test_vis_file_holds_points_then_pixels(gleam):
     assert np.max(np.abs(ds["vis_redundant"].values - red)) <= 1e-12 * np.max(np.abs(red))
     with pytest.raises(ValueError, match="source_kind"):
         _scenario(layout, p_lmn, p_flux, np.full(len(kind), 2), freqs=freqs)
+
+
+def test_scenario_seeds_draw_different_skies_and_a_fixed_seed_holds_it():
+    """Issue 26 item 3: a sky without a fixed seed is drawn from the scenario's seed; ``seed: <int>`` holds it."""
+    freqs = FREQS[:3]
+    varying = DiffuseSky("gsm", "synchrotron", 4)
+    assert varying.varies_with_seed and not DiffuseSky("gsm", "synchrotron", 4, seed=0).varies_with_seed
+    one, two = diffuse_sky(varying, freqs, seed=1), diffuse_sky(varying, freqs, seed=2)
+    assert not np.allclose(one["temperature_k"].values, two["temperature_k"].values)
+    np.testing.assert_array_equal(one["temperature_k"].values, diffuse_sky(varying, freqs, seed=1)["temperature_k"])
+    assert one.attrs["param_seed"] == 1 and one.attrs["param_seed_source"] == "scenario"
+    fixed = DiffuseSky("gsm", "synchrotron", 4, seed=7)
+    a, b = diffuse_sky(fixed, freqs, seed=1), diffuse_sky(fixed, freqs, seed=2)
+    np.testing.assert_array_equal(a["temperature_k"].values, b["temperature_k"].values)
+    assert a.attrs["param_seed"] == 7 and a.attrs["param_seed_source"] == "fixed"
+    # a fixed seed equal to a scenario seed draws that scenario's sky (one stream, 'diffuse')
+    np.testing.assert_array_equal(
+        diffuse_sky(DiffuseSky("gsm", "synchrotron", 4, seed=1), freqs)["temperature_k"].values,
+        one["temperature_k"].values,
+    )
+    with pytest.raises(ValueError, match="scenario's seed"):
+        diffuse_sky(varying, freqs)
+
+
+def test_diffuse_seed_config_and_files_per_seed(tmp_path):
+    """Config: ``seed`` defaults to ``scenario`` (a file per scenario seed), an integer holds it; others refused."""
+    cfg = copy.deepcopy(CONFIG)
+    assert read_settings(cfg).diffuse_sky("gsm").varies_with_seed  # the shipped entry varies with the seed
+    cfg["diffuse"] = {"a": {"model": "synchrotron", "nside": 4}, "b": {"model": "synchrotron", "nside": 4, "seed": 3}}
+    settings = read_settings(cfg)
+    assert settings.diffuse_sky("a").seed is None and settings.diffuse_sky("b").seed == 3
+    cfg["diffuse"]["c"] = {"model": "synchrotron", "nside": 4, "seed": -1}
+    with pytest.raises(ConfigError, match="diffuse.c.seed"):
+        read_settings(cfg)
 
 
 def test_synchrotron_sky_is_seeded_and_carries_its_parameters():

@@ -214,7 +214,11 @@ def read_diffuse_sky(name: str, spec: Mapping[str, Any], band: Band, arrays: Map
         if isinstance(nside, bool) or not isinstance(nside, int) or nside < 1 or nside & (nside - 1):
             raise ConfigError(f"{key}.nside must be a positive power of two, got {nside!r}")
         extra = tuple((k, spec[k]) for k in spec if k not in DIFFUSE_KEYS[model])
-        sky = DiffuseSky(name, model, nside, seed=spec.get("seed"), lmax=spec.get("lmax"), extra=extra)
+        seed = spec.get("seed", "scenario")
+        if seed != "scenario" and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
+            raise ConfigError(f"{key}.seed must be 'scenario' (each scenario's seed) or a fixed integer >= 0")
+        seed = None if seed == "scenario" else int(seed)
+        sky = DiffuseSky(name, model, nside, seed=seed, lmax=spec.get("lmax"), extra=extra)
     else:
         unknown = sorted(set(spec) - set(DIFFUSE_KEYS[model]))
         if unknown:

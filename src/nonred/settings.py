@@ -277,7 +277,9 @@ class DiffuseSky(_Plain):
     """A config ``diffuse`` entry: the seeded ``synchrotron`` model at ``nside`` or a HEALPix ``file`` map.
 
     ``extra`` holds the synchrotron model's parameters given in the entry (``(key, value)`` pairs, overriding
-    :data:`nonred.sky.diffuse.SYNCHROTRON_DEFAULTS`); ``nside`` of a file is read from the file.
+    :data:`nonred.sky.diffuse.SYNCHROTRON_DEFAULTS`); ``nside`` of a file is read from the file. ``seed``:
+    None (config ``seed: scenario``, the default) draws the map from each scenario's seed; an integer holds
+    it fixed for every scenario seed.
     """
 
     name: str
@@ -291,6 +293,11 @@ class DiffuseSky(_Plain):
     freq_hz: Any = None
     beta: float | None = None
     extra: tuple[tuple[str, Any], ...] = field(default=())
+
+    @property
+    def varies_with_seed(self) -> bool:
+        """Whether the map is drawn from each scenario's seed (a synchrotron sky without a fixed ``seed``)."""
+        return self.model == "synchrotron" and self.seed is None
 
     @property
     def spec(self) -> dict[str, Any]:

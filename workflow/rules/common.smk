@@ -51,9 +51,13 @@ def diffuse_sky_inputs(wildcards):
 
 
 def diffuse_input(wildcards):
-    """The diffuse sky file a vis stem needs (``_diffuse-{name}``), or nothing."""
+    """The diffuse sky file a vis stem needs (``_diffuse-{name}``), or nothing: the scenario seed's map of a sky
+    drawn from each seed, the one map of a fixed sky."""
     name = parse_axes(wildcards.axes, config)["diffuse"]
-    return [] if name == "none" else [R(f"sky/diffuse-{name}.nc")]
+    if name == "none":
+        return []
+    suffix = f"_s{wildcards.seed}" if SETTINGS.diffuse_sky(name).varies_with_seed else ""
+    return [R(f"sky/diffuse-{name}{suffix}.nc")]
 
 
 def uvbeam_input(wildcards):

@@ -8,7 +8,13 @@ from nonred.workflow.rules import start
 log, config_hash = start(snakemake)
 p = snakemake.params
 freqs = Band.from_params(p.band).freqs
-ds = diffuse_sky(DiffuseSky.from_params(p.sky), freqs)
+sky = DiffuseSky.from_params(p.sky)
+if sky.varies_with_seed != (p.seed is not None):
+    raise ValueError(
+        f"diffuse sky {sky.name!r}: its file is diffuse-{sky.name}_s<seed>.nc when drawn from the scenario's seed, "
+        f"diffuse-{sky.name}.nc when fixed; asked for {snakemake.output[0]}"
+    )
+ds = diffuse_sky(sky, freqs, seed=p.seed)
 ds.attrs["diffuse"] = snakemake.wildcards.diffuse
 log.info(
     "diffuse %s: model %s, nside %d, %d pixels, mean %.1f K at %.1f MHz",

@@ -14,7 +14,10 @@ or (b) a statistical model drawn from a seed. We ship (b):
   and its spectral smoothness) what matters is the amplitude and slope of
   the angular power spectrum at 150 MHz and the spectral index and its
   scatter, all of which are measured and citable;
-* a seed gives independent realisations for the study's seeds.
+* a seed gives independent realisations for the study's seeds: by default
+  the map is drawn from the scenario's seed (:func:`diffuse_sky` with
+  ``seed``), so every seed of a study sees another sky; a config entry with
+  an integer ``seed`` holds the sky fixed for every scenario seed.
 
 The price is an isotropic sky: there is no Galactic plane. The field
 (RA 10 h, Dec -30.7 deg, Galactic latitude ~ +20 deg) has the plane low
@@ -547,14 +550,16 @@ DIFFUSE_KEYS: dict[str, tuple[str, ...]] = {
 }
 
 
-def diffuse_sky(sky: DiffuseSky, freqs) -> xr.Dataset:
+def diffuse_sky(sky: DiffuseSky, freqs, *, seed: int | None = None) -> xr.Dataset:
     """The diffuse sky a config ``diffuse`` entry describes, on the simulation's channels.
 
     Parameters
     ----------
     sky : nonred.settings.DiffuseSky
         Model ``synchrotron``: :func:`synchrotron_map` at ``nside`` with ``rng =
-        nonred.streams.stream_rng(seed, "diffuse")`` (seed default 0), ``lmax`` and its ``extra``
+        nonred.streams.stream_rng(s, "diffuse")``, where ``s`` is the entry's fixed ``seed`` or, when the
+        entry has none (:attr:`~nonred.settings.DiffuseSky.varies_with_seed`), the scenario's ``seed``;
+        ``lmax`` and its ``extra``
         parameters overriding :data:`SYNCHROTRON_DEFAULTS`; or model ``file``: the HEALPix FITS map or cube
         at ``path`` read by :func:`read_healpix_fits` (``frame``, ``unit`` overriding its header).
         ``freq_hz`` is the frequency of each map column (Hz; default: the channels themselves, one column
@@ -562,13 +567,16 @@ def diffuse_sky(sky: DiffuseSky, freqs) -> xr.Dataset:
         default -2.5), several columns are interpolated per pixel linearly in ``log T`` against ``log nu``.
     freqs : array_like, shape (n_freq,)
         Channels, Hz.
+    seed : int, optional
+        The scenario's seed: required for a synchrotron sky without a fixed seed, ignored otherwise.
 
     Returns
     -------
     xarray.Dataset
         :func:`diffuse_dataset`, with ``model`` the model (``synchrotron`` or
         ``file``) and the parameters as ``param_*`` attributes (the file's
-        path as ``param_path``).
+        path as ``param_path``; a synchrotron sky's ``param_seed`` and
+        ``param_seed_source``, ``fixed`` or ``scenario``).
 
     Raises
     ------
@@ -581,13 +589,15 @@ def diffuse_sky(sky: DiffuseSky, freqs) -> xr.Dataset:
     freqs = _check_freqs(freqs)
     if model == "synchrotron":
         nside = _check_nside(sky.nside)
-        seed = int(sky.seed or 0)
+        if sky.seed is None and seed is None:
+            raise ValueError(f"diffuse sky {sky.name!r} is drawn from the scenario's seed: give seed=")
+        source = "scenario" if sky.seed is None else "fixed"
+        draw = int(seed if sky.seed is None else sky.seed)
         temperature, used = synchrotron_map(
-            nside, freqs, rng=stream_rng(seed, "diffuse"), lmax=sky.lmax, **dict(sky.extra)
+            nside, freqs, rng=stream_rng(draw, "diffuse"), lmax=sky.lmax, **dict(sky.extra)
         )
-        return diffuse_dataset(
-            temperature, freqs, nside=nside, frame="galactic", model=model, params={"seed": seed, **used}
-        )
+        params = {"seed": draw, "seed_source": source, **used}
+        return diffuse_dataset(temperature, freqs, nside=nside, frame="galactic", model=model, params=params)
     map_freqs = freqs if sky.freq_hz is None else np.atleast_1d(np.asarray(sky.freq_hz, dtype=float))
     maps, frame, nside = read_healpix_fits(sky.path, freqs=map_freqs, frame=sky.frame, unit=sky.unit)
     beta = -2.5 if sky.beta is None else float(sky.beta)
