@@ -203,4 +203,4 @@ study:             # `snakemake -c2 study` (not in the default target): which we
            ablations: {airy-beam: {beams: [airy]}, no-diffuse: {diffuse: [none]}, smooth-gains: {gains: [smooth]},
                        no-noise: {noise: [none]}, no-smoothing: {smoothing: [none]}, no-filter: {filters: [none]},
                        single-snapshot: {tracks: [none]}},
-           seeds: [1, 2, 3]}
+           seeds: [1, 2, 3, 4, 5]}   # five: a weighting is told apart from nocut only over >= 5 seeds (answer.csv)

@@ -18,8 +18,10 @@ from nonred.study.answer import (
     ablation_shifts,
     answer_markdown,
     answer_table,
+    distinguishable,
     nocut_ties,
     shift_sentence,
+    table_metrics,
     verdict,
 )
 from nonred.study.plan import optimum_table
@@ -164,7 +166,11 @@ def test_slice_not_run():
 def test_markdown_and_macros():
     answer = answer_table(_window())
     text = answer_markdown(answer)
-    assert text.count("| scenario |") == 2 and "## low-k corner" in text and "## whole window" in text
+    assert text.count("| scenario |") == 3 and "## low-k corner" in text and "## whole window" in text
+    # three seeds: nothing is told apart, and the first section says so, naming no best
+    assert "## Can the weightings be told apart?" in text
+    assert "| full | low-k corner | no | none told apart |  | 30.0 | +30.0 ± 0.0 | 3 |" in text
+    assert "Scenario full: no weighting is distinguishable from no cutoff (only 3 seeds; 5 are needed)." in text
     assert "| full | (every axis on) | cut3 | 60.0 ± 10.0 | 30.0 ± 10.0 | +30.0 ± 0.0 |  | 3, 6 | 3 |" in text
     assert "| no-noise | noise none | gauss3 | 80.0 ± 0.0 | 30.0 ± 26.5 | +50.0 ± 26.5 | +20.0 | g3, 6 | 3 |" in text
     macros = answer_latex(answer)
@@ -202,16 +208,21 @@ def test_fig19_is_registered():
 def test_verdict_says_whether_nocut_does_as_well():
     answer = answer_table(_window())
     # full: cut3 best, cut6 within one sd, nocut not: the gain is quoted with its paired scatter
-    assert verdict(_row(answer, "full")) == "calibrating on every baseline keeps 30.0 ± 0.0 points less of it clean"
-    tie = dict(_row(answer, "full"), within_1sd="cut3;nocut")
+    # three seeds cannot tell the weightings apart, however large the gain
+    assert verdict(_row(answer, "full")) == (
+        "no weighting is distinguishable from calibrating on every baseline with 3 seeds (5 needed)"
+    )
+    told = dict(_row(answer, "full"), distinguishable=True)
+    assert verdict(told) == "calibrating on every baseline keeps 30.0 ± 0.0 points less of it clean"
+    tie = dict(told, within_1sd="cut3;nocut")
     assert verdict(tie) == "calibrating on every baseline does as well, within the scatter over seeds"
     assert nocut_ties(dict(tie, within_1sd="", best_weighting="nocut"))
     single = answer_table(_window()[lambda w: w["seed"] == 1])
-    assert verdict(dict(_row(single, "full"), within_1sd="cut6;nocut")) == (
+    assert verdict(dict(_row(single, "full"), within_1sd="cut6;nocut", distinguishable=True)) == (
         "calibrating on every baseline does as well (a tie)"
     )
     # a gain that rounds to +0.0 points is not called a win; a csv's empty cells are NaN
-    tiny = dict(_row(single, "full"), gain_mean="0.0002", gain_std="")
+    tiny = dict(_row(single, "full"), gain_mean="0.0002", gain_std="", distinguishable="True")
     assert verdict(tiny) == "calibrating on every baseline does as well to within 0.05 points"
 
 
@@ -234,7 +245,10 @@ def test_shift_sentence_names_the_ablations_that_move_the_answer_most():
 def test_answer_macros_carry_the_verdict_and_the_shifts():
     macros = answer_latex(answer_table(_window()))
     assert r"\newcommand{\Answerseedphrase}{3 seeds}" in macros
-    assert r"\newcommand{\AnswerverdictFullLowk}{calibrating on every baseline keeps 30.0 $\pm$ 0.0 points" in macros
+    assert (
+        r"\newcommand{\AnswerverdictFullLowk}{no weighting is distinguishable from calibrating on every baseline "
+        r"with 3 seeds (5 needed)}"
+    ) in macros
     assert (
         r"\newcommand{\AnswershiftsLowk}{\texttt{no-noise} (noise none) raises the best clean fraction most, "
         r"by +20.0 points, and none lowers it}" in macros
@@ -265,3 +279,57 @@ def test_answer_latex_table_of_a_constructed_answer():
     assert r"\texttt{full} & (every axis on) & 6 & 52.0 & 20.0 & +32.0 &  \\" in single
     empty = answer_latex_table(answer_table(_window().query("slice != 'hera'")))
     assert "not run" in empty and r"\end{tabular}" in empty
+
+
+def _leak_window(per_seed: dict[str, list[float]]) -> pd.DataFrame:
+    """One ablation slice scenario with leakage values per weighting and seed (clean fractions constant)."""
+    seeds = range(1, len(next(iter(per_seed.values()))) + 1)
+    values = {"full": {w: [0.5] * len(v) for w, v in per_seed.items()}}
+    window = _window(values, seeds=tuple(seeds))
+    window = window[window["slice"] == "hera"].copy()
+    window["leak_lowk"] = [per_seed[w][s - 1] for w, s in zip(window["weighting"], window["seed"])]
+    window["leak_window"] = window["leak_lowk"] + 1.0
+    return window
+
+
+def test_leakage_ranking_a_clear_winner_over_five_seeds():
+    """cut3 leaks 0.3 dex less than nocut in every one of five seeds (with scatter): told apart."""
+    rng = np.random.default_rng(3)
+    base = 2.0 + 0.1 * rng.standard_normal(5)
+    window = _leak_window({"cut3": list(base - 0.3), "cut6": list(base - 0.1), "nocut": list(base)})
+    answer = answer_table(window, metrics=table_metrics(window))
+    row = _row(answer, "full", "leak_lowk")
+    assert row["best_weighting"] == "cut3" and row["ranking"] == "cut3;cut6;nocut"
+    assert row["best_mean"] == pytest.approx(float(np.mean(base - 0.3)), abs=1e-12)  # the metric's own sign
+    assert row["gain_mean"] == pytest.approx(0.3, abs=1e-12) and row["n_paired"] == 5
+    assert row["gain_se"] == pytest.approx(0.0, abs=1e-12) and bool(row["distinguishable"])
+    assert "Scenario full: no weighting" not in answer_markdown(answer)
+    # the clean fractions are equal for every weighting: a tie, not told apart
+    tie = _row(answer, "full", "f_clean_lowk_1")
+    assert tie["gain_mean"] == 0.0 and not bool(tie["distinguishable"])
+
+
+def test_leakage_ranking_a_tie_and_a_noisy_gain_are_not_told_apart():
+    rng = np.random.default_rng(4)
+    base = 2.0 + 0.1 * rng.standard_normal(6)
+    noise = 0.2 * rng.standard_normal(6)
+    noisy = _leak_window({"cut3": list(base + noise - 0.02), "nocut": list(base)})
+    row = _row(answer_table(noisy, metrics=table_metrics(noisy)), "full", "leak_lowk")
+    assert row["n_paired"] == 6 and row["gain_se"] > 0
+    assert bool(row["distinguishable"]) == (row["gain_mean"] >= 2 * row["gain_se"] > 0)
+    assert not distinguishable(0.05, 0.03, 6)  # under two standard errors
+    assert distinguishable(0.07, 0.03, 6)
+    same = _leak_window({"cut3": list(base), "nocut": list(base)})
+    row = _row(answer_table(same, metrics=table_metrics(same)), "full", "leak_lowk")
+    assert row["gain_mean"] == 0.0 and not bool(row["distinguishable"])
+    assert verdict(row).startswith("no weighting is distinguishable from calibrating on every baseline (no gain")
+
+
+def test_leakage_with_a_single_seed_is_never_told_apart():
+    window = _leak_window({"cut3": [1.0], "nocut": [3.0]})
+    row = _row(answer_table(window, metrics=table_metrics(window)), "full", "leak_lowk")
+    assert row["gain_mean"] == pytest.approx(2.0) and row["n_paired"] == 1
+    assert math.isnan(row["gain_se"]) and not bool(row["distinguishable"])
+    assert not distinguishable(2.0, 0.0, 4)  # fewer than five seeds, however clear
+    # a window computed before the leakage statistics existed ranks by the clean fractions only
+    assert table_metrics(window.drop(columns=["leak_lowk", "leak_window"])) == ["f_clean_lowk_1", "f_clean_1"]

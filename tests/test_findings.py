@@ -87,8 +87,20 @@ def test_findings_markdown_says_what_the_table_says(tmp_path):
     text = docs.findings_markdown(docs.findings_from_results(_results(tmp_path)))
     assert text.startswith(docs.FINDINGS_BEGIN + "\n") and text.endswith(docs.FINDINGS_END + "\n")
     assert "2 of the 3 claims of Orosz et al. that the pipeline tests hold, Table 2 among them" in text
-    assert "the low-k corner is cleanest with the 3x cutoff (60.0 % clean, against 30.0 % on every baseline" in text
-    assert "+30.0 points), and calibrating on every baseline keeps 30.0 ± 0.0 points less of it clean" in text
+    # two seeds cannot tell a weighting from nocut (five are needed): no best is named
+    assert (
+        "in the low-k corner no weighting is distinguishable from calibrating on every baseline with 2 seeds "
+        "(5 needed); on every baseline 30.0 % is clean" in text
+    )
+    assert "cleanest with" not in text
+    # an answer that tells them apart names the best and its gain
+    told = [
+        dict(r, value="true") if r["finding"] == "lowk_distinguishable" else r
+        for r in docs.findings_from_results(_results(tmp_path / "told"))
+    ]
+    told_text = docs.findings_markdown(told)
+    assert "low-k corner is cleanest with the 3x cutoff (60.0 % clean, against 30.0 % on every baseline" in told_text
+    assert "+30.0 points), and calibrating on every baseline keeps 30.0 ± 0.0 points less of it clean" in told_text
     assert (
         "in the low-k corner `no-noise` (noise none) raises the best clean fraction most, by +30.0 points, and "
         "`no-filter` (filter none) lowers it most, by -40.0 points" in text
@@ -146,14 +158,14 @@ def test_cli_writes_the_table_then_the_readme_and_checks_them(tmp_path, capsys):
     assert docs.main(["findings", "--root", str(root), "--results", str(results)]) == 0
     table = (root / "docs" / "findings.csv").read_text()
     assert table == docs.findings_csv(docs.findings_from_results(results))
-    assert "3x cutoff" in (root / "README.md").read_text()
+    assert "no weighting is distinguishable" in (root / "README.md").read_text()
     assert docs.main(["readme", "--check", "--root", str(root)]) == 0
     # a hand edit of the block, or of the table, leaves the README out of date
     readme = (root / "README.md").read_text()
-    (root / "README.md").write_text(readme.replace("60.0 %", "61.0 %"))
+    (root / "README.md").write_text(readme.replace("30.0 %", "31.0 %"))
     assert docs.main(["readme", "--check", "--root", str(root)]) == 1
     assert docs.main(["readme", "--root", str(root)]) == 0 and (root / "README.md").read_text() == readme
-    (root / "docs" / "findings.csv").write_text(table.replace("cut3", "cut6"))
+    (root / "docs" / "findings.csv").write_text(table.replace("answer_seeds,2,", "answer_seeds,4,"))
     assert docs.main(["readme", "--check", "--root", str(root)]) == 1
     assert docs.main(["findings", "--root", str(root), "--results", str(tmp_path / "nowhere")]) == 1
     assert "claims.csv not found" in capsys.readouterr().err

@@ -68,7 +68,7 @@ def test_hera_slice_of_the_configured_study(config):
     spec = config["study"]["slices"]["hera"]
     names = [FULL_SCENARIO, *spec["ablations"]]
     assert list(dict.fromkeys(hera["scenario"])) == names
-    assert len(hera) == len(names) * 3 * len(config["study"]["weightings"])
+    assert len(hera) == len(names) * 5 * len(config["study"]["weightings"])  # five seeds (answer.MIN_SEEDS)
     assert set(plan.loc[plan["slice"] == "levels", "scenario"]) == {FULL_SCENARIO}
     full = _scenario_values(plan, FULL_SCENARIO)
     assert full["beams"] == {"poly"} and full["diffuse"] == {"gsm"} and full["filters"] == {"dayenu"}

@@ -55,7 +55,7 @@ import pandas as pd
 import yaml
 
 from nonred.names import weighting_label
-from nonred.study.answer import ablation_shifts, shift_clause, verdict
+from nonred.study.answer import MIN_SEEDS, ablation_shifts, shift_clause, verdict
 from nonred.study.plan import slice_costs
 
 __all__ = [
@@ -598,7 +598,10 @@ FINDINGS_COLUMNS = ("finding", "value", "source")
 #: The answer's metrics in the findings: (tag in a finding's name, metric, words).
 _FINDING_METRICS = (("lowk", "f_clean_lowk_1", "the low-k corner"), ("window", "f_clean_1", "the whole window"))
 #: Columns of the full scenario's answer row copied into the findings, per metric.
-_ANSWER_FIELDS = ("best_weighting", "best_mean", "best_std", "nocut_mean", "gain_mean", "gain_std", "within_1sd")
+_ANSWER_FIELDS = (
+    "best_weighting", "best_mean", "best_std", "nocut_mean", "gain_mean", "gain_std", "within_1sd",
+    "gain_se", "n_paired", "distinguishable",
+)  # fmt: skip
 
 
 def findings_rows(
@@ -752,6 +755,15 @@ def findings_markdown(rows: list[dict[str, str]]) -> str:
             if f"{tag}_best_weighting" not in f:
                 continue
             best = f[f"{tag}_best_weighting"]
+            told = str(f.get(f"{tag}_distinguishable", "")).strip().lower()
+            if told in ("false", "0") or (not told and int(float(seeds)) < MIN_SEEDS):
+                # not told apart from nocut (or too few seeds to tell): name no best
+                n_paired = f.get(f"{tag}_n_paired", "") or seeds
+                row = {"distinguishable": False, "n_paired": n_paired}
+                parts.append(
+                    f"in {words} {verdict(row)}; on every baseline {_pct(f.get(f'{tag}_nocut_mean', ''))} % is clean"
+                )
+                continue
             row = {
                 "best_weighting": best,
                 "within_1sd": f.get(f"{tag}_within_1sd", ""),

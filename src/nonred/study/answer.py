@@ -37,6 +37,13 @@ __all__ = [
     "ANSWER_SLICE",
     "METRIC_NAMES",
     "REFERENCE",
+    "LEAK_METRICS",
+    "TABLE_METRICS",
+    "LOWER_IS_BETTER",
+    "DISTINGUISH_SE",
+    "MIN_SEEDS",
+    "distinguishable",
+    "table_metrics",
     "answer_markdown",
     "answer_table",
     "ablation_shifts",
@@ -51,8 +58,19 @@ __all__ = [
 
 #: The study slice the answer is read from.
 ANSWER_SLICE = "hera"
-#: The clean fractions the answer ranks by: the low-k corner, then the whole window.
+#: The clean fractions the answer's prose ranks by: the low-k corner, then the whole window.
 ANSWER_METRICS = ("f_clean_lowk_1", "f_clean_1")
+#: The continuous leakage statistics (:func:`nonred.analyse.metrics.leakage`, log10; lower is better), ranked
+#: first in answer.csv: they move with the calibration where a clean fraction saturates.
+LEAK_METRICS = ("leak_lowk", "leak_window")
+#: Every metric of answer.csv, in its order.
+TABLE_METRICS = LEAK_METRICS + ANSWER_METRICS
+#: Metrics where a lower value is better (the others: higher).
+LOWER_IS_BETTER = frozenset(LEAK_METRICS)
+#: A difference to ``nocut`` is *distinguishable* when it is at least this many standard errors of the paired
+#: per-seed difference, over at least :data:`MIN_SEEDS` seeds.
+DISTINGUISH_SE = 2.0
+MIN_SEEDS = 5
 #: The weighting the gain is measured against: every baseline calibrated (HERA's practice).
 REFERENCE = "nocut"
 #: What each metric measures, in words (the tables, the captions, the figure).
@@ -60,6 +78,8 @@ METRIC_NAMES = {
     "f_clean_lowk_1": "low-k corner",
     "f_clean_1": "whole window",
     "f_clean_0.1": "whole window, 0.1 x signal",
+    "leak_lowk": "low-k corner, leakage",
+    "leak_window": "whole window, leakage",
 }
 #: The axes of a scenario (the point columns of the study but its slice and scenario name).
 _AXES = tuple(c for c in GROUP_COLUMNS if c not in ("slice", "scenario"))
@@ -80,6 +100,10 @@ ANSWER_COLUMNS = (
         "gain_std",
         "vs_full",
         "within_1sd",
+        "ranking",
+        "gain_se",
+        "n_paired",
+        "distinguishable",
     )
 )
 
@@ -97,15 +121,51 @@ def _changed(sub: pd.DataFrame) -> dict[str, str]:
     return out
 
 
-def _paired_std(sub: pd.DataFrame, point: dict[str, Any], metric: str, best: str) -> float:
-    """Sample std over seeds of best minus reference (same seed); NaN with fewer than two seeds having both."""
+def _paired(sub: pd.DataFrame, point: dict[str, Any], metric: str, best: str) -> tuple[float, int]:
+    """Sample std over seeds of best minus reference (same seed) and the number of seeds having both.
+
+    The std is NaN with fewer than two such seeds.
+    """
     mask = np.ones(len(sub), dtype=bool)
     for col in GROUP_COLUMNS:
         mask &= (sub[col].astype(str) == str(point[col])).to_numpy()
     rows = sub[mask]
     pivot = rows.pivot_table(index="seed", columns="weighting", values=metric, aggfunc="first")
     diff = (pivot[best] - pivot[REFERENCE]).astype(float).dropna()
-    return float(diff.std(ddof=1)) if len(diff) >= 2 else math.nan
+    return (float(diff.std(ddof=1)) if len(diff) >= 2 else math.nan), int(len(diff))
+
+
+def distinguishable(gain_mean: float, gain_se: float, n_paired: int) -> bool:
+    """Whether a best weighting is told apart from ``nocut`` by its gain and the gain's standard error.
+
+    Told apart: a gain of at least :data:`DISTINGUISH_SE` standard errors of the paired per-seed difference,
+    over at least :data:`MIN_SEEDS` seeds. A best that is ``nocut`` itself (gain 0) is not distinguishable;
+    nor is any gain with fewer seeds (the standard error of fewer than five paired differences is itself too
+    uncertain to test against).
+    """
+    if n_paired < MIN_SEEDS or not (np.isfinite(gain_mean) and np.isfinite(gain_se)):
+        return False
+    return bool(gain_mean > 0 and gain_mean >= DISTINGUISH_SE * gain_se)
+
+
+def _ranking(stats: pd.DataFrame, point: dict[str, Any], metric: str) -> str:
+    """The weightings of one point and metric, best first by seed mean (ties: shorter effective length)."""
+    mask = stats["metric"] == metric
+    for col in GROUP_COLUMNS:
+        mask &= stats[col].astype(str) == str(point[col])
+    part = stats[mask & np.isfinite(stats["mean"].astype(float))]
+    part = part.assign(_len=part["length"].astype(float))
+    part = part.sort_values(["mean", "_len"], ascending=[False, True], kind="mergesort")
+    return ";".join(part["weighting"].astype(str))
+
+
+def table_metrics(window: pd.DataFrame) -> list[str]:
+    """The metrics of answer.csv a window can give: the leakage statistics it has values of, then the fractions.
+
+    A window whose rows were computed before the leakage statistics existed has them NaN; they are left out.
+    """
+    have = [m for m in LEAK_METRICS if m in window.columns and window[m].astype(float).notna().any()]
+    return have + list(ANSWER_METRICS)
 
 
 def answer_table(
@@ -124,7 +184,10 @@ def answer_table(
     slice_name : str, optional
         The ablation slice (default :data:`ANSWER_SLICE`).
     metrics : iterable of str, optional
-        Clean-fraction columns, higher is better (default :data:`ANSWER_METRICS`).
+        Metric columns (default :data:`ANSWER_METRICS`): clean fractions, higher is better, or the leakage
+        statistics of :data:`LEAK_METRICS`, lower is better (ranked as their negatives; ``best_mean``,
+        ``nocut_mean`` and ``vs_full`` are in the metric's own sign, ``gain_mean`` is the improvement over
+        ``nocut``, positive when the best leaks less).
 
     Returns
     -------
@@ -153,6 +216,16 @@ def answer_table(
           the same metric (what switching the axis off changes; NaN without a
           ``full`` scenario or when it has several points).
 
+        - ``ranking``: every weighting of the point, best first by seed mean
+          (ties: shorter effective length), joined by ``;``;
+        - ``gain_se``: ``gain_std / sqrt(n_paired)``, the standard error of
+          the mean paired difference (NaN with fewer than two seeds);
+          ``n_paired``: the seeds with both the best and ``nocut``;
+        - ``distinguishable``: :func:`distinguishable` (a gain of at least
+          :data:`DISTINGUISH_SE` standard errors over at least
+          :data:`MIN_SEEDS` seeds); where it is False, the numbers do not
+          tell the best weighting from calibrating on every baseline.
+
         Empty (with these columns) when the window has no row of the slice.
 
     Raises
@@ -165,6 +238,11 @@ def answer_table(
     if "slice" not in window.columns:
         raise ValueError("window lacks column slice")
     sub = window[window["slice"].astype(str) == slice_name]
+    # a lower-is-better metric is ranked as its negative (higher is better), and turned back below
+    flip = [m for m in metrics if m in LOWER_IS_BETTER]
+    if flip and not sub.empty:
+        require_columns(sub, flip, name="window")
+        sub = sub.assign(**{m: -sub[m].astype(float) for m in flip})
     if sub.empty:
         return pd.DataFrame(columns=list(ANSWER_COLUMNS))
     optimum = optimum_table(sub, metrics=metrics)
@@ -184,7 +262,9 @@ def answer_table(
             )
         nocut_mean, nocut_std = float(ref.loc[key, "mean"]), float(ref.loc[key, "std"])
         best = str(r["best_weighting"])
-        gain_std = _paired_std(sub, r, r["metric"], best) if best else math.nan
+        gain_std, n_paired = _paired(sub, r, r["metric"], best) if best else (math.nan, 0)
+        gain_mean = float(r["best_mean"]) - nocut_mean
+        gain_se = gain_std / math.sqrt(n_paired) if n_paired >= 2 else math.nan
         rows.append(
             {
                 "slice": slice_name,
@@ -199,9 +279,13 @@ def answer_table(
                 "n_seeds": int(r["n_seeds"]),
                 "nocut_mean": nocut_mean,
                 "nocut_std": nocut_std,
-                "gain_mean": float(r["best_mean"]) - nocut_mean,
+                "gain_mean": gain_mean,
                 "gain_std": gain_std,
                 "within_1sd": r["within_1sd"],
+                "ranking": _ranking(stats, r, r["metric"]),
+                "gain_se": gain_se,
+                "n_paired": n_paired,
+                "distinguishable": distinguishable(gain_mean, gain_se, n_paired),
             }
         )
     out = pd.DataFrame(rows)
@@ -213,7 +297,10 @@ def answer_table(
     out = out.sort_values(
         ["metric", "scenario"], key=lambda s: s.map(order) if s.name == "metric" else s.map(scen), kind="mergesort"
     )
-    return out[list(ANSWER_COLUMNS)].reset_index(drop=True).astype({"n_seeds": int})
+    lower = out["metric"].isin(flip)  # back to the metric's own sign (the gain stays: an improvement)
+    for col in ("best_mean", "nocut_mean", "vs_full"):
+        out.loc[lower, col] = -out.loc[lower, col]
+    return out[list(ANSWER_COLUMNS)].reset_index(drop=True).astype({"n_seeds": int, "n_paired": int})
 
 
 def percent(value: float, std: float | None = None, *, signed: bool = False) -> str:
@@ -262,6 +349,7 @@ def answer_markdown(answer: pd.DataFrame, *, metrics: Sequence[str] = ANSWER_MET
     ]
     if answer.empty:
         return "\n".join(lines + ["", f"No answer: study slice '{ANSWER_SLICE}' not run."]) + "\n"
+    lines += _distinguish_lines(answer)
     for metric in metrics:
         part = answer[answer["metric"] == metric]
         if part.empty:
@@ -287,6 +375,54 @@ def answer_markdown(answer: pd.DataFrame, *, metrics: Sequence[str] = ANSWER_MET
             ]
             lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _distinguish_lines(answer: pd.DataFrame) -> list[str]:
+    """The answer's first section: whether any weighting is told apart from ``nocut``, per scenario and metric."""
+    cols = {"distinguishable", "gain_se", "n_paired", "ranking"}
+    if not cols <= set(answer.columns):
+        return []
+    part = answer[answer["metric"].isin(LEAK_METRICS)]
+    part = part if not part.empty else answer
+    lines = [
+        "",
+        "## Can the weightings be told apart?",
+        "",
+        (
+            f"A weighting is told apart from no cutoff when its gain, the mean over seeds of the paired per-seed "
+            f"difference, is at least {DISTINGUISH_SE:g} standard errors, over at least {MIN_SEEDS} seeds; "
+            "otherwise the row names no best. Leakage (log10 of the region's foreground over 21 cm power; lower is "
+            "better) and its gain are in dex."
+        ),
+        "",
+        "| scenario | metric | told apart | best | value | no cutoff | gain ± se | seeds |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in part.to_dict("records"):
+        leak = r["metric"] in LOWER_IS_BETTER
+        fmt = (lambda v: f"{v:.3f}" if np.isfinite(v) else "n/a") if leak else percent
+        told = bool(r["distinguishable"])
+        gain, se = as_float(r["gain_mean"]), as_float(r["gain_se"])
+        gain_text = (f"{gain:+.3f}" if np.isfinite(gain) else "n/a") if leak else percent(gain, signed=True)
+        if np.isfinite(se):
+            gain_text += f" ± {se:.3f}" if leak else f" ± {100 * se:.1f}"
+        cells = [
+            str(r["scenario"]),
+            METRIC_NAMES.get(r["metric"], r["metric"]),
+            "yes" if told else "no",
+            str(r["best_weighting"]) if told else "none told apart",
+            fmt(as_float(r["best_mean"])) if told else "",
+            fmt(as_float(r["nocut_mean"])),
+            gain_text,
+            str(r["n_paired"]),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    for scenario, rows in part.groupby("scenario", sort=False):
+        if not rows["distinguishable"].astype(bool).any():
+            n = int(rows["n_paired"].min())
+            why = f" (only {n} seed{'s' if n != 1 else ''}; {MIN_SEEDS} are needed)" if n < MIN_SEEDS else ""
+            lines += ["", f"Scenario {scenario}: no weighting is distinguishable from no cutoff{why}."]
+    return lines
 
 
 def weighting_ticks(names: str) -> list[str]:
@@ -334,6 +470,18 @@ def verdict(row: dict[str, Any]) -> str:
     rounds to zero at the quoted precision; otherwise ``calibrating on every baseline keeps <gain> points less of
     it clean`` (with ``± std`` of the paired per-seed difference where there is one).
     """
+    if "distinguishable" in row and str(row.get("distinguishable")).lower() not in ("true", "1", "1.0"):
+        n = as_float(row.get("n_paired", 0))
+        n = int(n) if np.isfinite(n) else 0
+        if n < MIN_SEEDS:
+            return (
+                f"no weighting is distinguishable from calibrating on every baseline with {n} seeds "
+                f"({MIN_SEEDS} needed)"
+            )
+        return (
+            "no weighting is distinguishable from calibrating on every baseline (no gain reaches "
+            f"{DISTINGUISH_SE:g} standard errors over {n} seeds)"
+        )
     if nocut_ties(row):
         n_seeds = as_float(row.get("n_seeds", 1))
         if np.isfinite(n_seeds) and n_seeds > 1:
