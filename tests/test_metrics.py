@@ -243,3 +243,56 @@ def test_metrics_table_rejects_missing_and_duplicate():
         metrics.metrics_table([bad])
     with pytest.raises(ValueError, match="repeat"):
         metrics.metrics_table([_row(), _row()])
+
+
+# ---------------------------------------------------------------- the signal through the delay filter
+
+
+def _filtered_pspec(vis, freqs, lengths, *, standoff_ns, horizon=1.0, tol=1e-9, filtered=True):
+    """A cylindrical spectrum of ``vis`` through DAYENU (as rule pspec forms it) with the filter's attributes."""
+    from nonred.analyse.delay_filter import dayenu_filter
+    from nonred.analyse.pspec import cylindrical_power
+
+    data = dayenu_filter(vis, freqs, lengths, horizon=horizon, standoff_ns=standoff_ns, tol=tol) if filtered else vis
+    ps = cylindrical_power(data, freqs, lengths, omega_pp=0.01)
+    if filtered:
+        ps.attrs.update(filter_kind="dayenu", filter_horizon=horizon, filter_standoff_ns=standoff_ns, filter_tol=tol)
+    return ps
+
+
+def test_signal_transfer_matches_filtered_noise_like_signal():
+    """White signal-like visibilities of one baseline length, filtered: their power ratio is the transfer."""
+    rng = np.random.default_rng(11)
+    freqs = np.linspace(140e6, 160e6, 64)
+    n_bl = 4000
+    lengths = np.full(n_bl, 14.6)
+    vis = rng.standard_normal((64, n_bl)) + 1j * rng.standard_normal((64, n_bl))
+    raw = _filtered_pspec(vis, freqs, lengths, standoff_ns=100.0, filtered=False)
+    kept = _filtered_pspec(vis, freqs, lengths, standoff_ns=100.0)
+    flat = np.ones((1, kept.sizes["kpar"]))  # a flat delay spectrum
+    transfer = metrics.signal_transfer(kept, flat)
+    assert transfer.shape == (1, kept.sizes["kpar"]) and metrics.signal_transfer(raw, flat) is None
+    measured = kept["power"].values[0] / raw["power"].values[0]
+    delay = kept["delay"].values
+    width = 100e-9 + 14.6 / 299792458.0
+    inside, outside = delay < 0.5 * width, delay > width + 4 / (64 * (freqs[1] - freqs[0]))
+    assert np.all(transfer[0, inside] < 1e-6) and np.all(measured[inside] < 1e-6)
+    assert np.all(np.abs(transfer[0, outside] - 1) < 0.02)
+    # everywhere the measured ratio scatters about the transfer by the sampling error of 4000 baselines
+    np.testing.assert_allclose(measured[~inside], transfer[0, ~inside], rtol=0.1)
+
+
+def test_a_filter_that_removes_everything_leaves_no_clean_cell():
+    """The signal goes with the foregrounds: weak foregrounds after a filter wider than the band are not clean."""
+    freqs = np.linspace(140e6, 160e6, 32)
+    lengths = np.array([14.6, 14.6, 29.2, 29.2, 43.8])
+    vis = np.ones((32, 5), complex) * 1e-3
+    ps = _filtered_pspec(vis, freqs, lengths, standoff_ns=2000.0)  # past the 775 ns Nyquist delay of 32 x 645 kHz
+    sig = _signal()
+    ps["power"] = 1e-3 * metrics.signal_on_grid(ps, sig)  # foregrounds a thousandth of the signal
+    transfer = metrics.signal_transfer(ps, metrics.signal_on_grid(ps, sig).values)
+    assert np.all(transfer < 1e-6)  # the filter leaves (to its tolerance) none of the signal
+    out = metrics.window_metrics(ps, sig)
+    assert out["n_window"] > 0 and out["f_clean_1"] == 0.0
+    unfiltered = ps.assign_attrs(filter_kind="")
+    assert metrics.window_metrics(unfiltered, sig)["f_clean_1"] == 1.0  # the same numbers counted clean before

@@ -18,11 +18,14 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
+from nonred.analyse.delay_filter import WIDTH_ROUND_S, filter_half_width, filter_matrix
+from nonred.analyse.pspec import taper_window
 from nonred.calibrate.redcal.diagnostics import gain_error_delay_fraction, relative_gain_error
 from nonred.names import LATER_AXIS_DEFAULTS, weighting_kind, weighting_order
 
 __all__ = [
     "LEAK_COLUMNS",
+    "signal_transfer",
     "leakage",
     "signal_on_grid",
     "window_mask",
@@ -214,6 +217,70 @@ def leakage(power: np.ndarray, signal: np.ndarray, region: np.ndarray) -> tuple[
     return leak, medratio
 
 
+def signal_transfer(pspec: xr.Dataset, signal_grid: np.ndarray) -> np.ndarray | None:
+    """The fraction of the 21 cm power that the pspec's delay filter keeps, per (k_perp, k_par) cell.
+
+    A filtered spectrum (attribute ``filter_kind`` ``dayenu``) removed the signal too where it removed the
+    foregrounds. The signal-like visibilities of one k_perp bin are a stationary process whose delay power
+    spectrum is the 21 cm power of that bin, ``signal_grid[bin]``; filtering them with the bin's DAYENU matrix
+    (:func:`nonred.analyse.delay_filter.filter_matrix`, half-width from the bin's baseline length as
+    :func:`nonred.analyse.delay_filter.dayenu_filter` rounds it) and transforming with the spectrum's taper
+    gives their expected delay power, ``sum_m |T R F|^2_km S_m``; divided by the same without the filter
+    (``|T F|^2``), and folded over +-delay as :func:`nonred.analyse.pspec.cylindrical_power` folds, it is the
+    transfer. Taper leakage is in both, so the ratio is what the filter alone does.
+
+    Parameters
+    ----------
+    pspec : xarray.Dataset
+        A cylindrical spectrum; needs attributes ``n_freq``, ``channel_width_hz``, ``freq_center``, ``taper``
+        and the filter's ``filter_horizon``, ``filter_standoff_ns``, ``filter_tol``, and ``bl_length``.
+    signal_grid : numpy.ndarray
+        The 21 cm power on the spectrum's grid (kperp, kpar) (:func:`signal_on_grid`).
+
+    Returns
+    -------
+    numpy.ndarray or None
+        (kperp, kpar) in [0, 1] (to rounding), or None for an unfiltered spectrum.
+    """
+    if pspec.attrs.get("filter_kind") != "dayenu":
+        return None
+    n = int(pspec.attrs["n_freq"])
+    dnu = float(pspec.attrs["channel_width_hz"])
+    freqs = float(pspec.attrs["freq_center"]) + (np.arange(n) - (n - 1) / 2.0) * dnu
+    window = taper_window(str(pspec.attrs["taper"]), n)
+    to_freq = np.fft.fft(np.eye(n), axis=0)  # x_j = sum_m a_m exp(-2 pi i j m / n): delay m to channels
+    to_delay = np.fft.ifft(np.diag(window), axis=0)  # the tapered transform of cylindrical_power, up to a phase
+    base = np.abs(to_delay @ to_freq) ** 2
+    folded_index = np.minimum(np.arange(n), n - np.arange(n))  # delay m has |delay| bin min(m, n - m)
+    n_pos = pspec.sizes["kpar"]
+    widths = filter_half_width(
+        pspec["bl_length"].values,
+        horizon=float(pspec.attrs["filter_horizon"]),
+        standoff_ns=float(pspec.attrs["filter_standoff_ns"]),
+    )
+    widths = np.round(widths / WIDTH_ROUND_S) * WIDTH_ROUND_S
+    tol = float(pspec.attrs["filter_tol"])
+    kept: dict[float, np.ndarray] = {}
+    out = np.empty((pspec.sizes["kperp"], n_pos))
+    for b, width in enumerate(widths):
+        if width not in kept:
+            kept[width] = np.abs(to_delay @ filter_matrix(freqs, half_width_s=float(width), tol=tol) @ to_freq) ** 2
+        spectrum = np.asarray(signal_grid[b], dtype=float)[folded_index]
+        power, power0 = kept[width] @ spectrum, base @ spectrum
+        out[b] = _fold(power, n, n_pos) / _fold(power0, n, n_pos)
+    return out
+
+
+def _fold(power: np.ndarray, n: int, n_pos: int) -> np.ndarray:
+    """Average +-delay as :func:`nonred.analyse.pspec.cylindrical_power` does (unshifted DFT order)."""
+    out = np.empty(n_pos)
+    out[0] = power[0]
+    for m in range(1, n_pos):
+        neg = (n - m) % n
+        out[m] = 0.5 * (power[m] + power[neg]) if neg != m else power[m]
+    return out
+
+
 def _fraction(clean: np.ndarray, region: np.ndarray) -> float:
     n = int(region.sum())
     return float(np.count_nonzero(clean & region)) / n if n else math.nan
@@ -232,7 +299,10 @@ def window_metrics(
     """Fractions of the EoR window where the foregrounds are below the signal.
 
     A cell is *clean at ratio r* when its foreground power is strictly less
-    than ``r`` times the 21 cm power there (:func:`signal_on_grid`).
+    than ``r`` times the 21 cm power there (:func:`signal_on_grid`); for a
+    delay-filtered spectrum, the 21 cm power the same filter leaves
+    (times :func:`signal_transfer`), so that a filter cannot make a cell
+    clean by removing the signal with the foregrounds.
 
     Parameters
     ----------
@@ -268,6 +338,9 @@ def window_metrics(
     if not np.all(np.isfinite(power)):
         raise ValueError("pspec power contains non-finite values")
     sig = signal_on_grid(pspec, signal, outside=outside).values
+    transfer = signal_transfer(pspec, sig)
+    if transfer is not None:  # the filter removed signal too: compare with what it left of the signal
+        sig = sig * transfer
     win = window_mask(pspec).values
     kperp = pspec["kperp"].values[:, None]
     kpar = pspec["kpar"].values[None, :]

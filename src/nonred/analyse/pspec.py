@@ -591,6 +591,8 @@ def cylindrical_power(
             "taper": _taper_name(taper),
             "freq_center": nu0,
             "freq_center_units": "Hz",
+            "n_freq": int(freqs.size),
+            "channel_width_hz": float(dnu),
             "power_scalar": scalar,
             "power_scalar_units": "mK^2 (Mpc/h)^3 / (Jy Hz)^2",
         },
