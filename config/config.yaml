@@ -95,6 +95,8 @@ diffuse:           # the {diffuse} axis ("_diffuse-<name>" in the vis stem; pape
   gsm: {model: synchrotron, nside: 32}   # statistical Galactic synchrotron (nonred.sky.diffuse; parameters and
                                          # sources there), drawn from each scenario's seed (seed: <int> holds it
                                          # fixed); nside 32: ~6,100 pixels above the horizon
+  gsm08: {model: gsm2008}                # the real Galaxy: GSM2008 (de Oliveira-Costa et al. 2008), nside 64; its
+                                         # components are fetched by rule gsm2008 (needs the package index once)
   # mymap: {model: file, path: gsm2016_150MHz.fits, frame: galactic, unit: K, freq_hz: 150.0e+6, beta: -2.5}
 figure_diffuse: gsm          # the diffuse sky of fig06d / fig11d (`snakemake -c2 diffuse`)
 error_sets:        # name -> {position: m, beamsize: deg, pointing: deg}: extra {errors} names (missing types 0)

@@ -262,9 +262,9 @@ properties:
       additionalProperties: false
       required: [model]
       properties:
-        model: {enum: [synchrotron, file], description: "synchrotron: the seeded statistical model of nonred.sky.diffuse; file: a HEALPix FITS map or cube (e.g. written by pygdsm)."}
+        model: {enum: [synchrotron, file, gsm2008], description: "synchrotron: the seeded statistical model of nonred.sky.diffuse; file: a HEALPix FITS map or cube (e.g. written by pygdsm); gsm2008: the Global Sky Model of de Oliveira-Costa et al. (2008), its components fetched from the lsl 4.0.1 source distribution into resources/cache by rule gsm2008 (nonred.sky.gsm2008; GPL, not shipped), nside 64."}
         nside: {type: integer, minimum: 1, description: "synchrotron: HEALPix resolution (a power of two; pixels ~ 12 nside^2, about half above the horizon)."}
-        seed: {oneOf: [{const: scenario}, {type: integer, minimum: 0}], default: scenario, description: "synchrotron: `scenario` (default): the random fields drawn from each scenario's seed (stream 'diffuse'), another sky for every seed; an integer: the sky held fixed, the same for every scenario seed."}
+        seed: {oneOf: [{const: scenario}, {type: integer, minimum: 0}], description: "synchrotron: `scenario` (the default): the random fields drawn from each scenario's seed (stream 'diffuse'), another sky for every seed; an integer: the sky held fixed, the same for every scenario seed."}
         lmax: {type: integer, minimum: 2, description: "synchrotron: largest multipole drawn (default 3 nside - 1)."}
         t_mean_k: {type: number, description: "synchrotron: mean 150 MHz brightness temperature, K (Rogers & Bowman 2008: 237)."}
         beta_mean: {type: number, description: "synchrotron: mean spectral index (Rogers & Bowman 2008: -2.5)."}

@@ -63,7 +63,14 @@ from nonred.settings import (
     WindowMetrics,
     check_factor_sigma,
 )
-from nonred.sky.diffuse import DIFFUSE_KEYS, SYNCHROTRON_DEFAULTS, diffuse_memory_bytes, read_healpix_fits
+from nonred.sky.diffuse import (
+    DIFFUSE_KEYS,
+    GSM2008_CACHE,
+    SYNCHROTRON_DEFAULTS,
+    diffuse_memory_bytes,
+    read_healpix_fits,
+)
+from nonred.sky.gsm2008 import GSM_NSIDE
 from nonred.study.tracks import snapshot_lsts
 
 __all__ = [
@@ -219,6 +226,12 @@ def read_diffuse_sky(name: str, spec: Mapping[str, Any], band: Band, arrays: Map
             raise ConfigError(f"{key}.seed must be 'scenario' (each scenario's seed) or a fixed integer >= 0")
         seed = None if seed == "scenario" else int(seed)
         sky = DiffuseSky(name, model, nside, seed=seed, lmax=spec.get("lmax"), extra=extra)
+    elif model == "gsm2008":
+        unknown = sorted(set(spec) - set(DIFFUSE_KEYS[model]))
+        if unknown:
+            raise ConfigError(f"{key}.{unknown[0]} is not a key of the gsm2008 model {DIFFUSE_KEYS[model]}")
+        # the components are fetched by rule gsm2008 (nonred.sky.gsm2008), so the file need not exist yet
+        sky = DiffuseSky(name, model, GSM_NSIDE, path=str(spec.get("path") or GSM2008_CACHE))
     else:
         unknown = sorted(set(spec) - set(DIFFUSE_KEYS[model]))
         if unknown:

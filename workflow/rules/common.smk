@@ -4,6 +4,7 @@ from nonred.names import parse_post
 from nonred.config import DIFFUSE_FIGURES, diffuse_scenarios
 from nonred.names import SNAPSHOT_AXES_PATTERN, parse_field
 from nonred.settings import RULE_MEM_MB, as_params
+from nonred.sky.diffuse import GSM2008_CACHE
 from nonred.reading import read_settings
 from nonred.workflow.code import code_inputs
 
@@ -46,6 +47,8 @@ def sky_inputs(wildcards):
 def diffuse_sky_inputs(wildcards):
     """Code of the diffuse sky, and the user's map for a ``file`` model."""
     sky = SETTINGS.diffuse_sky(wildcards.diffuse)
+    if sky.fetched:  # the GSM2008 components, fetched by rule gsm2008
+        return code_of("diffuse_sky.py") + [sky.path]
     extra = [sky.path] if sky is not None and sky.model == "file" else []
     return code_of("diffuse_sky.py") + extra
 
@@ -97,7 +100,7 @@ _FIXED_INPUTS = {
 
 
 def figure_inputs(fig):
-    """The inputs of figure ``fig``'s rule (a nonred.figures.Figure): kind -> files, in its order of kinds.
+    """The inputs of the figure rule of ``fig`` (a nonred.figures.Figure), kind -> files, in its order of kinds.
 
     The vis, cal and pspec files are those of the figure's scenarios (``figure_scenarios(config)[fig.key]``).
     """
@@ -169,4 +172,28 @@ def post_params(wildcards):
     return {
         "smoothing": as_params(SETTINGS.smoother(post["smoothing"])),
         "filter": as_params(SETTINGS.delay_filter(post["filter"], wildcards.array)),
+    }
+
+
+# The study's rule (study.smk) reads these; STUDY_VIS is defined there, before any job is formed.
+def study_runtime_min(wildcards):
+    """A study job's runtime (min): 30 for a snapshot, 10 per snapshot of a track."""
+    track = SETTINGS.track(parse_axes(wildcards.axes, config)["track"])
+    return 30 if track is None else 10 * len(track.fields)
+
+
+def study_params(wildcards):
+    """The params of a study job beyond its tasks: the smoothers and filters its tasks name (no others), the
+    calibration, power-spectrum and window settings, and what the simulation needs (as rule simulate's)."""
+    tasks = STUDY_VIS[f"{wildcards.array}_{wildcards.beam}_{wildcards.errors}_s{wildcards.seed}{wildcards.axes}"]
+    smoothers = sorted({sm for _, sm, _ in tasks} - {"none"})
+    filters = sorted({fl for _, _, fl in tasks} - {"none"})
+    return {
+        "tasks": tasks,
+        "smoothers": {name: as_params(SETTINGS.smoother(name)) for name in smoothers},
+        "filters": {name: as_params(SETTINGS.delay_filter(name, wildcards.array)) for name in filters},
+        "calibration": as_params(SETTINGS.calibration),
+        "pspec": as_params(SETTINGS.pspec),
+        "metrics": as_params(SETTINGS.metrics),
+        "aperture": SETTINGS.beam.aperture,
     }

@@ -8,29 +8,6 @@ STUDY_PLAN = study_plan(config)
 STUDY_VIS = study_vis_tasks(STUDY_PLAN)
 
 
-def study_runtime_min(wildcards):
-    """A study job's runtime (min): 30 for a snapshot, 10 per snapshot of a track."""
-    track = SETTINGS.track(parse_axes(wildcards.axes, config)["track"])
-    return 30 if track is None else 10 * len(track.fields)
-
-
-def study_params(wildcards):
-    """The params of a study job beyond its tasks: the smoothers and filters its tasks name (no others), the
-    calibration, power-spectrum and window settings, and what the simulation needs (as rule simulate's)."""
-    tasks = STUDY_VIS[f"{wildcards.array}_{wildcards.beam}_{wildcards.errors}_s{wildcards.seed}{wildcards.axes}"]
-    smoothers = sorted({sm for _, sm, _ in tasks} - {"none"})
-    filters = sorted({fl for _, _, fl in tasks} - {"none"})
-    return {
-        "tasks": tasks,
-        "smoothers": {name: as_params(SETTINGS.smoother(name)) for name in smoothers},
-        "filters": {name: as_params(SETTINGS.delay_filter(name, wildcards.array)) for name in filters},
-        "calibration": as_params(SETTINGS.calibration),
-        "pspec": as_params(SETTINGS.pspec),
-        "metrics": as_params(SETTINGS.metrics),
-        "aperture": SETTINGS.beam.aperture,
-    }
-
-
 #: The study's figures (target study of the registry nonred.figures), drawn from its window and optimum tables.
 STUDY_FIGURES = figure_names("study")
 

@@ -68,6 +68,7 @@ from astropy.coordinates import SkyCoord
 from nonred.settings import DiffuseSky
 from nonred.sky.constants import FIELD_RA_DEG, HERA_LAT_DEG
 from nonred.sky.geometry import above_horizon, source_lmn
+from nonred.sky.gsm2008 import file_sha256, gsm2008_temperature, read_gsm2008
 from nonred.streams import stream_rng
 
 __all__ = [
@@ -547,7 +548,10 @@ def diffuse_memory_bytes(nside: int, n_freq: int, *, n_ant: int, n_bl: int) -> i
 DIFFUSE_KEYS: dict[str, tuple[str, ...]] = {
     "synchrotron": ("model", "nside", "seed", "lmax"),
     "file": ("model", "path", "frame", "unit", "freq_hz", "beta"),
+    "gsm2008": ("model", "path"),
 }
+#: Where rule ``gsm2008`` puts the GSM2008 components (git-ignored; :func:`nonred.sky.gsm2008.fetch_gsm2008`).
+GSM2008_CACHE = "resources/cache/gsm-408locked.npz"
 
 
 def diffuse_sky(sky: DiffuseSky, freqs, *, seed: int | None = None) -> xr.Dataset:
@@ -561,7 +565,9 @@ def diffuse_sky(sky: DiffuseSky, freqs, *, seed: int | None = None) -> xr.Datase
         entry has none (:attr:`~nonred.settings.DiffuseSky.varies_with_seed`), the scenario's ``seed``;
         ``lmax`` and its ``extra``
         parameters overriding :data:`SYNCHROTRON_DEFAULTS`; or model ``file``: the HEALPix FITS map or cube
-        at ``path`` read by :func:`read_healpix_fits` (``frame``, ``unit`` overriding its header).
+        at ``path`` read by :func:`read_healpix_fits` (``frame``, ``unit`` overriding its header); or model
+        ``gsm2008``: the Global Sky Model of de Oliveira-Costa et al. (2008) from the component file at
+        ``path`` (:mod:`nonred.sky.gsm2008`), evaluated on the channels.
         ``freq_hz`` is the frequency of each map column (Hz; default: the channels themselves, one column
         each); a single map is extended to the channels as the power law ``(nu / freq_hz)^beta`` (``beta``
         default -2.5), several columns are interpolated per pixel linearly in ``log T`` against ``log nu``.
@@ -587,6 +593,11 @@ def diffuse_sky(sky: DiffuseSky, freqs, *, seed: int | None = None) -> xr.Datase
     if model not in DIFFUSE_KEYS:
         raise ValueError(f"diffuse model must be one of {tuple(DIFFUSE_KEYS)}, got {model!r}")
     freqs = _check_freqs(freqs)
+    if model == "gsm2008":
+        components = read_gsm2008(sky.path)
+        temperature = gsm2008_temperature(components, freqs)
+        params = {"path": str(sky.path), "sha256": file_sha256(sky.path), "reference": "de Oliveira-Costa+2008"}
+        return diffuse_dataset(temperature, freqs, nside=components.nside, frame="galactic", model=model, params=params)
     if model == "synchrotron":
         nside = _check_nside(sky.nside)
         if sky.seed is None and seed is None:
