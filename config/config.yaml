@@ -77,7 +77,8 @@ tracks:            # name -> a time track of snapshots (the study's "_track-<nam
 
 filters:           # name -> foreground delay filter before the power spectrum ("_filt-<name>" on pspec names; paper: none)
   # DAYENU (Ewall-Wice et al. 2021): per baseline, delays |tau| < horizon |b| / c + standoff suppressed to ~tol
-  dayenu: {horizon: 1.0, standoff_ns: 15.0, tol: 1.0e-9}     # hera_cal delay_filter's usual horizon and standoff
+  dayenu: {horizon: 1.0, standoff_ns: 50.0, tol: 1.0e-9}     # horizon + 50 ns: H1C IDR2's preprocessing (hera_pspec
+                                                             # pipelines/idr2_preprocessing), above dpss30's 33 ns
 
 noise:             # the {noise} axis ("_noise-<name>"): radiometer noise on vis_obs (paper: none)
   # HERA-like SEFD: T_sys = 100 K receiver + 180 K (nu / 180 MHz)^-2.6 sky = 389 K at 150 MHz, over

@@ -24,6 +24,7 @@ from nonred.names import ConfigError
 from nonred.reading import read_settings
 from nonred.settings import POLY_SIGMA_K, RULE_MEM_MB, Band
 from nonred.sky.diffuse import diffuse_memory_bytes
+from nonred.study.plan import study_plan
 from nonred.workflow.jobs import read_vis_for
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,6 +59,21 @@ def test_filter_half_width_is_checked_on_the_arrays_it_filters():
     # a job asking for it is refused when its params are formed
     with pytest.raises(ConfigError, match=r"filters\.dayenu.*'double'"):
         read_settings(CI).delay_filter("dayenu", "double")
+
+
+def test_filter_standoff_below_the_smoothers_half_width_refused():
+    """A filter used with dpss30 (33 ns) must stand off at least 33 ns: in a sweep and in a study slice."""
+    sweep = {"arrays": ["hera"], "beams": ["airy"], "errors": ["fiducial"], "cuts": ["nocut"],
+             "smoothing": ["dpss30"], "filters": ["dayenu"]}  # fmt: skip
+    narrow = {"filters": {"dayenu": {"standoff_ns": 15.0}}}
+    msg = _refused({**narrow, "sweeps": [sweep]}, "filters.dayenu.standoff_ns")
+    assert msg.startswith("sweeps:") and "smoothing.dpss30" in msg and "33.3 ns" in msg
+    with pytest.raises(ConfigError, match=r"study\.slices\.filter: filters\.dayenu\.standoff_ns 15 ns"):
+        study_plan(deep_merge(CONFIG, narrow))
+    # the shipped standoff (50 ns) passes with dpss30; a filter used with no smoother has no such bound
+    assert read_settings(CONFIG).delay_filter("dayenu").standoff_ns == 50.0
+    read_settings(CONFIG).check_post("dpss30", "dayenu", where="here")
+    read_settings(deep_merge(CONFIG, narrow)).check_post("none", "dayenu", where="here")
 
 
 def test_unused_filter_is_checked_too():

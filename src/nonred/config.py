@@ -475,6 +475,7 @@ def _check_scenarios(config: Mapping[str, Any], scenarios: Iterable[Scenario]) -
             raise ConfigError(f"sweeps: filter {sc.filter!r} is not defined under 'filters'")
         if sc.diffuse != NO_DIFFUSE and sc.diffuse not in (config.get("diffuse") or {}):
             raise ConfigError(f"sweeps: diffuse {sc.diffuse!r} is not defined under 'diffuse'")
+        read_settings(config).check_post(sc.smoothing, sc.filter, where="sweeps")
 
 
 def check_config(config: Mapping[str, Any]) -> None:

@@ -403,6 +403,30 @@ class Settings:
             filt.check_array(self._get(self.arrays, "arrays", array), self.band)
         return filt
 
+    def check_post(self, smoothing: str, filt: str, *, where: str) -> None:
+        """Refuse a delay filter whose standoff is below the gain smoother's delay half-width, used together.
+
+        A DPSS smoother of frequency scale ``s`` keeps gain structure at delays up to ``1 / s`` (33 ns for
+        30 MHz), and calibrated data carry it: a filter that stops short of it (``standoff_ns < 1000 / s``)
+        leaves that structure in the data it calls clean.
+
+        Raises
+        ------
+        ConfigError
+            Naming ``where``, the filter's ``standoff_ns`` and the smoother's half-width.
+        """
+        smoother, delay_filter = self.smoother(smoothing), self.delay_filter(filt)
+        if smoother is None or delay_filter is None or smoother.freq_scale_mhz is None:
+            return
+        half_width_ns = 1.0e3 / float(smoother.freq_scale_mhz)
+        if float(delay_filter.standoff_ns) < half_width_ns:
+            raise ConfigError(
+                f"{where}: filters.{filt}.standoff_ns {float(delay_filter.standoff_ns):g} ns is below the delay "
+                f"half-width of smoothing.{smoothing} (1 / freq_scale_mhz = {half_width_ns:.3g} ns), with which it "
+                f"is used: the smoothed gains' structure up to {half_width_ns:.3g} ns would stay in the filtered "
+                f"data; set standoff_ns to at least {half_width_ns:.3g}"
+            )
+
     def track(self, name: str) -> Track | None:
         """The track ``name`` (None for ``none``)."""
         return None if name == "none" else self._get(self.tracks, "tracks", name)

@@ -98,6 +98,7 @@ from nonred.names import (
     weighting_length,
     weighting_order,
 )
+from nonred.reading import read_settings
 
 __all__ = [
     "ABLATION_KEYS",
@@ -519,6 +520,10 @@ def study_plan(config: Mapping[str, Any]) -> pd.DataFrame:
                 )
             rows += part
     plan = pd.DataFrame(rows, columns=list(PLAN_COLUMNS))
+    if not plan.empty:  # a filter stops short of the smoother's delays it is used with: refused
+        settings = read_settings(config)
+        for (name, sm, fl), _ in plan.groupby(["slice", "smoothing", "filter"], sort=False):
+            settings.check_post(str(sm), str(fl), where=f"study.slices.{name}")
     return plan.astype({"seed": int})
 
 
