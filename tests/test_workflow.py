@@ -153,14 +153,21 @@ def test_reduced_study(run):
 
 def test_reduced_answer(run):
     answer = pd.read_csv(run / "results" / "study" / "answer.csv", keep_default_na=False)
+    metrics = ("leak_lowk", "leak_window", "f_clean_lowk_1", "f_clean_1")  # the leakage statistics first
     assert list(zip(answer["metric"], answer["scenario"])) == [
-        (m, s) for m in ("f_clean_lowk_1", "f_clean_1") for s in ("full", "no-smoothing", "no-filter", "paper")
+        (m, s) for m in metrics for s in ("full", "no-smoothing", "no-filter", "paper")
     ]
     assert set(answer["best_weighting"]) <= {"cut3", "nocut"} and (answer["n_seeds"] == 2).all()
-    gain = answer["best_mean"].astype(float) - answer["nocut_mean"].astype(float)
+    # the gain is the improvement over nocut: less leakage, or a larger clean fraction
+    lower = answer["metric"].str.startswith("leak")
+    diff = answer["best_mean"].astype(float) - answer["nocut_mean"].astype(float)
+    gain = diff.where(~lower, -diff)
     assert (answer["gain_mean"].astype(float) - gain).abs().max() < 1e-5 and (gain >= 0).all()
+    # two seeds tell no weighting apart (five are needed), and the answer says so
+    assert not answer["distinguishable"].astype(bool).any() and (answer["n_paired"] == 2).all()
     text = (run / "results" / "study" / "answer.md").read_text()
     assert text.startswith("# The answer for HERA") and "| no-filter | filter none |" in text
+    assert "Scenario full: no weighting is distinguishable from no cutoff (only 2 seeds; 5 are needed)." in text
     caption = (run / "results" / "report" / "captions" / "fig19_answer.rst").read_text()
     assert "This run" in caption and "full: " in caption
 
