@@ -9,7 +9,9 @@ HERA dish (the Global Sky Model weighted by the HERA H1C power beam) against
 LST, 100-200 MHz, the input of its noise model. This script computes the
 same beam-weighted temperature of our default diffuse sky (config
 ``diffuse.gsm``: the statistical synchrotron model of
-:mod:`nonred.sky.diffuse`, nside 32, seed 0),
+:mod:`nonred.sky.diffuse`, nside 32, seed 0) or, with ``--model gsm2008``, of
+the Global Sky Model 2008 (:mod:`nonred.sky.gsm2008`, its components fetched
+by rule ``gsm2008``),
 
     ``T_beam(LST, nu) = sum_p T_p A_p^2 / sum_p A_p^2``  over pixels above the horizon,
 
@@ -33,9 +35,11 @@ import numpy as np
 
 from nonred.instrument.polybeam import poly_voltage
 from nonred.settings import DiffuseSky
-from nonred.sky.diffuse import diffuse_sky, field_pixels
+from nonred.sky.diffuse import GSM2008_CACHE, diffuse_sky, field_pixels
 
 HERA_SIM_DATA = Path("/work/side_sim/lib/python3.11/site-packages/hera_sim/data/HERA_Tsky_Reformatted.npz")
+#: GSM2008's components as rule gsm2008 fetches them (nonred.sky.gsm2008).
+GSM_FILE = Path(__file__).resolve().parents[1] / GSM2008_CACHE
 
 
 def hera_sim_tsky(path: Path = HERA_SIM_DATA) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -44,9 +48,15 @@ def hera_sim_tsky(path: Path = HERA_SIM_DATA) -> tuple[np.ndarray, np.ndarray, n
     return data["lsts"] * 12.0 / np.pi, data["freqs"] * 1e9, data["tsky"][0]
 
 
-def ours_tsky(lst_h: np.ndarray, freqs: np.ndarray, *, nside: int = 32, seed: int = 0) -> np.ndarray:
-    """Our default diffuse sky's temperature weighted by the fitted HERA power beam, (lst, freq), K."""
-    sky = diffuse_sky(DiffuseSky("gsm", "synchrotron", nside, seed=seed), freqs)
+def our_sky(model: str, freqs: np.ndarray, *, nside: int = 32, seed: int = 0, gsm_file: Path = GSM_FILE):
+    """Our diffuse sky on ``freqs``: the statistical synchrotron model, or GSM2008 from its fetched components."""
+    if model == "gsm2008":
+        return diffuse_sky(DiffuseSky("gsm08", "gsm2008", 64, path=str(gsm_file)), freqs)
+    return diffuse_sky(DiffuseSky("gsm", "synchrotron", nside, seed=seed), freqs)
+
+
+def ours_tsky(lst_h: np.ndarray, freqs: np.ndarray, sky) -> np.ndarray:
+    """A diffuse sky's temperature weighted by the fitted HERA power beam, (lst, freq), K."""
     temp = np.asarray(sky["temperature_k"].values)
     out = np.empty((lst_h.size, freqs.size))
     for i, lst in enumerate(lst_h):
@@ -60,12 +70,14 @@ def ours_tsky(lst_h: np.ndarray, freqs: np.ndarray, *, nside: int = 32, seed: in
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--hera-sim-data", type=Path, default=HERA_SIM_DATA, help="HERA_Tsky_Reformatted.npz")
+    parser.add_argument("--model", choices=("synchrotron", "gsm2008"), default="synchrotron", help="our sky")
+    parser.add_argument("--gsm-file", type=Path, default=GSM_FILE, help="GSM2008 components (rule gsm2008)")
     args = parser.parse_args()
     lst_hs, freq_hs, t_hs = hera_sim_tsky(args.hera_sim_data)
     freqs = np.array([140e6, 150e6, 160e6])
     lsts = np.arange(0.0, 24.0, 1.0)
-    ours = ours_tsky(lsts, freqs)
-    print("beam-weighted sky temperature, K: hera_sim (GSM x HERA H1C beam) vs ours (synchrotron model x poly beam)")
+    ours = ours_tsky(lsts, freqs, our_sky(args.model, freqs, gsm_file=args.gsm_file))
+    print(f"beam-weighted sky temperature, K: hera_sim (GSM x HERA H1C beam) vs ours ({args.model} x poly beam)")
     print(f"{'LST h':>6} {'hera_sim 150':>13} {'ours 150':>9} {'ours/hs':>8}")
     ratios = []
     for i, lst in enumerate(lsts):

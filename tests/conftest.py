@@ -17,6 +17,8 @@ that asks for them; treat them as read-only.
 from __future__ import annotations
 
 import shutil
+import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -62,6 +64,24 @@ def workflow_copy(tmp_path_factory) -> Callable[[str], Path]:
         return copy_workflow(tmp_path_factory.mktemp(name))
 
     return make
+
+
+def ci_snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
+    """Run Snakemake with the reduced CI overlay (``-c2 --configfile config/ci.yaml``) in ``workdir``."""
+    cmd = [sys.executable, "-m", "snakemake", "-c2", "--configfile", "config/ci.yaml", *args]
+    proc = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, timeout=1500)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-8000:]}")
+    return proc
+
+
+@pytest.fixture(scope="session")
+def reduced_run(workflow_copy) -> Path:
+    """The reduced DAG (config/ci.yaml) and its study, built once for every integration test that reads them."""
+    work = workflow_copy("dag")
+    ci_snakemake(work)
+    ci_snakemake(work, "--", "study")
+    return work
 
 
 @pytest.fixture(scope="session")

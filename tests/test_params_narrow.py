@@ -1,7 +1,7 @@
 """Integration: a job's params are the definitions its own wildcards name, so an unused definition reruns nothing.
 
-A small run (config/ci.yaml) of a smoothed and filtered power spectrum, two snapshot study rows (Airy and poly
-beams) and one track's rows is built in a temporary copy of the repository; then an overlay adds definitions
+The reduced run (config/ci.yaml, built once by conftest.reduced_run) holds a smoothed and filtered power spectrum,
+two snapshot study rows (Airy and poly beams) and one track's rows; an overlay adds definitions
 that none of these jobs uses (an error set, a poly level none of them draws, a smoother, a filter, a noise level, a
 gain structure, a track and a diffuse sky) and ``snakemake -n`` must schedule no job. With the whole config
 sections as params (before nonred.settings), every simulating and study job was scheduled again.
@@ -9,7 +9,6 @@ sections as params (before nonred.settings), every simulating and study job was 
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -60,15 +59,11 @@ def _scheduled(proc: subprocess.CompletedProcess) -> str:
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    work = tmp_path_factory.mktemp("narrow")
-    for item in ("Snakefile", "workflow", "config", "src", "resources"):
-        src = ROOT / item
-        if src.is_dir():
-            shutil.copytree(src, work / item, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-        elif src.exists():
-            shutil.copy2(src, work / item)
-    _snakemake(work, "--", *TARGETS)
+def built(reduced_run):
+    """The reduced DAG and study (conftest.reduced_run, shared with test_workflow), which build TARGETS."""
+    work = reduced_run
+    missing = [t for t in TARGETS if not (work / t).exists()]
+    assert not missing, f"the reduced run does not build {missing}"
     again = _scheduled(_snakemake(work, "-n", "--", *TARGETS))
     assert again == "", "a second dry run of the same config schedules jobs:\n" + again
     return work

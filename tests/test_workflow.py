@@ -47,11 +47,8 @@ def _snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.Comp
 
 
 @pytest.fixture(scope="module")
-def run(workflow_copy):
-    work = workflow_copy("dag")
-    _snakemake(work)
-    _snakemake(work, "--", "study")
-    return work
+def run(reduced_run):
+    return reduced_run
 
 
 def _sha(path: Path) -> str:
@@ -162,7 +159,9 @@ def test_reduced_answer(run):
     lower = answer["metric"].str.startswith("leak")
     diff = answer["best_mean"].astype(float) - answer["nocut_mean"].astype(float)
     gain = diff.where(~lower, -diff)
-    assert (answer["gain_mean"].astype(float) - gain).abs().max() < 1e-5 and (gain >= 0).all()
+    # (the csv holds 6 significant digits: leakage of ~10 dex differs by up to 1e-4 between the columns)
+    scale = answer["nocut_mean"].astype(float).abs().clip(lower=1.0)
+    assert ((answer["gain_mean"].astype(float) - gain).abs() <= 2e-5 * scale).all() and (gain >= -2e-5 * scale).all()
     # two seeds tell no weighting apart (five are needed), and the answer says so
     assert not answer["distinguishable"].astype(bool).any() and (answer["n_paired"] == 2).all()
     text = (run / "results" / "study" / "answer.md").read_text()
