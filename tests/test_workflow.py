@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import ROOT
+from conftest import ROOT, ci_snakemake
 
 from nonred.config import paper_scenarios
 from nonred.io import read_dataset
@@ -38,12 +38,7 @@ def _ci_config() -> dict:
 pytestmark = pytest.mark.integration
 
 
-def _snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
-    cmd = [sys.executable, "-m", "snakemake", "-c2", "--configfile", "config/ci.yaml", *args]
-    proc = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, timeout=1500)
-    if check and proc.returncode != 0:
-        raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-8000:]}")
-    return proc
+_snakemake = ci_snakemake
 
 
 @pytest.fixture(scope="module")
