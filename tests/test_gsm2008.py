@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from nonred.io import file_sha256
 from nonred.settings import DiffuseSky
 from nonred.sky import gsm2008 as gsm
 from nonred.sky.diffuse import diffuse_sky
@@ -72,7 +73,7 @@ def test_a_gsm2008_diffuse_sky_on_the_channels(tmp_path):
     path = _components(tmp_path)
     ds = diffuse_sky(DiffuseSky("gsm08", "gsm2008", 2, path=str(path)), np.linspace(140e6, 160e6, 4))
     assert ds.attrs["model"] == "gsm2008" and ds.attrs["nside"] == 2 and ds.sizes["pixel"] == 48
-    assert ds.attrs["param_sha256"] == gsm.file_sha256(path)
+    assert ds.attrs["param_sha256"] == file_sha256(path)
     assert np.all(ds["temperature_k"].values > 0) and ds["temperature_k"].attrs.get("units", "K") == "K"
 
 
@@ -107,7 +108,7 @@ def test_fetch_refuses_an_archive_with_another_checksum(tmp_path):
 @pytest.mark.skipif(not FETCHED.is_file(), reason="GSM2008 components not fetched here (snakemake resources/cache/...)")
 def test_the_fetched_components_at_408_mhz():
     """The real file: its checksum, HEALPix nside 64, and the 408 MHz map the components give (Haslam-like)."""
-    assert gsm.file_sha256(FETCHED) == gsm.GSM_SHA256
+    assert file_sha256(FETCHED) == gsm.GSM_SHA256
     c = gsm.read_gsm2008(FETCHED)
     assert c.nside == 64 and list(c.freqs_mhz).count(408.0) == 1
     k = list(c.freqs_mhz).index(408.0)

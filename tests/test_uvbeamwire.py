@@ -20,7 +20,8 @@ from nonred.config import check_config, deep_merge  # noqa: E402
 from nonred.instrument.antennas import draw_gains, draw_scenario_antennas  # noqa: E402
 from nonred.instrument.layout import build_layout  # noqa: E402
 from nonred.instrument.polybeam import OUTLIER_STRETCH, poly_omega_p, poly_omega_pp, poly_voltage  # noqa: E402
-from nonred.instrument.uvbeam import UVBeamBeams, file_sha256  # noqa: E402
+from nonred.instrument.uvbeam import UVBeamBeams  # noqa: E402
+from nonred.io import file_sha256  # noqa: E402
 from nonred.names import ConfigError, parse_errors  # noqa: E402
 from nonred.simulate.visibilities import simulate_redundant, simulate_scenario  # noqa: E402
 from nonred.workflow.power import _omega_pp, nominal_omega_pp  # noqa: E402

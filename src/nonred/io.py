@@ -33,6 +33,7 @@ from nonred import __version__
 __all__ = [
     "CorruptFileError",
     "config_sha256",
+    "file_sha256",
     "KEY_PACKAGES",
     "package_versions",
     "version_attrs",
@@ -48,6 +49,15 @@ __all__ = [
 
 #: Packages whose versions every output records (besides ``nonred_version``).
 KEY_PACKAGES = ("numpy", "scipy", "numba", "astropy", "xarray", "snakemake")
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 of a file's bytes, hex (read in 1 MiB blocks): a beam file's, a fetched archive's."""
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 @functools.cache

@@ -19,7 +19,7 @@ import pandas as pd
 import xarray as xr
 
 from nonred.analyse.delay_filter import WIDTH_ROUND_S, filter_half_width, filter_matrix
-from nonred.analyse.pspec import taper_window
+from nonred.analyse.pspec import fold_delays, taper_window
 from nonred.calibrate.redcal.diagnostics import gain_error_delay_fraction, relative_gain_error
 from nonred.names import LATER_AXIS_DEFAULTS, weighting_kind, weighting_order
 
@@ -226,8 +226,8 @@ def signal_transfer(pspec: xr.Dataset, signal_grid: np.ndarray) -> np.ndarray | 
     (:func:`nonred.analyse.delay_filter.filter_matrix`, half-width from the bin's baseline length as
     :func:`nonred.analyse.delay_filter.dayenu_filter` rounds it) and transforming with the spectrum's taper
     gives their expected delay power, ``sum_m |T R F|^2_km S_m``; divided by the same without the filter
-    (``|T F|^2``), and folded over +-delay as :func:`nonred.analyse.pspec.cylindrical_power` folds, it is the
-    transfer. Taper leakage is in both, so the ratio is what the filter alone does.
+    (``|T F|^2``), and folded over +-delay (:func:`nonred.analyse.pspec.fold_delays`, as the spectrum is), it
+    is the transfer. Taper leakage is in both, so the ratio is what the filter alone does.
 
     Parameters
     ----------
@@ -252,7 +252,6 @@ def signal_transfer(pspec: xr.Dataset, signal_grid: np.ndarray) -> np.ndarray | 
     to_delay = np.fft.ifft(np.diag(window), axis=0)  # the tapered transform of cylindrical_power, up to a phase
     base = np.abs(to_delay @ to_freq) ** 2
     folded_index = np.minimum(np.arange(n), n - np.arange(n))  # delay m has |delay| bin min(m, n - m)
-    n_pos = pspec.sizes["kpar"]
     widths = filter_half_width(
         pspec["bl_length"].values,
         horizon=float(pspec.attrs["filter_horizon"]),
@@ -261,23 +260,13 @@ def signal_transfer(pspec: xr.Dataset, signal_grid: np.ndarray) -> np.ndarray | 
     widths = np.round(widths / WIDTH_ROUND_S) * WIDTH_ROUND_S
     tol = float(pspec.attrs["filter_tol"])
     kept: dict[float, np.ndarray] = {}
-    out = np.empty((pspec.sizes["kperp"], n_pos))
+    out = np.empty((pspec.sizes["kperp"], pspec.sizes["kpar"]))
     for b, width in enumerate(widths):
         if width not in kept:
             kept[width] = np.abs(to_delay @ filter_matrix(freqs, half_width_s=float(width), tol=tol) @ to_freq) ** 2
         spectrum = np.asarray(signal_grid[b], dtype=float)[folded_index]
         power, power0 = kept[width] @ spectrum, base @ spectrum
-        out[b] = _fold(power, n, n_pos) / _fold(power0, n, n_pos)
-    return out
-
-
-def _fold(power: np.ndarray, n: int, n_pos: int) -> np.ndarray:
-    """Average +-delay as :func:`nonred.analyse.pspec.cylindrical_power` does (unshifted DFT order)."""
-    out = np.empty(n_pos)
-    out[0] = power[0]
-    for m in range(1, n_pos):
-        neg = (n - m) % n
-        out[m] = 0.5 * (power[m] + power[neg]) if neg != m else power[m]
+        out[b] = fold_delays(power) / fold_delays(power0)
     return out
 
 

@@ -52,6 +52,7 @@ __all__ = [
     "noise_power",
     "length_bins",
     "cylindrical_power",
+    "fold_delays",
 ]
 
 #: Rest frequency of the 21 cm hyperfine line, Hz.
@@ -461,6 +462,24 @@ def length_bins(bl_length: np.ndarray, *, length_decimals: int = 6) -> tuple[np.
     return bin_index, bin_length
 
 
+def fold_delays(power: np.ndarray) -> np.ndarray:
+    """Average the powers at ``+tau`` and ``-tau`` along the last axis (unshifted DFT order, ``n`` delays).
+
+    Index ``m`` is the delay ``m / (n dnu)`` for ``m < n/2`` and ``-(n - m) / (n dnu)`` beyond; the result has
+    ``n // 2 + 1`` entries, ``|tau| = 0 .. n//2`` bins (``tau = 0`` once; for even ``n`` the most negative
+    delay, which has no positive partner, alone at ``n/2``).
+    """
+    p = np.asarray(power, dtype=float)
+    n = p.shape[-1]
+    n_pos = n // 2 + 1
+    folded = np.empty(p.shape[:-1] + (n_pos,))
+    folded[..., 0] = p[..., 0]
+    for m in range(1, n_pos):
+        neg = n - m
+        folded[..., m] = 0.5 * (p[..., m] + p[..., neg]) if neg != m else p[..., m]
+    return folded
+
+
 def cylindrical_power(
     vis: np.ndarray,
     freqs: np.ndarray,
@@ -547,13 +566,8 @@ def cylindrical_power(
     counts = np.bincount(bin_index, minlength=n_bin)
     mean = acc / counts[:, None] * scalar
 
-    # Fold +-tau; unshifted index m <-> delay m/(n dnu) for m < n/2, -(n-m) beyond.
-    n_pos = n_freq // 2 + 1  # |m| = 0 .. n//2
-    folded = np.empty((n_bin, n_pos))
-    folded[:, 0] = mean[:, 0]
-    for m in range(1, n_pos):
-        neg = n_freq - m
-        folded[:, m] = 0.5 * (mean[:, m] + mean[:, neg]) if neg != m else mean[:, m]
+    folded = fold_delays(mean)
+    n_pos = folded.shape[-1]
     dnu = channel_width(freqs)
     abs_delay = np.arange(n_pos) / (n_freq * dnu)
 

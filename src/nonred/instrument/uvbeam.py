@@ -29,7 +29,6 @@ name and SHA-256 (:meth:`UVBeamBeams.to_dataset_vars`).
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -40,8 +39,9 @@ import scipy.ndimage
 import scipy.special
 
 from nonred.instrument.polybeam import direction_angles
+from nonred.io import file_sha256
 
-__all__ = ["UVBeamBeams", "read_uvbeam_amplitude", "file_sha256", "check_uvbeam_file"]
+__all__ = ["UVBeamBeams", "read_uvbeam_amplitude", "check_uvbeam_file"]
 
 _PAD = 4  # azimuth cells wrapped onto each side for the periodic spline
 
@@ -100,15 +100,6 @@ def read_uvbeam_amplitude(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.
         Voltage amplitude of the X feed.
     """
     return _read_uvbeam(path)[:4]
-
-
-def file_sha256(path: str | Path) -> str:
-    """SHA-256 of a file's bytes (hex), as the vis file records the beam file's."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 @dataclass(frozen=True, eq=False)

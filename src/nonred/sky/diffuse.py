@@ -65,10 +65,11 @@ from astropy import constants
 from astropy import units as u
 from astropy.coordinates import SkyCoord
 
+from nonred.io import file_sha256
 from nonred.settings import DiffuseSky
 from nonred.sky.constants import FIELD_RA_DEG, HERA_LAT_DEG
 from nonred.sky.geometry import above_horizon, source_lmn
-from nonred.sky.gsm2008 import file_sha256, gsm2008_temperature, read_gsm2008
+from nonred.sky.gsm2008 import gsm2008_temperature, read_gsm2008
 from nonred.streams import stream_rng
 
 __all__ = [

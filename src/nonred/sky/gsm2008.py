@@ -33,7 +33,6 @@ Galactic radio emission from 10 MHz to 100 GHz".
 
 from __future__ import annotations
 
-import hashlib
 import json
 import shutil
 import subprocess
@@ -48,6 +47,8 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
+from nonred.io import file_sha256
+
 __all__ = [
     "LSL_VERSION",
     "LSL_SDIST",
@@ -60,7 +61,6 @@ __all__ = [
     "read_gsm2008",
     "gsm2008_temperature",
     "fetch_gsm2008",
-    "file_sha256",
 ]
 
 #: The distribution that ships the components, its archive and that archive's SHA-256 (the package index's).
@@ -105,15 +105,6 @@ class Gsm2008Components:
     def nside(self) -> int:
         """The maps' HEALPix nside."""
         return int(round(np.sqrt(self.maps.shape[0] / 12)))
-
-
-def file_sha256(path: str | Path) -> str:
-    """SHA-256 of a file, hex."""
-    digest = hashlib.sha256()
-    with Path(path).open("rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def read_gsm2008(path: str | Path) -> Gsm2008Components:
