@@ -453,6 +453,7 @@ def paper_scenarios(config: Mapping[str, Any]) -> list[Scenario]:
 
 
 def _check_scenarios(config: Mapping[str, Any], scenarios: Iterable[Scenario]) -> None:
+    settings = read_settings(config)
     for sc in scenarios:
         if sc.array not in config["arrays"]:
             raise ConfigError(f"sweeps: array {sc.array!r} is not defined under 'arrays' ({sorted(config['arrays'])})")
@@ -460,7 +461,7 @@ def _check_scenarios(config: Mapping[str, Any], scenarios: Iterable[Scenario]) -
             raise ConfigError(f"sweeps: beam {sc.beam!r} is not one of {BEAMS}")
         try:
             check_errors_name(sc.errors, config, beam=sc.beam)
-            read_settings(config).sigmas(sc.errors, sc.beam)  # the poly stretches' bound too
+            settings.sigmas(sc.errors, sc.beam)  # the poly stretches' bound too
         except ConfigError as err:
             raise ConfigError(f"sweeps: {err}") from err
         parse_weighting(sc.cut)
@@ -475,7 +476,7 @@ def _check_scenarios(config: Mapping[str, Any], scenarios: Iterable[Scenario]) -
             raise ConfigError(f"sweeps: filter {sc.filter!r} is not defined under 'filters'")
         if sc.diffuse != NO_DIFFUSE and sc.diffuse not in (config.get("diffuse") or {}):
             raise ConfigError(f"sweeps: diffuse {sc.diffuse!r} is not defined under 'diffuse'")
-        read_settings(config).check_post(sc.smoothing, sc.filter, where="sweeps")
+        settings.check_post(sc.smoothing, sc.filter, where="sweeps")
 
 
 def check_config(config: Mapping[str, Any]) -> None:

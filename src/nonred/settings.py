@@ -300,11 +300,6 @@ class DiffuseSky(_Plain):
         return self.model == "synchrotron" and self.seed is None
 
     @property
-    def fetched(self) -> bool:
-        """Whether its file is fetched by rule ``gsm2008`` (the default path of a ``gsm2008`` sky)."""
-        return self.model == "gsm2008"
-
-    @property
     def spec(self) -> dict[str, Any]:
         """The entry as config gives it (for :func:`nonred.sky.diffuse.diffuse_sky`): the keys set, and ``extra``."""
         keys = ("seed", "lmax") if self.model == "synchrotron" else ("path", "frame", "unit", "freq_hz", "beta")

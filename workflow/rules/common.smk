@@ -45,11 +45,10 @@ def sky_inputs(wildcards):
 
 
 def diffuse_sky_inputs(wildcards):
-    """Code of the diffuse sky, and the user's map for a ``file`` model."""
+    """Code of the diffuse sky, and its file: the user's map (``file``), GSM2008's components (``gsm2008``,
+    fetched by rule gsm2008)."""
     sky = SETTINGS.diffuse_sky(wildcards.diffuse)
-    if sky.fetched:  # the GSM2008 components, fetched by rule gsm2008
-        return code_of("diffuse_sky.py") + [sky.path]
-    extra = [sky.path] if sky is not None and sky.model == "file" else []
+    extra = [sky.path] if sky is not None and sky.model in ("file", "gsm2008") else []
     return code_of("diffuse_sky.py") + extra
 
 
